@@ -1,0 +1,240 @@
+#!/usr/bin/env python3
+"""Two-view benchmark: depthmine vs OpenCV USAC_MAGSAC (+ depthmine's focal search on its
+inliers), PoseLib's shared-focal relative pose and pycolmap's two-view geometry, on the very
+same synthetic correspondence sets (written by `depthmine-bench make-scenes`), in one run,
+one thread each. Prints medians per motion type and writes bench/out/two_view.{md,json}.
+
+Usage: python3 bench/two_view/run.py [--seeds-per-config K] [--reps R]
+The anchors come from PyPI into bench/.venv (created here); they are never product dependencies.
+"""
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+VENV = ROOT / "bench" / ".venv"
+OUT = ROOT / "bench" / "out"
+PINS = ["numpy", "opencv-python-headless==5.1.*", "pycolmap==4.2.1", "poselib==2.0.5"]
+
+
+def ensure_venv():
+    py = VENV / "bin" / "python"
+    if not py.exists():
+        subprocess.check_call([sys.executable, "-m", "venv", str(VENV)])
+    subprocess.check_call([str(py), "-m", "pip", "install", "-q", *PINS])
+    if Path(sys.executable).resolve() != py.resolve():
+        os.execv(str(py), [str(py), *sys.argv])
+
+
+def sh(*args):
+    subprocess.check_call([str(a) for a in args])
+
+
+def read_jsonl(path):
+    with open(path) as f:
+        return [json.loads(line) for line in f]
+
+
+def write_jsonl(path, rows):
+    with open(path, "w") as f:
+        for r in rows:
+            f.write(json.dumps(r) + "\n")
+
+
+def median(v):
+    v = sorted(x for x in v if x is not None and not math.isnan(x))
+    if not v:
+        return float("nan")
+    n = len(v)
+    return v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])
+
+
+def timed(fn, reps):
+    times, out = [], None
+    for _ in range(reps):
+        t = time.perf_counter()
+        out = fn()
+        times.append((time.perf_counter() - t) * 1e3)
+    return median(times), out
+
+
+def run_opencv(scenes, reps):
+    import cv2
+    import numpy as np
+
+    cv2.setNumThreads(1)
+    rows, times = [], {}
+    for s in scenes:
+        m = np.asarray(s["matches"], dtype=np.float64)
+        fn = lambda: cv2.findFundamentalMat(m[:, :2], m[:, 2:], cv2.USAC_MAGSAC, 1.0, 0.9999, 10000)
+        t, (F, mask) = timed(fn, reps)
+        times[s["id"]] = t
+        ok = F is not None and F.shape == (3, 3)
+        rows.append({
+            "id": s["id"],
+            "fundamental": F.tolist() if ok else None,
+            "inliers": [int(i) for i in np.flatnonzero(mask.ravel())] if ok else [],
+        })
+    return rows, times
+
+
+def run_poselib(scenes, reps):
+    import numpy as np
+    import poselib
+
+    out = []
+    for s in scenes:
+        m = np.asarray(s["matches"], dtype=np.float64)
+        pp = np.array([(s["width"] - 1) / 2, (s["height"] - 1) / 2])
+        fn = lambda: poselib.estimate_shared_focal_relative_pose(m[:, :2], m[:, 2:], pp, {"max_epipolar_error": 1.0}, {})
+        t, (pair, info) = timed(fn, reps)
+        inl = [i for i, b in enumerate(info["inliers"]) if b]
+        out.append({
+            "id": s["id"], "ok": len(inl) > 0, "time_ms": t, "inliers": inl,
+            "rotation": pair.pose.R.tolist(), "translation": list(pair.pose.t), "focal_px": pair.camera1.focal(),
+        })
+    return out
+
+
+def run_pycolmap(scenes, reps):
+    import numpy as np
+    import pycolmap
+
+    out = []
+    for s in scenes:
+        w, h = s["width"], s["height"]
+        # COLMAP puts (0, 0) at the top-left corner of the top-left pixel: shift by ½ px.
+        m = np.asarray(s["matches"], dtype=np.float64) + 0.5
+        prior = 1.2 * max(w, h)  # COLMAP's default focal when none is known
+        cam = pycolmap.Camera(model="SIMPLE_PINHOLE", width=w, height=h, params=[prior, w / 2, h / 2])
+        idx = np.stack([np.arange(len(m)), np.arange(len(m))], axis=1).astype(np.uint32)
+        opts = pycolmap.TwoViewGeometryOptions()
+        opts.ransac.max_error = 1.0
+        opts.compute_relative_pose = True
+        fn = lambda: pycolmap.estimate_two_view_geometry(cam, m[:, :2], cam, m[:, 2:], idx, opts)
+        t, g = timed(fn, reps)
+        inl = sorted(int(i) for i in np.asarray(g.inlier_matches)[:, 0]) if len(g.inlier_matches) else []
+        pose = g.cam2_from_cam1
+        out.append({
+            "id": s["id"], "ok": len(inl) > 0, "time_ms": t, "inliers": inl,
+            "rotation": pose.rotation.matrix().tolist(), "translation": list(pose.translation), "focal_px": prior,
+        })
+    return out
+
+
+def angle_deg(a, b):
+    na, nb = math.sqrt(sum(x * x for x in a)), math.sqrt(sum(x * x for x in b))
+    if na == 0 or nb == 0:
+        return float("nan")
+    c = sum(x * y for x, y in zip(a, b)) / (na * nb)
+    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+
+
+def rot_err_deg(ra, rb):
+    tr = sum(ra[i][k] * rb[i][k] for i in range(3) for k in range(3))  # trace(Ra Rbᵀ)
+    return math.degrees(math.acos(max(-1.0, min(1.0, (tr - 1) / 2))))
+
+
+def metrics(scene, r):
+    truth = {i for i, o in enumerate(scene["is_outlier"]) if not o}
+    got = set(r["inliers"]) if r and r.get("ok") else set()
+    tp = len(got & truth)
+    ok = bool(r and r.get("ok") and r.get("rotation"))
+    return {
+        "ok": ok,
+        "time_ms": r["time_ms"] if r else float("nan"),
+        "recall": tp / len(truth) if truth else float("nan"),
+        "precision": tp / len(got) if got else float("nan"),
+        "rot_deg": rot_err_deg(r["rotation"], scene["rotation"]) if ok else float("nan"),
+        "t_deg": angle_deg(r["translation"], scene["translation"]) if ok else float("nan"),
+        "focal_rel": abs(r["focal_px"] / scene["focal_px"] - 1) if ok else float("nan"),
+    }
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds-per-config", type=int, default=2)
+    ap.add_argument("--reps", type=int, default=5)
+    args = ap.parse_args()
+    ensure_venv()
+    OUT.mkdir(parents=True, exist_ok=True)
+    sh("cargo", "build", "--release", "-q", "-p", "depthmine-bench")
+    target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    bench = target / "release" / "depthmine-bench"
+    scenes_path = OUT / "two_view_scenes.jsonl"
+    sh(bench, "make-scenes", scenes_path, args.seeds_per_config)
+    scenes = read_jsonl(scenes_path)
+
+    results = {}
+    sh(bench, "run-depthmine", scenes_path, OUT / "two_view_depthmine.jsonl", args.reps)
+    results["depthmine"] = {r["id"]: r for r in read_jsonl(OUT / "two_view_depthmine.jsonl")}
+    cv_rows, cv_times = run_opencv(scenes, args.reps)
+    write_jsonl(OUT / "two_view_opencv_f.jsonl", cv_rows)
+    sh(bench, "run-focal", scenes_path, OUT / "two_view_opencv_f.jsonl", OUT / "two_view_opencv_focal.jsonl", args.reps)
+    cv = {}
+    for r in read_jsonl(OUT / "two_view_opencv_focal.jsonl"):
+        r["time_ms"] = cv_times[r["id"]] + r["time_ms"]
+        # Inlier quality is OpenCV's own, whatever the focal search made of it.
+        r["inliers"] = next(c["inliers"] for c in cv_rows if c["id"] == r["id"])
+        r["ok"] = r["ok"] and bool(r["inliers"])
+        cv[r["id"]] = r
+    results["opencv_magsac+focal"] = cv
+    results["opencv_magsac_F_only"] = {
+        c["id"]: {"id": c["id"], "ok": bool(c["inliers"]), "time_ms": cv_times[c["id"]], "inliers": c["inliers"],
+                  "rotation": None, "translation": None, "focal_px": None}
+        for c in cv_rows
+    }
+    results["poselib_shared_focal"] = {r["id"]: r for r in run_poselib(scenes, args.reps)}
+    results["pycolmap_two_view"] = {r["id"]: r for r in run_pycolmap(scenes, args.reps)}
+
+    table = {}
+    for method, res in results.items():
+        by_motion = {}
+        for s in scenes:
+            by_motion.setdefault(s["motion"], []).append(metrics(s, res.get(s["id"])))
+            key = "1000 matches, 30% outliers"
+            if s["num_matches"] == 1000 and s["outlier_ratio"] == 0.3:
+                by_motion.setdefault(key, []).append(metrics(s, res.get(s["id"])))
+        table[method] = {
+            motion: {
+                "n": len(ms),
+                "ok": sum(m["ok"] for m in ms),
+                "median_time_ms": median([m["time_ms"] for m in ms]),
+                "mean_recall": sum(m["recall"] for m in ms if not math.isnan(m["recall"])) / len(ms),
+                "mean_precision": median([m["precision"] for m in ms]) if False else
+                sum(m["precision"] for m in ms if not math.isnan(m["precision"])) / max(1, sum(not math.isnan(m["precision"]) for m in ms)),
+                "median_rot_deg": median([m["rot_deg"] for m in ms]),
+                "median_t_deg": median([m["t_deg"] for m in ms]),
+                "median_focal_rel_pct": 100 * median([m["focal_rel"] for m in ms]),
+            }
+            for motion, ms in by_motion.items()
+        }
+    (OUT / "two_view.json").write_text(json.dumps(table, indent=1))
+    lines = [
+        f"{len(scenes)} scenes (motions × 200/1000/2000 matches × 0/30/50 % outliers × 0/0.5/1 px noise × "
+        f"{args.seeds_per_config} seeds, FOV 30°–100°), {args.reps} repetitions, 1 thread.",
+        "",
+        "| method | motion | median time ms | × depthmine time | inlier recall | inlier precision | rot err ° | t dir err ° | focal err % |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for motion in list(table["depthmine"].keys()):
+        base = table["depthmine"][motion]["median_time_ms"]
+        for method in table:
+            r = table[method][motion]
+            lines.append(
+                f"| {method} | {motion} | {r['median_time_ms']:.2f} | {r['median_time_ms'] / base:.2f} | "
+                f"{r['mean_recall']:.4f} | {r['mean_precision']:.4f} | {r['median_rot_deg']:.3f} | "
+                f"{r['median_t_deg']:.3f} | {r['median_focal_rel_pct']:.2f} |"
+            )
+    md = "\n".join(lines)
+    (OUT / "two_view.md").write_text(md + "\n")
+    print(md)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,3 @@
+//! One module per subcommand, each with a `run()`.
+
+pub mod two_view;

@@ -1,0 +1,70 @@
+//! The `depthmine` command line: a thin layer that parses arguments into
+//! settings and wires the library stages together; it owns printing,
+//! progress and exit codes.
+
+mod atomic;
+mod commands;
+mod exit;
+mod matches_io;
+mod output;
+mod two_view_report;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use exit::{CliError, ExitStatus};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "depthmine",
+    version,
+    about = "Turn videos into single-image depth training data."
+)]
+struct Cli {
+    /// Only print errors.
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    quiet: bool,
+    /// More log output (-v info, -vv debug).
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    verbose: u8,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Two-view reconstruction from a matches file: F with an outlier-free inlier set, focal search, pose, points, cues.
+    TwoView(commands::two_view::TwoViewArgs),
+}
+
+fn init_logging(quiet: bool, verbose: u8) {
+    let level = match (quiet, verbose) {
+        (true, _) => "error",
+        (false, 0) => "warn",
+        (false, 1) => "info",
+        _ => "debug",
+    };
+    let filter = tracing_subscriber::EnvFilter::try_from_env("DEPTHMINE_LOG")
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(level));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .init();
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    init_logging(cli.quiet, cli.verbose);
+    let result = match &cli.command {
+        Command::TwoView(args) => commands::two_view::run(args),
+    };
+    match result {
+        Ok(ExitStatus::Success) => ExitCode::SUCCESS,
+        Err(err) => {
+            let code = err.downcast_ref::<CliError>().map_or(1, |e| e.code);
+            eprintln!("error: {err:#}");
+            ExitCode::from(code)
+        }
+    }
+}

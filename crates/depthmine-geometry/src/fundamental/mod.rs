@@ -1,0 +1,341 @@
+//! Fundamental matrix estimation with an outlier-free inlier set
+//! (DESIGN.md §3 steps 1–2):
+//!
+//! ```text
+//! matches ─► LO-RANSAC (7-point minimal, 8-point LO, Sampson px threshold)
+//!         ─► Sampson-weighted 8-point refit, iterated to a fixed point
+//!            (policy `subset`), or all-or-nothing (policy `strict`)
+//! ```
+
+mod eight_point;
+mod normalization;
+mod sampson;
+mod seven_point;
+
+pub use eight_point::{eight_point, eight_point_weighted, enforce_rank2};
+pub use normalization::{scale_to_unit_frobenius, Normalization};
+pub use sampson::{sampson_correct, sampson_distance, sampson_distance_sq};
+pub use seven_point::{real_cubic_roots, seven_point};
+
+use nalgebra::{Matrix3, Point2};
+use serde::{Deserialize, Serialize};
+
+use crate::ransac::{run_lo_ransac, Estimator, RansacError, RansacOptions};
+use crate::types::Match;
+
+/// Which minimal solver seeds RANSAC.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum MinimalSolver {
+    /// Seven correspondences, up to three solutions (fewer trials at a given outlier ratio).
+    #[default]
+    SevenPoint,
+    /// Normalised eight-point on eight correspondences.
+    EightPoint,
+}
+
+/// How the final inlier set must relate to the input matches (paper §3.1: zero outliers).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum OutlierPolicy {
+    /// Keep exactly the final inlier set, refitted until every kept match is an inlier
+    /// of the F fitted to the kept set.
+    #[default]
+    Subset,
+    /// Reject the pair unless every input match is an inlier.
+    Strict,
+}
+
+/// Options of [`estimate_fundamental`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FundamentalOptions {
+    /// RANSAC options; `threshold` is the Sampson distance in pixels (default 1.0).
+    pub ransac: RansacOptions,
+    /// Default: seven-point.
+    pub minimal_solver: MinimalSolver,
+    /// Default: subset.
+    pub outlier_policy: OutlierPolicy,
+    /// Sampson-weighted refits per least-squares fit (iteratively reweighted 8-point). Default 3.
+    pub reweight_iterations: usize,
+    /// Maximum refit/re-classify rounds before the inlier set is only allowed to shrink. Default 20.
+    pub max_fixed_point_iterations: usize,
+    /// Fewest inliers accepted. Default 15.
+    pub min_inliers: usize,
+}
+
+impl Default for FundamentalOptions {
+    fn default() -> Self {
+        Self {
+            ransac: RansacOptions::default(),
+            minimal_solver: MinimalSolver::default(),
+            outlier_policy: OutlierPolicy::default(),
+            reweight_iterations: 3,
+            max_fixed_point_iterations: 20,
+            min_inliers: 15,
+        }
+    }
+}
+
+/// A fundamental matrix with its outlier-free inlier set.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FundamentalEstimate {
+    /// `x2ᵀ F x1 = 0`, pixel coordinates, rank 2, unit Frobenius norm.
+    pub fundamental: Matrix3<f64>,
+    /// Indices into the input matches, ascending; each is an inlier of `fundamental`.
+    pub inliers: Vec<usize>,
+    /// RANSAC trials drawn.
+    pub ransac_trials: usize,
+    /// Inliers of the RANSAC model before the fixed-point refit.
+    pub ransac_inliers: usize,
+    /// Refit rounds until the inlier set was a fixed point.
+    pub fixed_point_iterations: usize,
+}
+
+/// Why no fundamental matrix was accepted.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FundamentalError {
+    #[error("{found} matches, at least {required} needed")]
+    TooFewMatches { found: usize, required: usize },
+    #[error("RANSAC found no fundamental matrix ({trials} trials)")]
+    RansacFailed { trials: usize },
+    #[error("{found} inliers, at least {required} needed")]
+    TooFewInliers { found: usize, required: usize },
+    #[error("{outliers} of {total} matches are outliers (strict policy)")]
+    OutliersPresent { outliers: usize, total: usize },
+    #[error("invalid options: {0}")]
+    InvalidOptions(&'static str),
+}
+
+/// The RANSAC view of the correspondences.
+struct FundamentalEstimator<'a> {
+    points1: &'a [Point2<f64>],
+    points2: &'a [Point2<f64>],
+    normalized1: Vec<Point2<f64>>,
+    normalized2: Vec<Point2<f64>>,
+    norm1: Normalization,
+    norm2: Normalization,
+    solver: MinimalSolver,
+    /// Structure-of-arrays copy of the pixel coordinates for the vectorised score.
+    soa: [Vec<f64>; 4],
+}
+
+impl<'a> FundamentalEstimator<'a> {
+    fn new(points1: &'a [Point2<f64>], points2: &'a [Point2<f64>], solver: MinimalSolver) -> Self {
+        let norm1 = Normalization::fit(points1.iter());
+        let norm2 = Normalization::fit(points2.iter());
+        Self {
+            normalized1: points1.iter().map(|p| norm1.apply(p)).collect(),
+            normalized2: points2.iter().map(|p| norm2.apply(p)).collect(),
+            soa: [
+                points1.iter().map(|p| p.x).collect(),
+                points1.iter().map(|p| p.y).collect(),
+                points2.iter().map(|p| p.x).collect(),
+                points2.iter().map(|p| p.y).collect(),
+            ],
+            points1,
+            points2,
+            norm1,
+            norm2,
+            solver,
+        }
+    }
+}
+
+impl Estimator for FundamentalEstimator<'_> {
+    type Model = Matrix3<f64>;
+
+    fn num_data(&self) -> usize {
+        self.points1.len()
+    }
+
+    fn min_sample_size(&self) -> usize {
+        match self.solver {
+            MinimalSolver::SevenPoint => 7,
+            MinimalSolver::EightPoint => 8,
+        }
+    }
+
+    fn fit_minimal(&self, sample: &[usize], out: &mut Vec<Matrix3<f64>>) {
+        match self.solver {
+            MinimalSolver::SevenPoint => {
+                let n1: [Point2<f64>; 7] = std::array::from_fn(|k| self.normalized1[sample[k]]);
+                let n2: [Point2<f64>; 7] = std::array::from_fn(|k| self.normalized2[sample[k]]);
+                seven_point::seven_point_normalized(&n1, &n2, &self.norm1, &self.norm2, out);
+            }
+            MinimalSolver::EightPoint => {
+                if let Some(f) = self.fit_nonminimal(sample) {
+                    out.push(f);
+                }
+            }
+        }
+    }
+
+    fn fit_nonminimal(&self, indices: &[usize]) -> Option<Matrix3<f64>> {
+        let p1: Vec<_> = indices.iter().map(|&i| self.points1[i]).collect();
+        let p2: Vec<_> = indices.iter().map(|&i| self.points2[i]).collect();
+        eight_point(&p1, &p2)
+    }
+
+    fn residual_sq(&self, model: &Matrix3<f64>, index: usize) -> f64 {
+        sampson_distance_sq(model, &self.points1[index], &self.points2[index])
+    }
+
+    fn score(&self, model: &Matrix3<f64>, threshold_sq: f64, bail_above: f64) -> Option<(f64, usize)> {
+        // Chunks of branch-free arithmetic the compiler vectorises; the bail-out is checked per chunk.
+        const CHUNK: usize = 64;
+        let f = model;
+        let [xs1, ys1, xs2, ys2] = &self.soa;
+        let mut score = 0.0;
+        let mut inliers = 0usize;
+        let n = xs1.len();
+        let mut start = 0;
+        while start < n {
+            let end = (start + CHUNK).min(n);
+            let mut chunk_score = 0.0;
+            let mut chunk_inliers = 0usize;
+            for i in start..end {
+                let (x1, y1, x2, y2) = (xs1[i], ys1[i], xs2[i], ys2[i]);
+                let l2x = f[(0, 0)] * x1 + f[(0, 1)] * y1 + f[(0, 2)];
+                let l2y = f[(1, 0)] * x1 + f[(1, 1)] * y1 + f[(1, 2)];
+                let l2z = f[(2, 0)] * x1 + f[(2, 1)] * y1 + f[(2, 2)];
+                let l1x = f[(0, 0)] * x2 + f[(1, 0)] * y2 + f[(2, 0)];
+                let l1y = f[(0, 1)] * x2 + f[(1, 1)] * y2 + f[(2, 1)];
+                let r = x2 * l2x + y2 * l2y + l2z;
+                let denom = l2x * l2x + l2y * l2y + l1x * l1x + l1y * l1y;
+                let d = r * r / denom;
+                let inlier = d < threshold_sq;
+                chunk_score += if inlier { d } else { threshold_sq };
+                chunk_inliers += usize::from(inlier);
+            }
+            score += chunk_score;
+            inliers += chunk_inliers;
+            if score > bail_above {
+                return None;
+            }
+            start = end;
+        }
+        Some((score, inliers))
+    }
+}
+
+/// Least-squares F on `indices`: 8-point, then `reweight_iterations` Sampson-weighted refits
+/// (weights 1/‖∇(x2ᵀFx1)‖² turn the algebraic error into the Sampson error).
+fn refit(
+    points1: &[Point2<f64>],
+    points2: &[Point2<f64>],
+    indices: &[usize],
+    reweight_iterations: usize,
+) -> Option<Matrix3<f64>> {
+    let p1: Vec<_> = indices.iter().map(|&i| points1[i]).collect();
+    let p2: Vec<_> = indices.iter().map(|&i| points2[i]).collect();
+    let mut f = eight_point(&p1, &p2)?;
+    for _ in 0..reweight_iterations {
+        let weights: Vec<f64> = p1
+            .iter()
+            .zip(&p2)
+            .map(|(a, b)| {
+                let l2 = f * a.to_homogeneous();
+                let l1 = f.transpose() * b.to_homogeneous();
+                let g = l2.x * l2.x + l2.y * l2.y + l1.x * l1.x + l1.y * l1.y;
+                if g > 1e-300 {
+                    1.0 / g
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        match eight_point_weighted(&p1, &p2, Some(&weights)) {
+            Some(next) => f = next,
+            None => break,
+        }
+    }
+    Some(f)
+}
+
+fn inliers_of(f: &Matrix3<f64>, points1: &[Point2<f64>], points2: &[Point2<f64>], threshold_sq: f64) -> Vec<usize> {
+    (0..points1.len())
+        .filter(|&i| sampson_distance_sq(f, &points1[i], &points2[i]) < threshold_sq)
+        .collect()
+}
+
+/// Estimates F from `matches` under `options.outlier_policy`.
+pub fn estimate_fundamental(
+    matches: &[Match],
+    options: &FundamentalOptions,
+) -> Result<FundamentalEstimate, FundamentalError> {
+    const MIN_MATCHES: usize = 8;
+    if options.min_inliers < MIN_MATCHES {
+        return Err(FundamentalError::InvalidOptions("min_inliers must be at least 8"));
+    }
+    if matches.len() < MIN_MATCHES {
+        return Err(FundamentalError::TooFewMatches {
+            found: matches.len(),
+            required: MIN_MATCHES,
+        });
+    }
+    let points1: Vec<_> = matches.iter().map(|m| m.point_in_image1).collect();
+    let points2: Vec<_> = matches.iter().map(|m| m.point_in_image2).collect();
+    let estimator = FundamentalEstimator::new(&points1, &points2, options.minimal_solver);
+    let ransac = run_lo_ransac(&estimator, &options.ransac).map_err(|e| match e {
+        RansacError::TooFewData { found, required } => FundamentalError::TooFewMatches { found, required },
+        RansacError::InvalidOptions(why) => FundamentalError::InvalidOptions(why),
+        RansacError::NoModel { trials } => FundamentalError::RansacFailed { trials },
+    })?;
+    let threshold_sq = options.ransac.threshold * options.ransac.threshold;
+    let too_few = |found: usize| FundamentalError::TooFewInliers {
+        found,
+        required: options.min_inliers,
+    };
+
+    let mut kept = ransac.inliers.clone();
+    let mut fundamental = ransac.model;
+    let mut rounds = 0;
+    let mut converged = false;
+    // Phase 1: refit and re-classify over all matches (the set may grow or shrink).
+    while rounds < options.max_fixed_point_iterations {
+        if kept.len() < options.min_inliers {
+            return Err(too_few(kept.len()));
+        }
+        rounds += 1;
+        fundamental =
+            refit(&points1, &points2, &kept, options.reweight_iterations).ok_or_else(|| too_few(kept.len()))?;
+        let next = inliers_of(&fundamental, &points1, &points2, threshold_sq);
+        if next == kept {
+            converged = true;
+            break;
+        }
+        kept = next;
+    }
+    // Phase 2 (only if phase 1 oscillated): shrink-only, which must terminate.
+    while !converged {
+        if kept.len() < options.min_inliers {
+            return Err(too_few(kept.len()));
+        }
+        rounds += 1;
+        fundamental =
+            refit(&points1, &points2, &kept, options.reweight_iterations).ok_or_else(|| too_few(kept.len()))?;
+        let next: Vec<usize> = kept
+            .iter()
+            .copied()
+            .filter(|&i| sampson_distance_sq(&fundamental, &points1[i], &points2[i]) < threshold_sq)
+            .collect();
+        converged = next.len() == kept.len();
+        kept = next;
+    }
+    if kept.len() < options.min_inliers {
+        return Err(too_few(kept.len()));
+    }
+    if options.outlier_policy == OutlierPolicy::Strict && kept.len() != matches.len() {
+        return Err(FundamentalError::OutliersPresent {
+            outliers: matches.len() - kept.len(),
+            total: matches.len(),
+        });
+    }
+    Ok(FundamentalEstimate {
+        fundamental,
+        inliers: kept,
+        ransac_trials: ransac.num_trials,
+        ransac_inliers: ransac.inliers.len(),
+        fixed_point_iterations: rounds,
+    })
+}

@@ -1,0 +1,40 @@
+//! # depthmine-geometry
+//!
+//! Two-view structure from motion as the paper "Learning Single-Image Depth
+//! from Videos using Quality Assessment Networks" (CVPR 2019, §3.1) does it,
+//! with every open choice fixed in DESIGN.md §3–§4:
+//!
+//! ```text
+//! matches ─► fundamental (LO-RANSAC: 7-pt minimal, 8-pt LO, Sampson px)
+//!         ─► zero outliers (subset: fixed-point inlier set │ strict: all or nothing)
+//!         ─► focal search (64-value grid over 20°–120° HFOV + golden section; E = KᵀFK)
+//!         ─► cam2_from_cam1 (cheirality) ─► triangulation ─► cues ─► Reconstruction
+//! ```
+//!
+//! ```
+//! use depthmine_geometry::{reconstruct_two_view, TwoViewOptions, synthetic::{SceneOptions, SyntheticScene}};
+//! let scene = SyntheticScene::generate(SceneOptions { num_matches: 300, seed: 1, ..Default::default() });
+//! let recon = reconstruct_two_view(&scene.matches, scene.options.size, &TwoViewOptions::default()).unwrap();
+//! assert!((recon.focal_px / scene.focal_px - 1.0).abs() < 1e-3);
+//! ```
+
+pub mod cues;
+pub mod essential;
+pub mod focal_search;
+pub mod fundamental;
+pub mod matches_file;
+pub mod ransac;
+pub mod synthetic;
+pub mod triangulation;
+pub mod two_view;
+pub mod types;
+
+pub use cues::{PointCues, ReconstructionCues};
+pub use focal_search::{FocalObservability, FocalSample, FocalSearchOptions};
+pub use fundamental::{estimate_fundamental, FundamentalEstimate, FundamentalOptions, MinimalSolver, OutlierPolicy};
+pub use matches_file::{MatchesFile, MatchesFileError};
+pub use two_view::{
+    reconstruct_from_fundamental, reconstruct_two_view, validate_input, InputError, ReconstructedPoint, Reconstruction,
+    Rejection, TwoViewError, TwoViewOptions, TwoViewTimings,
+};
+pub use types::{angle_between_rad, rotation_angle_between_rad, ImageSize, Match, RigidTransform};

@@ -1,0 +1,357 @@
+//! The two-view reconstruction pipeline (DESIGN.md §3): the one code path
+//! used for mining and for QANet training.
+//!
+//! ```text
+//! matches ─► F (LO-RANSAC, zero-outlier policy) ─► focal search (grid + golden section)
+//!         ─► pose (cheirality) ─► triangulation ─► cues ─► Reconstruction
+//! ```
+
+use std::time::Instant;
+
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::cues::{PointCues, ReconstructionCues};
+use crate::focal_search::{
+    observability_of, point_error_px, search_focal, CentredMatches, FocalObservability, FocalSample, FocalSearchOptions,
+};
+use crate::fundamental::{estimate_fundamental, sampson_distance, FundamentalError, FundamentalOptions};
+use crate::triangulation::triangulate_normalized;
+use crate::types::{ImageSize, Match, RigidTransform};
+
+/// Options of [`reconstruct_two_view`]; every field has a documented default.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TwoViewOptions {
+    pub fundamental: FundamentalOptions,
+    pub focal: FocalSearchOptions,
+    /// Fewest points in front of both cameras for a reconstruction to be returned. Default 8.
+    pub min_points_in_front: usize,
+}
+
+impl Default for TwoViewOptions {
+    fn default() -> Self {
+        Self {
+            fundamental: FundamentalOptions::default(),
+            focal: FocalSearchOptions::default(),
+            min_points_in_front: 8,
+        }
+    }
+}
+
+impl TwoViewOptions {
+    /// Sets every seed of the pipeline (only RANSAC samples at random).
+    pub fn with_seed(mut self, seed: u64) -> Self {
+        self.fundamental.ransac.seed = seed;
+        self
+    }
+}
+
+/// One reconstructed point.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ReconstructedPoint {
+    /// Index of the match in the input.
+    pub match_index: usize,
+    pub point_in_cam1: Vector3<f64>,
+    /// Depth (z) in camera 1 and camera 2, in units of the baseline (‖t‖ = 1). Non-positive or NaN when behind.
+    pub depth_in_cam1: f64,
+    pub depth_in_cam2: f64,
+    /// Sampson distance under the final F, px.
+    pub sampson_px: f64,
+    pub tri_angle_rad: f64,
+    /// Mean of the two views' reprojection errors, px (the penalty if behind a camera).
+    pub reproj_error_px: f64,
+    pub in_front: bool,
+    pub cues: PointCues,
+}
+
+/// Wall-clock time of each stage, milliseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct TwoViewTimings {
+    pub fundamental_ms: f64,
+    pub focal_search_ms: f64,
+    pub triangulation_ms: f64,
+    pub total_ms: f64,
+}
+
+/// A two-view reconstruction.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reconstruction {
+    pub image_size: ImageSize,
+    pub focal_px: f64,
+    pub focal_curve: Vec<FocalSample>,
+    pub focal_observability: FocalObservability,
+    /// ‖translation‖ = 1.
+    pub cam2_from_cam1: RigidTransform,
+    /// `x2ᵀ F x1 = 0`, pixel coordinates, unit Frobenius norm.
+    pub fundamental: Matrix3<f64>,
+    /// Indices of the matches used, ascending (the outlier-free subset).
+    pub inliers: Vec<usize>,
+    /// One per inlier, in the order of `inliers`.
+    pub points: Vec<ReconstructedPoint>,
+    pub mean_reproj_error_px: f64,
+    pub num_in_front: usize,
+    pub cues: ReconstructionCues,
+    pub ransac_trials: usize,
+    pub timings: TwoViewTimings,
+}
+
+impl Reconstruction {
+    /// Median triangulation angle of the points in front, radians (0 if none).
+    pub fn median_tri_angle_rad(&self) -> f64 {
+        median_tri_angle_rad(&self.points)
+    }
+}
+
+fn median_tri_angle_rad(points: &[ReconstructedPoint]) -> f64 {
+    let mut a: Vec<f64> = points.iter().filter(|p| p.in_front).map(|p| p.tri_angle_rad).collect();
+    if a.is_empty() {
+        return 0.0;
+    }
+    a.sort_by(f64::total_cmp);
+    a[a.len() / 2]
+}
+
+/// Input that no reconstruction can be attempted on.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InputError {
+    #[error("image size {width}×{height} is empty")]
+    EmptyImage { width: u32, height: u32 },
+    #[error("match {index} has a non-finite coordinate")]
+    NonFinite { index: usize },
+    #[error("match {index} ({x:.1}, {y:.1}) lies outside the {width}×{height} image {image}")]
+    OutsideImage {
+        index: usize,
+        image: u8,
+        x: f64,
+        y: f64,
+        width: u32,
+        height: u32,
+    },
+    #[error("invalid options: {0}")]
+    InvalidOptions(&'static str),
+}
+
+/// A well-formed input that yields no reconstruction; counted, never hidden.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Rejection {
+    #[error("too few matches: {found}, at least {required} needed")]
+    TooFewMatches { found: usize, required: usize },
+    #[error("RANSAC found no fundamental matrix in {trials} trials")]
+    RansacFailed { trials: usize },
+    #[error("too few inliers: {found}, at least {required} needed")]
+    TooFewInliers { found: usize, required: usize },
+    #[error("{outliers} of {total} matches are outliers (strict policy)")]
+    OutliersPresent { outliers: usize, total: usize },
+    #[error("the focal search found no valid essential matrix")]
+    FocalSearchFailed,
+    #[error("only {found} points in front of both cameras, at least {required} needed")]
+    PointsBehindCameras { found: usize, required: usize },
+}
+
+impl Rejection {
+    /// A stable machine-readable name, for counting rejections per reason.
+    pub fn code(&self) -> &'static str {
+        match self {
+            Self::TooFewMatches { .. } => "too_few_matches",
+            Self::RansacFailed { .. } => "ransac_failed",
+            Self::TooFewInliers { .. } => "too_few_inliers",
+            Self::OutliersPresent { .. } => "outliers_present",
+            Self::FocalSearchFailed => "focal_search_failed",
+            Self::PointsBehindCameras { .. } => "points_behind_cameras",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TwoViewError {
+    #[error(transparent)]
+    Input(#[from] InputError),
+    #[error("rejected: {0}")]
+    Rejected(#[from] Rejection),
+}
+
+/// Checks the image size, the coordinates (finite, inside the image up to half a pixel) and the options.
+pub fn validate_input(matches: &[Match], size: ImageSize, options: &TwoViewOptions) -> Result<(), InputError> {
+    if size.width == 0 || size.height == 0 {
+        return Err(InputError::EmptyImage {
+            width: size.width,
+            height: size.height,
+        });
+    }
+    options.focal.validate().map_err(InputError::InvalidOptions)?;
+    options.fundamental.ransac.validate().map_err(|e| match e {
+        crate::ransac::RansacError::InvalidOptions(w) => InputError::InvalidOptions(w),
+        _ => InputError::InvalidOptions("RANSAC options"),
+    })?;
+    let (w, h) = (f64::from(size.width), f64::from(size.height));
+    for (index, m) in matches.iter().enumerate() {
+        if !m.is_finite() {
+            return Err(InputError::NonFinite { index });
+        }
+        for (image, p) in [(1u8, &m.point_in_image1), (2u8, &m.point_in_image2)] {
+            if p.x < -0.5 || p.y < -0.5 || p.x > w - 0.5 || p.y > h - 0.5 {
+                return Err(InputError::OutsideImage {
+                    index,
+                    image,
+                    x: p.x,
+                    y: p.y,
+                    width: size.width,
+                    height: size.height,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+fn ms_since(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// Reconstructs two views from their matches.
+///
+/// The result does not depend on the order of `matches`: they are put into a canonical
+/// (lexicographic) order before anything random happens, and indices are mapped back.
+pub fn reconstruct_two_view(
+    matches: &[Match],
+    size: ImageSize,
+    options: &TwoViewOptions,
+) -> Result<Reconstruction, TwoViewError> {
+    let start = Instant::now();
+    validate_input(matches, size, options)?;
+    let mut order: Vec<usize> = (0..matches.len()).collect();
+    let key = |m: &Match| {
+        [
+            m.point_in_image1.x,
+            m.point_in_image1.y,
+            m.point_in_image2.x,
+            m.point_in_image2.y,
+        ]
+    };
+    order.sort_by(|&a, &b| {
+        let (ka, kb) = (key(&matches[a]), key(&matches[b]));
+        ka.iter()
+            .zip(&kb)
+            .map(|(x, y)| x.total_cmp(y))
+            .find(|o| o.is_ne())
+            .unwrap_or(a.cmp(&b))
+    });
+    let sorted: Vec<Match> = order.iter().map(|&i| matches[i]).collect();
+    let mut recon = reconstruct_canonical(&sorted, size, options, start)?;
+    // Back to the caller's indices, inliers ascending.
+    for p in &mut recon.points {
+        p.match_index = order[p.match_index];
+    }
+    recon.points.sort_by_key(|p| p.match_index);
+    recon.inliers = recon.points.iter().map(|p| p.match_index).collect();
+    Ok(recon)
+}
+
+fn reconstruct_canonical(
+    matches: &[Match],
+    size: ImageSize,
+    options: &TwoViewOptions,
+    start: Instant,
+) -> Result<Reconstruction, TwoViewError> {
+    let fundamental = estimate_fundamental(matches, &options.fundamental).map_err(|e| match e {
+        FundamentalError::TooFewMatches { found, required } => {
+            TwoViewError::Rejected(Rejection::TooFewMatches { found, required })
+        }
+        FundamentalError::RansacFailed { trials } => Rejection::RansacFailed { trials }.into(),
+        FundamentalError::TooFewInliers { found, required } => Rejection::TooFewInliers { found, required }.into(),
+        FundamentalError::OutliersPresent { outliers, total } => Rejection::OutliersPresent { outliers, total }.into(),
+        FundamentalError::InvalidOptions(w) => InputError::InvalidOptions(w).into(),
+    })?;
+    let fundamental_ms = ms_since(start);
+    let mut recon =
+        reconstruct_from_fundamental(matches, size, &fundamental.fundamental, fundamental.inliers, options)?;
+    recon.ransac_trials = fundamental.ransac_trials;
+    recon.timings.fundamental_ms = fundamental_ms;
+    recon.timings.total_ms = ms_since(start);
+    Ok(recon)
+}
+
+/// The part of the pipeline after F: focal search, pose, triangulation and cues, on the
+/// matches `inliers` under a given `fundamental` (e.g. one from another estimator).
+pub fn reconstruct_from_fundamental(
+    matches: &[Match],
+    size: ImageSize,
+    fundamental: &Matrix3<f64>,
+    inliers: Vec<usize>,
+    options: &TwoViewOptions,
+) -> Result<Reconstruction, TwoViewError> {
+    let start = Instant::now();
+    if inliers.iter().any(|&i| i >= matches.len()) {
+        return Err(InputError::InvalidOptions("inlier index out of range").into());
+    }
+    let t_focal = Instant::now();
+    let pts = CentredMatches::new(matches, &inliers, size);
+    let search = search_focal(fundamental, size, &pts, &options.focal).ok_or(Rejection::FocalSearchFailed)?;
+    let focal_search_ms = ms_since(t_focal);
+
+    let t_tri = Instant::now();
+    let focal_px = search.best.focal_px;
+    let pose = search.best.cam2_from_cam1;
+    let inv_f = 1.0 / focal_px;
+    let mut points = Vec::with_capacity(inliers.len());
+    let mut error_sum = 0.0;
+    for (k, &index) in inliers.iter().enumerate() {
+        let m = &matches[index];
+        let (n1, n2) = pts.normalized(k, inv_f);
+        let tri = triangulate_normalized(&n1, &n2, &pose, &search.best.essential, options.focal.corrections, true);
+        let reproj_error_px = point_error_px(&tri, focal_px, &options.focal);
+        error_sum += reproj_error_px;
+        let sampson_px = sampson_distance(fundamental, &m.point_in_image1, &m.point_in_image2);
+        points.push(ReconstructedPoint {
+            match_index: index,
+            point_in_cam1: tri.point_in_cam1,
+            depth_in_cam1: tri.depth_in_cam1,
+            depth_in_cam2: tri.depth_in_cam2,
+            sampson_px,
+            tri_angle_rad: tri.tri_angle_rad,
+            reproj_error_px,
+            in_front: tri.in_front,
+            cues: PointCues::new(
+                size,
+                [m.point_in_image1.x, m.point_in_image1.y],
+                [m.point_in_image2.x, m.point_in_image2.y],
+                sampson_px,
+                tri.tri_angle_rad,
+            ),
+        });
+    }
+    let num_in_front = points.iter().filter(|p| p.in_front).count();
+    if num_in_front < options.min_points_in_front {
+        return Err(Rejection::PointsBehindCameras {
+            found: num_in_front,
+            required: options.min_points_in_front,
+        }
+        .into());
+    }
+    let mean_reproj_error_px = error_sum / points.len().max(1) as f64;
+    let triangulation_ms = ms_since(t_tri);
+    let focal_observability = observability_of(&search.curve, median_tri_angle_rad(&points), &options.focal);
+    Ok(Reconstruction {
+        image_size: size,
+        focal_px,
+        focal_curve: search.curve,
+        focal_observability,
+        cam2_from_cam1: pose,
+        fundamental: *fundamental,
+        inliers,
+        points,
+        mean_reproj_error_px,
+        num_in_front,
+        cues: ReconstructionCues {
+            focal_over_width: focal_px / f64::from(size.width),
+            mean_reproj_error_px,
+        },
+        ransac_trials: 0,
+        timings: TwoViewTimings {
+            fundamental_ms: 0.0,
+            focal_search_ms,
+            triangulation_ms,
+            total_ms: ms_since(start),
+        },
+    })
+}

@@ -1,0 +1,66 @@
+//! Depth maps: 16-bit PNG or PGM, scaled to metres; 0 means invalid.
+
+use std::path::Path;
+
+use crate::error::GroundTruthError;
+
+/// A depth map in metres, row-major; invalid pixels are NaN.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DepthMap {
+    pub width: usize,
+    pub height: usize,
+    pub depth_m: Vec<f32>,
+}
+
+impl DepthMap {
+    /// Depth at the pixel nearest to (x, y), NaN outside the image or where invalid.
+    pub fn at_nearest(&self, x: f64, y: f64) -> f32 {
+        let (xi, yi) = (x.round(), y.round());
+        if xi < 0.0 || yi < 0.0 || xi >= self.width as f64 || yi >= self.height as f64 {
+            return f32::NAN;
+        }
+        self.depth_m[yi as usize * self.width + xi as usize]
+    }
+}
+
+/// Reads a single-channel 16-bit depth image and multiplies by `metres_per_unit`
+/// (0.001 for millimetres, 1/5000 for TUM and ICL-NUIM). 0 and values in `invalid` are NaN.
+pub fn read_depth_u16(path: &Path, metres_per_unit: f32, invalid: &[u16]) -> Result<DepthMap, GroundTruthError> {
+    let reader = image::ImageReader::open(path)
+        .map_err(|e| GroundTruthError::io(path, e))?
+        .with_guessed_format()
+        .map_err(|e| GroundTruthError::io(path, e))?;
+    let img = reader.decode().map_err(|e| GroundTruthError::Image {
+        path: path.to_path_buf(),
+        source: e,
+    })?;
+    let luma = match img {
+        image::DynamicImage::ImageLuma16(buf) => buf,
+        other => {
+            return Err(GroundTruthError::format(
+                path,
+                format!(
+                    "expected a 16-bit single-channel depth image, found {:?}",
+                    other.color()
+                ),
+            ))
+        }
+    };
+    let (w, h) = luma.dimensions();
+    let depth_m = luma
+        .as_raw()
+        .iter()
+        .map(|&v| {
+            if v == 0 || invalid.contains(&v) {
+                f32::NAN
+            } else {
+                f32::from(v) * metres_per_unit
+            }
+        })
+        .collect();
+    Ok(DepthMap {
+        width: w as usize,
+        height: h as usize,
+        depth_m,
+    })
+}

@@ -1,0 +1,153 @@
+//! Portable Float Map (PFM) reader and writer: `Pf` (1 channel) or `PF`
+//! (3 channels), a scale whose sign gives the byte order, rows stored
+//! bottom to top. Returned images are top to bottom.
+
+use std::io::Write;
+use std::path::Path;
+
+use crate::error::GroundTruthError;
+
+/// A float image, row-major, top row first.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PfmImage {
+    pub width: usize,
+    pub height: usize,
+    pub channels: usize,
+    pub data: Vec<f32>,
+}
+
+impl PfmImage {
+    /// Channel `c` of pixel (x, y).
+    pub fn get(&self, x: usize, y: usize, c: usize) -> f32 {
+        self.data[(y * self.width + x) * self.channels + c]
+    }
+}
+
+/// Largest side accepted, to refuse absurd headers before allocating.
+const MAX_SIDE: usize = 1 << 16;
+
+/// Reads a PFM file.
+pub fn read_pfm(path: &Path) -> Result<PfmImage, GroundTruthError> {
+    let bytes = std::fs::read(path).map_err(|e| GroundTruthError::io(path, e))?;
+    parse_pfm(&bytes).map_err(|m| GroundTruthError::format(path, m))
+}
+
+fn parse_pfm(bytes: &[u8]) -> Result<PfmImage, String> {
+    // Three whitespace-separated header tokens (type, "w h", scale), then one whitespace byte.
+    let mut pos = 0;
+    let mut tokens = Vec::with_capacity(4);
+    while tokens.len() < 4 {
+        while pos < bytes.len() && bytes[pos].is_ascii_whitespace() {
+            pos += 1;
+        }
+        let start = pos;
+        while pos < bytes.len() && !bytes[pos].is_ascii_whitespace() {
+            pos += 1;
+        }
+        if start == pos || pos - start > 32 {
+            return Err("truncated or malformed PFM header".into());
+        }
+        tokens.push(String::from_utf8_lossy(&bytes[start..pos]).into_owned());
+    }
+    pos += 1; // the single whitespace byte after the scale
+    let channels = match tokens[0].as_str() {
+        "Pf" => 1,
+        "PF" => 3,
+        other => return Err(format!("not a PFM file (magic {other:?})")),
+    };
+    let width: usize = tokens[1].parse().map_err(|_| format!("bad width {:?}", tokens[1]))?;
+    let height: usize = tokens[2].parse().map_err(|_| format!("bad height {:?}", tokens[2]))?;
+    let scale: f32 = tokens[3].parse().map_err(|_| format!("bad scale {:?}", tokens[3]))?;
+    if width == 0 || height == 0 || width > MAX_SIDE || height > MAX_SIDE {
+        return Err(format!("absurd size {width}×{height}"));
+    }
+    if scale == 0.0 || !scale.is_finite() {
+        return Err(format!("bad scale {scale}"));
+    }
+    let little_endian = scale < 0.0;
+    let count = width * height * channels;
+    let body = bytes.get(pos..).unwrap_or(&[]);
+    if body.len() < count * 4 {
+        return Err(format!("truncated: {} data bytes, {} expected", body.len(), count * 4));
+    }
+    let mut data = vec![0f32; count];
+    let row_len = width * channels;
+    for (file_row, chunk) in body[..count * 4].chunks_exact(row_len * 4).enumerate() {
+        let y = height - 1 - file_row;
+        for (k, b) in chunk.chunks_exact(4).enumerate() {
+            let raw = [b[0], b[1], b[2], b[3]];
+            data[y * row_len + k] = if little_endian {
+                f32::from_le_bytes(raw)
+            } else {
+                f32::from_be_bytes(raw)
+            };
+        }
+    }
+    Ok(PfmImage {
+        width,
+        height,
+        channels,
+        data,
+    })
+}
+
+/// Writes a PFM file (little-endian), atomically: a temporary file renamed into place.
+pub fn write_pfm(path: &Path, image: &PfmImage) -> Result<(), GroundTruthError> {
+    if image.data.len() != image.width * image.height * image.channels || !(image.channels == 1 || image.channels == 3)
+    {
+        return Err(GroundTruthError::format(path, "image buffer does not match its size"));
+    }
+    let mut out = Vec::with_capacity(image.data.len() * 4 + 32);
+    let magic = if image.channels == 1 { "Pf" } else { "PF" };
+    out.extend_from_slice(format!("{magic}\n{} {}\n-1.0\n", image.width, image.height).as_bytes());
+    let row_len = image.width * image.channels;
+    for y in (0..image.height).rev() {
+        for v in &image.data[y * row_len..(y + 1) * row_len] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    let tmp = path.with_extension("pfm.tmp");
+    let write = || -> std::io::Result<()> {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(&out)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    };
+    write().map_err(|e| GroundTruthError::io(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_keeps_values_and_row_order() {
+        let dir = std::env::temp_dir().join(format!("depthmine-pfm-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("tmp dir");
+        let path = dir.join("a.pfm");
+        let image = PfmImage {
+            width: 3,
+            height: 2,
+            channels: 1,
+            data: vec![1.0, 2.0, 3.0, 4.0, f32::INFINITY, -6.5],
+        };
+        write_pfm(&path, &image).expect("write");
+        let back = read_pfm(&path).expect("read");
+        assert_eq!(back, image);
+        assert_eq!(back.get(0, 1, 0), 4.0);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn truncated_and_malformed_files_are_errors() {
+        assert!(parse_pfm(b"Pf\n2 2\n-1.0\n\0\0\0\0")
+            .expect_err("must fail")
+            .contains("truncated"));
+        assert!(parse_pfm(b"P5\n2 2\n255\n")
+            .expect_err("must fail")
+            .contains("not a PFM"));
+        assert!(parse_pfm(b"Pf\n0 2\n-1.0\n").expect_err("must fail").contains("absurd"));
+        assert!(parse_pfm(b"Pf").is_err());
+        assert!(parse_pfm(b"").is_err());
+    }
+}

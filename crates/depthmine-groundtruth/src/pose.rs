@@ -1,0 +1,44 @@
+//! Camera poses in the TUM convention: `tx ty tz qx qy qz qw`, camera-to-world, metres.
+
+use std::path::Path;
+
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+
+use crate::error::GroundTruthError;
+
+/// `world_from_cam` from the seven numbers of one TUM pose line (the quaternion is normalised).
+pub fn world_from_cam_from_tum_line(values: &[f64; 7]) -> Option<Isometry3<f64>> {
+    let [tx, ty, tz, qx, qy, qz, qw] = *values;
+    let q = Quaternion::new(qw, qx, qy, qz);
+    if !values.iter().all(|v| v.is_finite()) || q.norm() < 1e-9 {
+        return None;
+    }
+    Some(Isometry3::from_parts(
+        Translation3::new(tx, ty, tz),
+        UnitQuaternion::from_quaternion(q),
+    ))
+}
+
+/// Reads a pose file with one `tx ty tz qx qy qz qw` line per frame (blank and `#` lines skipped).
+pub fn read_pose_lines(path: &Path) -> Result<Vec<Isometry3<f64>>, GroundTruthError> {
+    let text = std::fs::read_to_string(path).map_err(|e| GroundTruthError::io(path, e))?;
+    let mut poses = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let values: Vec<f64> = line
+            .split_whitespace()
+            .map(str::parse)
+            .collect::<Result<_, _>>()
+            .map_err(|_| GroundTruthError::format(path, format!("line {}: not a list of numbers", n + 1)))?;
+        let arr: [f64; 7] = values.try_into().map_err(|v: Vec<f64>| {
+            GroundTruthError::format(path, format!("line {}: {} numbers, 7 expected", n + 1, v.len()))
+        })?;
+        let pose = world_from_cam_from_tum_line(&arr)
+            .ok_or_else(|| GroundTruthError::format(path, format!("line {}: invalid pose", n + 1)))?;
+        poses.push(pose);
+    }
+    Ok(poses)
+}
