@@ -11,7 +11,7 @@ use nalgebra::{Matrix3, Point2};
 use serde::{Deserialize, Serialize};
 
 use crate::essential::{essential_from_fundamental, project_to_essential, CentredIntrinsics};
-use crate::triangulation::{triangulate_normalized, TriangulatedPoint};
+use crate::triangulation::TriangulatedPoint;
 use crate::types::{ImageSize, Match, RigidTransform};
 
 /// Options of the focal search.
@@ -23,7 +23,8 @@ pub struct FocalSearchOptions {
     pub max_hfov_deg: f64,
     /// Grid size (geometric spacing in f). Default 64.
     pub grid_size: usize,
-    /// Golden-section iterations inside the best grid cell. Default 20 (the bracket shrinks by 10⁻⁴).
+    /// Golden-section iterations inside the best grid cell. Default 14 (the bracket, two grid steps
+    /// or 7.4 % of f by default, shrinks 850-fold: f to 10⁻⁴, far below noise-limited errors).
     pub refine_iterations: usize,
     /// Reprojection error charged for a point behind either camera, px. Default 10.
     pub behind_penalty_px: f64,
@@ -47,7 +48,7 @@ impl Default for FocalSearchOptions {
             min_hfov_deg: 20.0,
             max_hfov_deg: 120.0,
             grid_size: 64,
-            refine_iterations: 20,
+            refine_iterations: 14,
             behind_penalty_px: 10.0,
             max_grid_points: 128,
             max_refine_points: 256,
@@ -237,6 +238,19 @@ fn score_pose(
     (sum, front)
 }
 
+/// Whether point `i` triangulates in front of both cameras (signs of the midpoint ray
+/// parameters, no correction: only used to choose among the four poses).
+fn in_front_uncorrected(pts: &CentredMatches, i: usize, inv_f: f64, pose: &RigidTransform) -> bool {
+    let d1 = nalgebra::Vector3::new(pts.x1[i] * inv_f, pts.y1[i] * inv_f, 1.0);
+    let rt = pose.rotation.transpose();
+    let d2 = rt * nalgebra::Vector3::new(pts.x2[i] * inv_f, pts.y2[i] * inv_f, 1.0);
+    let c = -(rt * pose.translation);
+    let (a11, a12, a22) = (d1.dot(&d1), d1.dot(&d2), d2.dot(&d2));
+    let (b1, b2) = (d1.dot(&c), d2.dot(&c));
+    let det = a11 * a22 - a12 * a12;
+    det > 1e-14 * a11 * a22 && b1 * a22 - b2 * a12 > 0.0 && b1 * a12 - b2 * a11 > 0.0
+}
+
 /// Scores one focal length on `pts`.
 pub(crate) fn evaluate_focal(
     fundamental: &Matrix3<f64>,
@@ -256,10 +270,7 @@ pub(crate) fn evaluate_focal(
     for pose in projected.candidate_poses() {
         let front = (0..pts.len())
             .step_by(step)
-            .filter(|&i| {
-                let (n1, n2) = pts.normalized(i, inv_f);
-                triangulate_normalized(&n1, &n2, &pose, &projected.essential, 0, false).in_front
-            })
+            .filter(|&i| in_front_uncorrected(pts, i, inv_f, &pose))
             .count();
         if best_pose.is_none() || front > best_front {
             best_front = front;

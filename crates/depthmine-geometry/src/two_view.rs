@@ -219,30 +219,41 @@ pub fn reconstruct_two_view(
 ) -> Result<Reconstruction, TwoViewError> {
     let start = Instant::now();
     validate_input(matches, size, options)?;
-    let mut order: Vec<usize> = (0..matches.len()).collect();
-    let key = |m: &Match| {
-        [
-            m.point_in_image1.x,
-            m.point_in_image1.y,
-            m.point_in_image2.x,
-            m.point_in_image2.y,
-        ]
+    // Sort by the coordinates' bit patterns mapped to a total order (finite values checked above).
+    let ordered = |v: f64| {
+        let bits = v.to_bits();
+        if bits >> 63 == 1 {
+            !bits
+        } else {
+            bits | (1 << 63)
+        }
     };
-    order.sort_by(|&a, &b| {
-        let (ka, kb) = (key(&matches[a]), key(&matches[b]));
-        ka.iter()
-            .zip(&kb)
-            .map(|(x, y)| x.total_cmp(y))
-            .find(|o| o.is_ne())
-            .unwrap_or(a.cmp(&b))
-    });
+    let mut keyed: Vec<([u64; 4], usize)> = matches
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let k = [
+                m.point_in_image1.x,
+                m.point_in_image1.y,
+                m.point_in_image2.x,
+                m.point_in_image2.y,
+            ]
+            .map(ordered);
+            (k, i)
+        })
+        .collect();
+    keyed.sort_unstable();
+    let order: Vec<usize> = keyed.into_iter().map(|(_, i)| i).collect();
     let sorted: Vec<Match> = order.iter().map(|&i| matches[i]).collect();
     let mut recon = reconstruct_canonical(&sorted, size, options, start)?;
     // Back to the caller's indices, inliers ascending.
     for p in &mut recon.points {
         p.match_index = order[p.match_index];
     }
-    recon.points.sort_by_key(|p| p.match_index);
+    // Sort a permutation, not the (large) points themselves; match indices are unique.
+    let mut perm: Vec<usize> = (0..recon.points.len()).collect();
+    perm.sort_unstable_by_key(|&k| recon.points[k].match_index);
+    recon.points = perm.iter().map(|&k| recon.points[k]).collect();
     recon.inliers = recon.points.iter().map(|p| p.match_index).collect();
     Ok(recon)
 }

@@ -55,7 +55,7 @@ pub struct FundamentalOptions {
     pub minimal_solver: MinimalSolver,
     /// Default: subset.
     pub outlier_policy: OutlierPolicy,
-    /// Sampson-weighted refits per least-squares fit (iteratively reweighted 8-point). Default 3.
+    /// Sampson-weighted 8-point fits per fixed-point round (iteratively reweighted, warm-started). Default 2.
     pub reweight_iterations: usize,
     /// Maximum refit/re-classify rounds before the inlier set is only allowed to shrink. Default 20.
     pub max_fixed_point_iterations: usize,
@@ -69,7 +69,7 @@ impl Default for FundamentalOptions {
             ransac: RansacOptions::default(),
             minimal_solver: MinimalSolver::default(),
             outlier_policy: OutlierPolicy::default(),
-            reweight_iterations: 3,
+            reweight_iterations: 2,
             max_fixed_point_iterations: 20,
             min_inliers: 15,
         }
@@ -218,32 +218,30 @@ impl Estimator for FundamentalEstimator<'_> {
     }
 }
 
-/// Least-squares F on `indices`: 8-point, then `reweight_iterations` Sampson-weighted refits
-/// (weights 1/‖∇(x2ᵀFx1)‖² turn the algebraic error into the Sampson error).
+/// Least-squares F on `indices` by Sampson-weighted 8-point: weights 1/‖∇(x2ᵀFx1)‖² under the
+/// previous estimate turn the algebraic error into the Sampson error. Starts from `previous`
+/// when given (each fixed-point round warm-starts from the last), else from a plain 8-point fit.
 fn refit(
     points1: &[Point2<f64>],
     points2: &[Point2<f64>],
     indices: &[usize],
+    previous: Option<&Matrix3<f64>>,
     reweight_iterations: usize,
 ) -> Option<Matrix3<f64>> {
     let p1: Vec<_> = indices.iter().map(|&i| points1[i]).collect();
     let p2: Vec<_> = indices.iter().map(|&i| points2[i]).collect();
-    let mut f = eight_point(&p1, &p2)?;
-    for _ in 0..reweight_iterations {
-        let weights: Vec<f64> = p1
-            .iter()
-            .zip(&p2)
-            .map(|(a, b)| {
-                let l2 = f * a.to_homogeneous();
-                let l1 = f.transpose() * b.to_homogeneous();
-                let g = l2.x * l2.x + l2.y * l2.y + l1.x * l1.x + l1.y * l1.y;
-                if g > 1e-300 {
-                    1.0 / g
-                } else {
-                    0.0
-                }
-            })
-            .collect();
+    let mut f = match previous {
+        Some(f) => *f,
+        None => eight_point(&p1, &p2)?,
+    };
+    let mut weights = vec![0.0; p1.len()];
+    for _ in 0..reweight_iterations.max(1) {
+        for ((w, a), b) in weights.iter_mut().zip(&p1).zip(&p2) {
+            let l2 = f * a.to_homogeneous();
+            let l1 = f.transpose() * b.to_homogeneous();
+            let g = l2.x * l2.x + l2.y * l2.y + l1.x * l1.x + l1.y * l1.y;
+            *w = if g > 1e-300 { 1.0 / g } else { 0.0 };
+        }
         match eight_point_weighted(&p1, &p2, Some(&weights)) {
             Some(next) => f = next,
             None => break,
@@ -297,8 +295,14 @@ pub fn estimate_fundamental(
             return Err(too_few(kept.len()));
         }
         rounds += 1;
-        fundamental =
-            refit(&points1, &points2, &kept, options.reweight_iterations).ok_or_else(|| too_few(kept.len()))?;
+        fundamental = refit(
+            &points1,
+            &points2,
+            &kept,
+            Some(&fundamental),
+            options.reweight_iterations,
+        )
+        .ok_or_else(|| too_few(kept.len()))?;
         let next = inliers_of(&fundamental, &points1, &points2, threshold_sq);
         if next == kept {
             converged = true;
@@ -312,8 +316,14 @@ pub fn estimate_fundamental(
             return Err(too_few(kept.len()));
         }
         rounds += 1;
-        fundamental =
-            refit(&points1, &points2, &kept, options.reweight_iterations).ok_or_else(|| too_few(kept.len()))?;
+        fundamental = refit(
+            &points1,
+            &points2,
+            &kept,
+            Some(&fundamental),
+            options.reweight_iterations,
+        )
+        .ok_or_else(|| too_few(kept.len()))?;
         let next: Vec<usize> = kept
             .iter()
             .copied()

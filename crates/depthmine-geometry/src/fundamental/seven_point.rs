@@ -43,56 +43,67 @@ pub(crate) fn seven_point_normalized(
 }
 
 /// Two vectors spanning the null space of a 7×9 matrix, by Gauss–Jordan elimination with
-/// full pivoting (an order of magnitude cheaper than an SVD); `None` if its rank is below 7.
+/// partial (row) pivoting, skipping columns without a usable pivot (an order of magnitude
+/// cheaper than an SVD); `None` if the rank is below 7.
 fn null_space_7x9(mut a: [[f64; 9]; 7]) -> Option<(Matrix3<f64>, Matrix3<f64>)> {
-    let mut col_of = [0usize, 1, 2, 3, 4, 5, 6, 7, 8];
     let scale = a.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
     if scale.is_nan() || scale <= 0.0 || !scale.is_finite() {
         return None;
     }
-    for r in 0..7 {
-        // Full pivot over the remaining sub-matrix.
-        let (mut pr, mut pc, mut best) = (r, r, 0.0);
-        for (i, row) in a.iter().enumerate().skip(r) {
-            for (j, v) in row.iter().enumerate().skip(r) {
-                if v.abs() > best {
-                    best = v.abs();
-                    pr = i;
-                    pc = j;
-                }
+    let tiny = 1e-10 * scale;
+    let mut pivot_cols = [0usize; 7];
+    let mut free_cols = [0usize; 2];
+    let (mut rank, mut free) = (0usize, 0usize);
+    for col in 0..9 {
+        if rank == 7 {
+            if free < 2 {
+                free_cols[free] = col;
+            }
+            free += 1;
+            continue;
+        }
+        let mut pr = rank;
+        for r in rank + 1..7 {
+            if a[r][col].abs() > a[pr][col].abs() {
+                pr = r;
             }
         }
-        if best <= 1e-12 * scale {
-            return None;
-        }
-        a.swap(r, pr);
-        if pc != r {
-            for row in a.iter_mut() {
-                row.swap(r, pc);
+        if a[pr][col].abs() <= tiny {
+            if free < 2 {
+                free_cols[free] = col;
             }
-            col_of.swap(r, pc);
+            free += 1;
+            continue;
         }
-        let inv = 1.0 / a[r][r];
-        for v in a[r].iter_mut() {
+        a.swap(rank, pr);
+        let inv = 1.0 / a[rank][col];
+        for v in a[rank][col..].iter_mut() {
             *v *= inv;
         }
-        let pivot_row = a[r];
-        for (i, row) in a.iter_mut().enumerate() {
-            if i != r && row[r] != 0.0 {
-                let factor = row[r];
-                for (v, p) in row.iter_mut().zip(pivot_row.iter()) {
-                    *v -= factor * p;
+        let pivot_row = a[rank];
+        for (r, row) in a.iter_mut().enumerate() {
+            if r != rank {
+                let factor = row[col];
+                if factor != 0.0 {
+                    for c in col..9 {
+                        row[c] -= factor * pivot_row[c];
+                    }
                 }
             }
         }
+        pivot_cols[rank] = col;
+        rank += 1;
     }
-    // a = [I | B] in permuted columns; the null space is spanned by (−B e_k ; e_k).
+    if rank < 7 || free != 2 {
+        return None;
+    }
+    // Reduced row echelon form: x[pivot_r] = −Σ a[r][free] x[free].
     let basis = |k: usize| {
         let mut v = [0.0; 9];
-        for (r, row) in a.iter().enumerate() {
-            v[col_of[r]] = -row[7 + k];
+        v[free_cols[k]] = 1.0;
+        for r in 0..7 {
+            v[pivot_cols[r]] = -a[r][free_cols[k]];
         }
-        v[col_of[7 + k]] = 1.0;
         let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
         v.map(|x| x / n)
     };
@@ -175,6 +186,27 @@ pub fn real_cubic_roots(a: f64, b: f64, c: f64, d: f64) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn null_space_vectors_annihilate_the_rows() {
+        let mut a = [[0.0; 9]; 7];
+        for (r, row) in a.iter_mut().enumerate() {
+            for (c, v) in row.iter_mut().enumerate() {
+                // A fixed pseudo-random matrix (rank 7).
+                let h = ((r * 9 + c) as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+                *v = ((h ^ (h >> 29)) % 10_007) as f64 / 5_003.5 - 1.0;
+            }
+        }
+        let (f1, f2) = null_space_7x9(a).expect("rank 7");
+        for f in [f1, f2] {
+            let v: Vec<f64> = f.transpose().iter().copied().collect();
+            for row in &a {
+                let dot: f64 = row.iter().zip(&v).map(|(x, y)| x * y).sum();
+                assert!(dot.abs() < 1e-12, "{dot}");
+            }
+        }
+        assert!((f1 - f2).norm() > 0.1);
+    }
 
     #[test]
     fn cubic_roots_match_known_polynomials() {

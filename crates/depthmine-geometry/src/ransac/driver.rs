@@ -15,8 +15,11 @@ pub struct RansacOptions {
     pub min_trials: usize,
     /// Maximum number of trials. Default 10 000.
     pub max_trials: usize,
-    /// Maximum number of least-squares refits in one local optimisation. Default 8.
+    /// Maximum number of least-squares refits in one local optimisation. Default 4.
     pub local_optimization_iterations: usize,
+    /// Most inliers one local-optimisation refit uses (an evenly spaced subset; as in LO-RANSAC,
+    /// a few dozen points give the inlier set, the final refit gives the accuracy). Default 64.
+    pub local_optimization_max_points: usize,
     /// Seed of the sampler. Default 0.
     pub seed: u64,
 }
@@ -28,7 +31,8 @@ impl Default for RansacOptions {
             confidence: 0.9999,
             min_trials: 16,
             max_trials: 10_000,
-            local_optimization_iterations: 8,
+            local_optimization_iterations: 4,
+            local_optimization_max_points: 64,
             seed: 0,
         }
     }
@@ -114,15 +118,21 @@ fn local_optimize<E: Estimator>(
     est: &E,
     start: Scored<E::Model>,
     threshold_sq: f64,
-    iterations: usize,
+    options: &RansacOptions,
 ) -> Scored<E::Model> {
     let mut best = start;
-    for _ in 0..iterations {
+    for _ in 0..options.local_optimization_iterations {
         let inliers = inlier_indices(est, &best.model, threshold_sq);
         if inliers.len() <= est.min_sample_size() {
             break;
         }
-        let Some(model) = est.fit_nonminimal(&inliers) else {
+        let cap = options.local_optimization_max_points.max(est.min_sample_size() + 1);
+        let subset: Vec<usize> = if inliers.len() > cap {
+            (0..cap).map(|k| inliers[k * inliers.len() / cap]).collect()
+        } else {
+            inliers
+        };
+        let Some(model) = est.fit_nonminimal(&subset) else {
             break;
         };
         match score_model(est, &model, threshold_sq, best.score) {
@@ -193,7 +203,7 @@ pub fn run_lo_ransac<E: Estimator>(
                     num_inliers,
                 },
                 threshold_sq,
-                options.local_optimization_iterations,
+                options,
             );
             needed = required_trials(
                 improved.num_inliers as f64 / n as f64,
