@@ -127,6 +127,40 @@ def run_pycolmap(scenes, reps):
     return out
 
 
+ANCHORS = {"poselib": lambda scenes, reps: run_poselib(scenes, reps), "pycolmap": lambda scenes, reps: run_pycolmap(scenes, reps)}
+
+
+def worker(method, scenes_path, start, out_path, reps):
+    """Child process: run one anchor from scene `start` on, one flushed line per scene."""
+    scenes = read_jsonl(scenes_path)[start:]
+    with open(out_path, "a") as f:
+        for s in scenes:
+            (r,) = ANCHORS[method]([s], reps)
+            f.write(json.dumps(r) + "\n")
+            f.flush()
+
+
+def run_isolated(method, scenes_path, scenes, reps):
+    """Runs an anchor in child processes so that a crash inside it (PoseLib aborts on some
+    degenerate inputs) costs that one scene, recorded as a failure, and the rest goes on."""
+    out_path = OUT / f"two_view_{method}.jsonl"
+    out_path.unlink(missing_ok=True)
+    done = 0
+    while done < len(scenes):
+        subprocess.call([sys.executable, __file__, "--worker", method, str(scenes_path), str(done), str(out_path), str(reps)],
+                        stderr=subprocess.DEVNULL)
+        rows = read_jsonl(out_path) if out_path.exists() else []
+        if len(rows) < len(scenes):
+            # The child died on scene len(rows): record it and go on after it.
+            s = scenes[len(rows)]
+            print(f"{method}: crashed on {s['id']}; counted as a failure", file=sys.stderr)
+            with open(out_path, "a") as f:
+                f.write(json.dumps({"id": s["id"], "ok": False, "time_ms": float("nan"), "inliers": [],
+                                    "rotation": None, "translation": None, "focal_px": None}) + "\n")
+        done = len(read_jsonl(out_path))
+    return read_jsonl(out_path)
+
+
 def angle_deg(a, b):
     na, nb = math.sqrt(sum(x * x for x in a)), math.sqrt(sum(x * x for x in b))
     if na == 0 or nb == 0:
@@ -157,6 +191,10 @@ def metrics(scene, r):
 
 
 def main():
+    if len(sys.argv) > 1 and sys.argv[1] == "--worker":
+        _, _, method, scenes_path, start, out_path, reps = sys.argv
+        worker(method, scenes_path, int(start), out_path, int(reps))
+        return
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds-per-config", type=int, default=2)
     ap.add_argument("--reps", type=int, default=5)
@@ -189,16 +227,16 @@ def main():
                   "rotation": None, "translation": None, "focal_px": None}
         for c in cv_rows
     }
-    results["poselib_shared_focal"] = {r["id"]: r for r in run_poselib(scenes, args.reps)}
-    results["pycolmap_two_view"] = {r["id"]: r for r in run_pycolmap(scenes, args.reps)}
+    results["poselib_shared_focal"] = {r["id"]: r for r in run_isolated("poselib", scenes_path, scenes, args.reps)}
+    results["pycolmap_two_view"] = {r["id"]: r for r in run_isolated("pycolmap", scenes_path, scenes, args.reps)}
 
     table = {}
     for method, res in results.items():
         by_motion = {}
         for s in scenes:
             by_motion.setdefault(s["motion"], []).append(metrics(s, res.get(s["id"])))
-            key = "1000 matches, 30% outliers"
-            if s["num_matches"] == 1000 and s["outlier_ratio"] == 0.3:
+            if s["motion"] == "general" and s["num_matches"] == 1000 and s["outlier_ratio"] == 0.3:
+                key = f"general, 1000 matches, 30% outliers, {s['noise_px']} px noise"
                 by_motion.setdefault(key, []).append(metrics(s, res.get(s["id"])))
         table[method] = {
             motion: {
@@ -219,15 +257,15 @@ def main():
         f"{len(scenes)} scenes (motions × 200/1000/2000 matches × 0/30/50 % outliers × 0/0.5/1 px noise × "
         f"{args.seeds_per_config} seeds, FOV 30°–100°), {args.reps} repetitions, 1 thread.",
         "",
-        "| method | motion | median time ms | × depthmine time | inlier recall | inlier precision | rot err ° | t dir err ° | focal err % |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| method | motion | ok / n | median time ms | × depthmine time | inlier recall | inlier precision | rot err ° | t dir err ° | focal err % |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for motion in list(table["depthmine"].keys()):
         base = table["depthmine"][motion]["median_time_ms"]
         for method in table:
             r = table[method][motion]
             lines.append(
-                f"| {method} | {motion} | {r['median_time_ms']:.2f} | {r['median_time_ms'] / base:.2f} | "
+                f"| {method} | {motion} | {r['ok']}/{r['n']} | {r['median_time_ms']:.2f} | {r['median_time_ms'] / base:.2f} | "
                 f"{r['mean_recall']:.4f} | {r['mean_precision']:.4f} | {r['median_rot_deg']:.3f} | "
                 f"{r['median_t_deg']:.3f} | {r['median_focal_rel_pct']:.2f} |"
             )
