@@ -4,6 +4,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
-cargo build --release --workspace
+cargo build --release --workspace --features depthmine-features/kornia
 target=${CARGO_TARGET_DIR:-target}
 "$target/release/depthmine" two-view

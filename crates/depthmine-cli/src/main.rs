@@ -7,7 +7,9 @@ mod commands;
 mod exit;
 mod matches_io;
 mod output;
+mod pair_matching;
 mod two_view_report;
+mod viz;
 
 use std::process::ExitCode;
 
@@ -35,6 +37,10 @@ struct Cli {
 enum Command {
     /// Two-view reconstruction from a matches file: F with an outlier-free inlier set, focal search, pose, points, cues.
     TwoView(commands::two_view::TwoViewArgs),
+    /// SIFT features of two images, matched (ratio test, mutual check), written as a matches file.
+    Match(commands::match_pair::MatchArgs),
+    /// Match two images and reconstruct them: `match` + `two-view` in one call.
+    Reconstruct(commands::reconstruct::ReconstructArgs),
 }
 
 fn init_logging(quiet: bool, verbose: u8) {
@@ -58,6 +64,8 @@ fn main() -> ExitCode {
     init_logging(cli.quiet, cli.verbose);
     let result = match &cli.command {
         Command::TwoView(args) => commands::two_view::run(args),
+        Command::Match(args) => commands::match_pair::run(args),
+        Command::Reconstruct(args) => commands::reconstruct::run(args),
     };
     match result {
         Ok(ExitStatus::Success) => ExitCode::SUCCESS,

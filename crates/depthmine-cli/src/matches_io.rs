@@ -10,7 +10,6 @@ pub fn read_matches(path: &Path) -> Result<MatchesFile> {
     MatchesFile::parse(&text).with_context(|| format!("{}", path.display()))
 }
 
-#[allow(dead_code)] // used by `depthmine match` (features issue)
 pub fn write_matches(path: &Path, file: &MatchesFile) -> Result<()> {
     crate::atomic::write_atomically(path, file.to_json().as_bytes())
 }

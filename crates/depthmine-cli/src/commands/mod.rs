@@ -1,3 +1,6 @@
 //! One module per subcommand, each with a `run()`.
 
+pub mod features_args;
+pub mod match_pair;
+pub mod reconstruct;
 pub mod two_view;

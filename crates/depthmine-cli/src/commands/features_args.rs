@@ -1,0 +1,72 @@
+//! Feature-extraction and matching flags shared by `match` and `reconstruct`.
+
+use clap::{Args, ValueEnum};
+use depthmine_features::{Backend, MatchOptions, SiftOptions};
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum BackendArg {
+    /// OpenCV's SIFT and BFMatcher (default when compiled in).
+    Opencv,
+    /// kornia's pure-Rust SIFT.
+    Kornia,
+}
+
+#[derive(Debug, Args)]
+pub struct FeatureArgs {
+    /// SIFT implementation.
+    #[arg(long, value_enum)]
+    pub backend: Option<BackendArg>,
+    /// Keep at most this many keypoints per image (the strongest).
+    #[arg(long, default_value_t = SiftOptions::default().max_features)]
+    pub max_features: usize,
+    /// −1 upsamples 2× first (OpenCV/COLMAP default); 0 starts at the input resolution.
+    #[arg(long, default_value_t = -1, allow_hyphen_values = true)]
+    pub first_octave: i32,
+    /// SIFT DoG contrast threshold (OpenCV units).
+    #[arg(long, default_value_t = SiftOptions::default().contrast_threshold)]
+    pub contrast_threshold: f64,
+    /// SIFT edge threshold.
+    #[arg(long, default_value_t = SiftOptions::default().edge_threshold)]
+    pub edge_threshold: f64,
+    /// Plain L2-normalised SIFT instead of RootSIFT.
+    #[arg(long)]
+    pub no_root_sift: bool,
+    /// Lowe's ratio test.
+    #[arg(long, default_value_t = MatchOptions::default().ratio)]
+    pub ratio: f32,
+    /// Largest descriptor distance of a match.
+    #[arg(long, default_value_t = MatchOptions::default().max_distance)]
+    pub max_distance: f32,
+    /// Skip the mutual nearest-neighbour check.
+    #[arg(long)]
+    pub no_mutual: bool,
+}
+
+impl FeatureArgs {
+    pub fn backend(&self) -> anyhow::Result<Backend> {
+        match self.backend {
+            Some(BackendArg::Opencv) => Ok(Backend::OpenCv),
+            Some(BackendArg::Kornia) => Ok(Backend::Kornia),
+            None => Backend::default_available().ok_or_else(|| anyhow::anyhow!("this build has no SIFT backend")),
+        }
+    }
+
+    pub fn sift_options(&self) -> SiftOptions {
+        SiftOptions {
+            max_features: self.max_features,
+            first_octave: self.first_octave,
+            contrast_threshold: self.contrast_threshold,
+            edge_threshold: self.edge_threshold,
+            root_sift: !self.no_root_sift,
+            ..SiftOptions::default()
+        }
+    }
+
+    pub fn match_options(&self) -> MatchOptions {
+        MatchOptions {
+            ratio: self.ratio,
+            max_distance: self.max_distance,
+            mutual_check: !self.no_mutual,
+        }
+    }
+}

@@ -1,0 +1,6 @@
+//! SIFT implementations behind one call.
+
+#[cfg(feature = "kornia")]
+pub mod kornia;
+#[cfg(feature = "opencv")]
+pub mod opencv;

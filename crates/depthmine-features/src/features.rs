@@ -1,0 +1,149 @@
+//! Keypoints and descriptors of one image: computed once per frame, reused by
+//! every pair the frame is in.
+
+/// Descriptor length.
+pub const DESCRIPTOR_LEN: usize = 128;
+
+/// A keypoint in pixels (DESIGN.md §2: (0, 0) is the centre of the top-left pixel).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Keypoint {
+    pub x: f32,
+    pub y: f32,
+    /// Diameter of the described neighbourhood, px.
+    pub size: f32,
+    /// Orientation, radians, clockwise from +x (image y points down).
+    pub angle_rad: f32,
+    pub response: f32,
+}
+
+/// The features of one image.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Features {
+    pub width: u32,
+    pub height: u32,
+    pub keypoints: Vec<Keypoint>,
+    /// `keypoints.len() × 128`, row-major, each row of unit L2 norm.
+    pub descriptors: Vec<f32>,
+}
+
+impl Features {
+    pub fn len(&self) -> usize {
+        self.keypoints.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.keypoints.is_empty()
+    }
+
+    pub fn descriptor(&self, i: usize) -> &[f32] {
+        &self.descriptors[i * DESCRIPTOR_LEN..(i + 1) * DESCRIPTOR_LEN]
+    }
+
+    /// Builds features from raw SIFT output: normalises descriptors (RootSIFT or L2), drops
+    /// duplicates and non-finite rows, keeps the `max_features` strongest, and sorts keypoints
+    /// into a canonical order (row, column, size, angle) so the result never depends on how a
+    /// backend's threads interleaved.
+    pub fn from_raw(
+        width: u32,
+        height: u32,
+        keypoints: Vec<Keypoint>,
+        raw: &[f32],
+        root_sift: bool,
+        max_features: usize,
+    ) -> Self {
+        let mut rows: Vec<(Keypoint, [f32; DESCRIPTOR_LEN])> = keypoints
+            .into_iter()
+            .zip(raw.chunks_exact(DESCRIPTOR_LEN))
+            .filter_map(|(kp, d)| {
+                let mut desc = [0f32; DESCRIPTOR_LEN];
+                desc.copy_from_slice(d);
+                normalize_descriptor(&mut desc, root_sift).then_some((kp, desc))
+            })
+            .filter(|(kp, _)| kp.x.is_finite() && kp.y.is_finite())
+            .collect();
+        if rows.len() > max_features {
+            rows.sort_by(|a, b| b.0.response.total_cmp(&a.0.response));
+            rows.truncate(max_features);
+        }
+        rows.sort_by(|a, b| {
+            a.0.y
+                .total_cmp(&b.0.y)
+                .then(a.0.x.total_cmp(&b.0.x))
+                .then(a.0.size.total_cmp(&b.0.size))
+                .then(a.0.angle_rad.total_cmp(&b.0.angle_rad))
+        });
+        rows.dedup_by(|a, b| a.0 == b.0 && a.1 == b.1);
+        let descriptors = rows.iter().flat_map(|(_, d)| d.iter().copied()).collect();
+        Self {
+            width,
+            height,
+            keypoints: rows.into_iter().map(|(k, _)| k).collect(),
+            descriptors,
+        }
+    }
+}
+
+/// RootSIFT (L1-normalise, square root) or L2 normalisation in place; false for a zero or
+/// non-finite descriptor.
+pub fn normalize_descriptor(d: &mut [f32], root_sift: bool) -> bool {
+    if !d.iter().all(|v| v.is_finite()) {
+        return false;
+    }
+    if root_sift {
+        let l1: f32 = d.iter().map(|v| v.abs()).sum();
+        if l1 <= 0.0 {
+            return false;
+        }
+        for v in d.iter_mut() {
+            *v = (v.abs() / l1).sqrt();
+        }
+    } else {
+        let l2: f32 = d.iter().map(|v| v * v).sum::<f32>().sqrt();
+        if l2 <= 0.0 {
+            return false;
+        }
+        for v in d.iter_mut() {
+            *v /= l2;
+        }
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn root_sift_rows_have_unit_l2_norm() {
+        let mut d: Vec<f32> = (0..128).map(|i| (i % 7) as f32).collect();
+        assert!(normalize_descriptor(&mut d, true));
+        let n: f32 = d.iter().map(|v| v * v).sum();
+        assert!((n - 1.0).abs() < 1e-5);
+        let mut z = vec![0f32; 128];
+        assert!(!normalize_descriptor(&mut z, true));
+    }
+
+    #[test]
+    fn from_raw_is_canonical_and_capped() {
+        let kp = |x: f32, y: f32, r: f32| Keypoint {
+            x,
+            y,
+            size: 2.0,
+            angle_rad: 0.0,
+            response: r,
+        };
+        let raw: Vec<f32> = (0..3 * 128).map(|i| 1.0 + (i % 5) as f32).collect();
+        let a = Features::from_raw(
+            100,
+            100,
+            vec![kp(5.0, 9.0, 1.0), kp(1.0, 2.0, 3.0), kp(7.0, 2.0, 2.0)],
+            &raw,
+            true,
+            2,
+        );
+        assert_eq!(a.len(), 2);
+        assert_eq!((a.keypoints[0].x, a.keypoints[0].y), (1.0, 2.0));
+        assert_eq!((a.keypoints[1].x, a.keypoints[1].y), (7.0, 2.0));
+        assert_eq!(a.descriptors.len(), 2 * 128);
+    }
+}

@@ -1,0 +1,54 @@
+//! # depthmine-features
+//!
+//! SIFT features per frame and matches per pair, the first stage of mining:
+//!
+//! ```text
+//! image (file or memory) ─► GrayImage ─► SIFT (OpenCV │ kornia) ─► Features (RootSIFT, canonical order)
+//! Features × Features ─► exact 2-NN (one GEMM) ─► ratio test ─► distance cap ─► mutual check ─► matches
+//! ```
+//!
+//! Features are computed once per frame and reused for every pair it is in.
+//! The default backend is OpenCV's SIFT (cargo feature `opencv`); the pure-Rust
+//! kornia backend (feature `kornia`) lets depthmine build without OpenCV.
+
+mod backend;
+pub mod error;
+pub mod features;
+pub mod gray_image;
+pub mod matching;
+pub mod options;
+
+pub use error::FeatureError;
+pub use features::{normalize_descriptor, Features, Keypoint, DESCRIPTOR_LEN};
+pub use gray_image::GrayImage;
+pub use matching::{match_features, FeatureMatch};
+pub use options::{Backend, MatchOptions, SiftOptions};
+
+/// Extracts SIFT features of `image` with `backend`.
+pub fn extract_features(image: &GrayImage, options: &SiftOptions, backend: Backend) -> Result<Features, FeatureError> {
+    options.validate()?;
+    let (keypoints, raw) = match backend {
+        #[cfg(feature = "opencv")]
+        Backend::OpenCv => backend::opencv::detect_and_compute(image, options)?,
+        #[cfg(feature = "kornia")]
+        Backend::Kornia => backend::kornia::detect_and_compute(image, options)?,
+        #[allow(unreachable_patterns)]
+        other => return Err(FeatureError::BackendUnavailable(other.name())),
+    };
+    Ok(Features::from_raw(
+        image.width,
+        image.height,
+        keypoints,
+        &raw,
+        options.root_sift,
+        options.max_features,
+    ))
+}
+
+/// Sets how many threads the backend's parallel loops use (process-wide).
+pub fn set_backend_threads(threads: usize) {
+    #[cfg(feature = "opencv")]
+    backend::opencv::set_threads(threads);
+    #[cfg(not(feature = "opencv"))]
+    let _ = threads;
+}

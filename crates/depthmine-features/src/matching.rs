@@ -1,0 +1,259 @@
+//! Exact nearest-neighbour matching of two images' features: Lowe's ratio
+//! test, a cap on the descriptor distance and the mutual (cross) check.
+//!
+//! Descriptors have unit L2 norm, so ‖a − b‖² = 2 − 2·a·b and all distances
+//! come from one matrix product A·Bᵀ (nalgebra's f32 GEMM, SIMD through
+//! matrixmultiply), computed in row blocks on the rayon pool. One product
+//! gives both directions: per row the best and second best (ratio test), per
+//! column the best (mutual check). On the Motorcycle pair (~2600 keypoints
+//! each) this is several times faster than OpenCV's BFMatcher run both ways
+//! (see the README's benchmark).
+
+use nalgebra::DMatrix;
+use rayon::prelude::*;
+
+use crate::error::FeatureError;
+use crate::features::{Features, DESCRIPTOR_LEN};
+use crate::options::MatchOptions;
+
+/// One match between keypoint `index1` of image 1 and `index2` of image 2.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FeatureMatch {
+    pub index1: usize,
+    pub index2: usize,
+    /// L2 distance between the unit-norm descriptors.
+    pub distance: f32,
+}
+
+/// Rows of A per block: bounds memory to BLOCK_ROWS × n2 floats and feeds the thread pool.
+const BLOCK_ROWS: usize = 256;
+
+#[derive(Clone, Copy)]
+struct Best2 {
+    best: (usize, f32),
+    second: f32,
+}
+
+/// Per row of `a`: best and second best; per row of `b`: the best row of `a` (index, dot product).
+struct Nearest {
+    rows: Vec<Best2>,
+    cols: Vec<(usize, f32)>,
+}
+
+/// Dot products of every descriptor pair, reduced to [`Nearest`].
+fn nearest(a: &Features, b: &Features) -> Nearest {
+    let (n1, n2) = (a.len(), b.len());
+    let bt = DMatrix::from_column_slice(DESCRIPTOR_LEN, n2, &b.descriptors); // columns = b's rows
+    let blocks: Vec<Nearest> = (0..n1.div_ceil(BLOCK_ROWS))
+        .into_par_iter()
+        .map(|blk| {
+            let start = blk * BLOCK_ROWS;
+            let rows = BLOCK_ROWS.min(n1 - start);
+            let ab = DMatrix::from_row_slice(
+                rows,
+                DESCRIPTOR_LEN,
+                &a.descriptors[start * DESCRIPTOR_LEN..(start + rows) * DESCRIPTOR_LEN],
+            );
+            let dots = ab * &bt; // rows × n2, column-major
+            let mut row_best = vec![
+                Best2 {
+                    best: (usize::MAX, f32::NEG_INFINITY),
+                    second: f32::NEG_INFINITY
+                };
+                rows
+            ];
+            let mut col_best = vec![(usize::MAX, f32::NEG_INFINITY); n2];
+            for (j, column) in dots.column_iter().enumerate() {
+                for (r, &d) in column.iter().enumerate() {
+                    let rb = &mut row_best[r];
+                    if d > rb.best.1 {
+                        rb.second = rb.best.1;
+                        rb.best = (j, d);
+                    } else if d > rb.second {
+                        rb.second = d;
+                    }
+                    if d > col_best[j].1 {
+                        col_best[j] = (start + r, d);
+                    }
+                }
+            }
+            Nearest {
+                rows: row_best,
+                cols: col_best,
+            }
+        })
+        .collect();
+    let mut rows = Vec::with_capacity(n1);
+    let mut cols = vec![(usize::MAX, f32::NEG_INFINITY); n2];
+    for block in blocks {
+        rows.extend(block.rows);
+        for (c, cand) in cols.iter_mut().zip(block.cols) {
+            // Strictly greater keeps the earliest row on ties: the same answer as one pass.
+            if cand.1 > c.1 {
+                *c = cand;
+            }
+        }
+    }
+    Nearest { rows, cols }
+}
+
+fn distance_of_dot(dot: f32) -> f32 {
+    (2.0 - 2.0 * dot).max(0.0).sqrt()
+}
+
+/// Matches `a` to `b`; the result is sorted by `index1` and deterministic.
+pub fn match_features(a: &Features, b: &Features, options: &MatchOptions) -> Result<Vec<FeatureMatch>, FeatureError> {
+    options.validate()?;
+    if a.is_empty() || b.is_empty() {
+        return Ok(Vec::new());
+    }
+    let Nearest { rows, cols } = nearest(a, b);
+    let mut out = Vec::new();
+    for (i, r) in rows.iter().enumerate() {
+        let (j, dot) = r.best;
+        if j == usize::MAX {
+            continue;
+        }
+        let d = distance_of_dot(dot);
+        if d > options.max_distance {
+            continue;
+        }
+        // A lone candidate (one keypoint in b) has no second neighbour and passes the ratio test.
+        if r.second.is_finite() && d >= options.ratio * distance_of_dot(r.second) {
+            continue;
+        }
+        if options.mutual_check && cols[j].0 != i {
+            continue;
+        }
+        out.push(FeatureMatch {
+            index1: i,
+            index2: j,
+            distance: d,
+        });
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::features::{normalize_descriptor, Keypoint};
+
+    fn features(descs: &[Vec<f32>]) -> Features {
+        let kp = Keypoint {
+            x: 0.0,
+            y: 0.0,
+            size: 1.0,
+            angle_rad: 0.0,
+            response: 1.0,
+        };
+        let mut flat = Vec::new();
+        for d in descs {
+            let mut d = d.clone();
+            assert!(normalize_descriptor(&mut d, false));
+            flat.extend(d);
+        }
+        Features {
+            width: 32,
+            height: 32,
+            keypoints: vec![kp; descs.len()],
+            descriptors: flat,
+        }
+    }
+
+    /// A non-negative (like SIFT) pseudo-random descriptor from SplitMix64.
+    fn pseudo_random(seed: usize) -> Vec<f32> {
+        let mut state = seed as u64 * 0x2545_f491_4f6c_dd1d + 1;
+        (0..DESCRIPTOR_LEN)
+            .map(|_| {
+                state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+                let mut z = state;
+                z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+                z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+                ((z ^ (z >> 31)) >> 40) as f32
+            })
+            .collect()
+    }
+
+    /// The straightforward O(n1·n2) reference.
+    fn brute_force(a: &Features, b: &Features, o: &MatchOptions) -> Vec<(usize, usize)> {
+        let dist = |i: usize, j: usize| {
+            a.descriptor(i)
+                .iter()
+                .zip(b.descriptor(j))
+                .map(|(x, y)| (x - y) * (x - y))
+                .sum::<f32>()
+                .sqrt()
+        };
+        let nn = |i: usize| {
+            (0..b.len())
+                .min_by(|&x, &y| dist(i, x).total_cmp(&dist(i, y)))
+                .expect("non-empty")
+        };
+        let nn_back = |j: usize| {
+            (0..a.len())
+                .min_by(|&x, &y| dist(x, j).total_cmp(&dist(y, j)))
+                .expect("non-empty")
+        };
+        let mut out = Vec::new();
+        for i in 0..a.len() {
+            let j = nn(i);
+            let d = dist(i, j);
+            let second = (0..b.len())
+                .filter(|&k| k != j)
+                .map(|k| dist(i, k))
+                .fold(f32::INFINITY, f32::min);
+            if d <= o.max_distance && d < o.ratio * second && (!o.mutual_check || nn_back(j) == i) {
+                out.push((i, j));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn agrees_with_brute_force_over_several_blocks() {
+        // 600 queries (3 blocks) against 300 noisy copies of a subset plus distractors.
+        let a = features(&(0..600).map(pseudo_random).collect::<Vec<_>>());
+        let b = features(
+            &(0..300)
+                .map(|j| {
+                    let mut d = pseudo_random(if j < 200 { j * 3 } else { 10_000 + j });
+                    d[j % DESCRIPTOR_LEN] *= 1.05;
+                    d
+                })
+                .collect::<Vec<_>>(),
+        );
+        for mutual_check in [true, false] {
+            let o = MatchOptions {
+                ratio: 0.9,
+                max_distance: 2.0,
+                mutual_check,
+            };
+            let got: Vec<(usize, usize)> = match_features(&a, &b, &o)
+                .expect("ok")
+                .iter()
+                .map(|m| (m.index1, m.index2))
+                .collect();
+            let want = brute_force(&a, &b, &o);
+            assert_eq!(got, want, "mutual_check {mutual_check}");
+            assert!(got.len() >= 150);
+        }
+    }
+
+    #[test]
+    fn empty_sides_give_no_matches() {
+        let a = features(&[pseudo_random(1)]);
+        let empty = Features {
+            width: 32,
+            height: 32,
+            keypoints: vec![],
+            descriptors: vec![],
+        };
+        assert!(match_features(&a, &empty, &MatchOptions::default())
+            .expect("ok")
+            .is_empty());
+        assert!(match_features(&empty, &a, &MatchOptions::default())
+            .expect("ok")
+            .is_empty());
+    }
+}

@@ -1,0 +1,136 @@
+//! Options of SIFT extraction and matching, with documented defaults.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::FeatureError;
+
+/// Which SIFT implementation runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Backend {
+    /// OpenCV's `cv::SIFT` (cargo feature `opencv`, on by default).
+    OpenCv,
+    /// kornia-imgproc's pure-Rust SIFT (cargo feature `kornia`).
+    Kornia,
+}
+
+impl Backend {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Backend::OpenCv => "opencv",
+            Backend::Kornia => "kornia",
+        }
+    }
+
+    /// Backends compiled into this build, the default first.
+    pub fn available() -> Vec<Backend> {
+        let mut v = Vec::new();
+        if cfg!(feature = "opencv") {
+            v.push(Backend::OpenCv);
+        }
+        if cfg!(feature = "kornia") {
+            v.push(Backend::Kornia);
+        }
+        v
+    }
+
+    /// The default backend of this build: OpenCV when compiled in, else kornia.
+    pub fn default_available() -> Option<Backend> {
+        Self::available().first().copied()
+    }
+}
+
+/// SIFT extraction options. Defaults are `cv::SIFT::create`'s, except the contrast threshold
+/// (COLMAP's, which the paper used) and a keypoint cap.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SiftOptions {
+    /// Keep at most this many keypoints (the strongest). Default 4096.
+    pub max_features: usize,
+    /// −1: upsample the image 2× before the pyramid (OpenCV's, COLMAP's and VLFeat's default);
+    /// 0: start at the input resolution (about 3× faster, roughly half the keypoints). Default −1.
+    pub first_octave: i32,
+    /// Layers per octave. Default 3.
+    pub octave_layers: usize,
+    /// DoG contrast threshold in OpenCV's units (divided by `octave_layers` inside). Default 0.02:
+    /// COLMAP's peak threshold 0.02/3 in OpenCV's terms (OpenCV's own default 0.04 finds about
+    /// half as many keypoints, too few on low-texture video frames).
+    pub contrast_threshold: f64,
+    /// Edge (principal-curvature ratio) threshold. Default 10.
+    pub edge_threshold: f64,
+    /// Blur of the base image. Default 1.6.
+    pub sigma: f64,
+    /// RootSIFT (L1-normalise, square root; Arandjelović & Zisserman 2012), else L2-normalised SIFT. Default true.
+    pub root_sift: bool,
+}
+
+impl Default for SiftOptions {
+    fn default() -> Self {
+        Self {
+            max_features: 4096,
+            first_octave: -1,
+            octave_layers: 3,
+            contrast_threshold: 0.02,
+            edge_threshold: 10.0,
+            sigma: 1.6,
+            root_sift: true,
+        }
+    }
+}
+
+impl SiftOptions {
+    pub fn validate(&self) -> Result<(), FeatureError> {
+        let bad = |m: &str| Err(FeatureError::InvalidOptions(m.to_string()));
+        if self.max_features == 0 {
+            return bad("max_features must be positive");
+        }
+        if !(self.first_octave == -1 || self.first_octave == 0) {
+            return bad("first_octave must be -1 or 0");
+        }
+        if self.octave_layers == 0 || self.octave_layers > 10 {
+            return bad("octave_layers must be in 1..=10");
+        }
+        if self.contrast_threshold.is_nan()
+            || self.contrast_threshold < 0.0
+            || self.edge_threshold.is_nan()
+            || self.edge_threshold <= 0.0
+            || self.sigma.is_nan()
+            || self.sigma <= 0.0
+        {
+            return bad("thresholds and sigma must be positive");
+        }
+        Ok(())
+    }
+}
+
+/// Matching options: exact nearest neighbours, Lowe's ratio test, a distance cap, the mutual check.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MatchOptions {
+    /// Lowe's ratio: best distance < ratio × second best. Default 0.8.
+    pub ratio: f32,
+    /// Largest L2 distance between the (unit-norm) descriptors of a match. Default 0.7.
+    pub max_distance: f32,
+    /// Keep a match only if each keypoint is the other's nearest neighbour. Default true.
+    pub mutual_check: bool,
+}
+
+impl Default for MatchOptions {
+    fn default() -> Self {
+        Self {
+            ratio: 0.8,
+            max_distance: 0.7,
+            mutual_check: true,
+        }
+    }
+}
+
+impl MatchOptions {
+    pub fn validate(&self) -> Result<(), FeatureError> {
+        if self.ratio.is_nan() || self.ratio <= 0.0 || self.ratio > 1.0 {
+            return Err(FeatureError::InvalidOptions("ratio must be in (0, 1]".into()));
+        }
+        if self.max_distance.is_nan() || self.max_distance <= 0.0 {
+            return Err(FeatureError::InvalidOptions("max_distance must be positive".into()));
+        }
+        Ok(())
+    }
+}
