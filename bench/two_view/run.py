@@ -10,29 +10,13 @@ The anchors come from PyPI into bench/.venv (created here); they are never produ
 import argparse
 import json
 import math
-import os
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
-VENV = ROOT / "bench" / ".venv"
-OUT = ROOT / "bench" / "out"
-PINS = ["numpy", "opencv-python-headless==5.1.*", "pycolmap==4.2.1", "poselib==2.0.5"]
-
-
-def ensure_venv():
-    py = VENV / "bin" / "python"
-    if not py.exists():
-        subprocess.check_call([sys.executable, "-m", "venv", str(VENV)])
-    subprocess.check_call([str(py), "-m", "pip", "install", "-q", *PINS])
-    if Path(sys.executable).resolve() != py.resolve():
-        os.execv(str(py), [str(py), *sys.argv])
-
-
-def sh(*args):
-    subprocess.check_call([str(a) for a in args])
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from common import OUT, build, ensure_venv, median, sh  # noqa: E402
 
 
 def read_jsonl(path):
@@ -44,14 +28,6 @@ def write_jsonl(path, rows):
     with open(path, "w") as f:
         for r in rows:
             f.write(json.dumps(r) + "\n")
-
-
-def median(v):
-    v = sorted(x for x in v if x is not None and not math.isnan(x))
-    if not v:
-        return float("nan")
-    n = len(v)
-    return v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])
 
 
 def timed(fn, reps):
@@ -201,9 +177,7 @@ def main():
     args = ap.parse_args()
     ensure_venv()
     OUT.mkdir(parents=True, exist_ok=True)
-    sh("cargo", "build", "--release", "-q", "-p", "depthmine-bench")
-    target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
-    bench = target / "release" / "depthmine-bench"
+    bench = build("-p", "depthmine-bench") / "depthmine-bench"
     scenes_path = OUT / "two_view_scenes.jsonl"
     sh(bench, "make-scenes", scenes_path, args.seeds_per_config)
     scenes = read_jsonl(scenes_path)

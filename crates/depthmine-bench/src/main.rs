@@ -3,6 +3,7 @@
 //! them, so the Python side (`bench/two_view/run.py`) can time OpenCV,
 //! PoseLib and pycolmap on the very same correspondences.
 
+mod features;
 mod scenes;
 
 use std::path::PathBuf;
@@ -12,7 +13,8 @@ use anyhow::{bail, Context, Result};
 fn usage() -> ! {
     eprintln!(
         "usage:\n  depthmine-bench make-example OUT.json\n  depthmine-bench make-scenes OUT.jsonl SEEDS_PER_CONFIG\n  \
-         depthmine-bench run-depthmine SCENES.jsonl OUT.jsonl REPS\n  depthmine-bench run-focal SCENES.jsonl FUNDAMENTALS.jsonl OUT.jsonl REPS"
+         depthmine-bench run-depthmine SCENES.jsonl OUT.jsonl REPS\n  depthmine-bench run-focal SCENES.jsonl FUNDAMENTALS.jsonl OUT.jsonl REPS\n  \
+         depthmine-bench features BACKEND THREADS REPS IMAGE...\n  depthmine-bench matching THREADS REPS IMAGE1 IMAGE2"
     );
     std::process::exit(2)
 }
@@ -31,6 +33,13 @@ fn main() -> Result<()> {
         Some("make-scenes") => scenes::make_scenes(&path(1), number(2)?),
         Some("run-depthmine") => scenes::run_depthmine(&path(1), &path(2), number(3)?),
         Some("run-focal") => scenes::run_focal(&path(1), &path(2), &path(3), number(4)?),
+        Some("features") => features::time_extraction(
+            args.get(1).map(String::as_str).unwrap_or_else(|| usage()),
+            number(2)?,
+            number(3)?,
+            &args[4..],
+        ),
+        Some("matching") => features::time_matching(number(1)?, number(2)?, &path(3), &path(4)),
         Some(other) => bail!("unknown command {other}"),
         None => usage(),
     }

@@ -28,19 +28,15 @@ pub struct FeatureMatch {
 /// Rows of A per block: bounds memory to BLOCK_ROWS × n2 floats and feeds the thread pool.
 const BLOCK_ROWS: usize = 256;
 
-#[derive(Clone, Copy)]
-struct Best2 {
-    best: (usize, f32),
-    second: f32,
-}
-
-/// Per row of `a`: best and second best; per row of `b`: the best row of `a` (index, dot product).
+/// Per row of `a`: best (index, dot) and second-best dot; per row of `b`: the best row of `a`.
 struct Nearest {
-    rows: Vec<Best2>,
+    row_best: Vec<(usize, f32)>,
+    row_second: Vec<f32>,
     cols: Vec<(usize, f32)>,
 }
 
-/// Dot products of every descriptor pair, reduced to [`Nearest`].
+/// Dot products of every descriptor pair, reduced to [`Nearest`]. The reductions are
+/// branch-free over contiguous columns of the product, so they vectorise.
 fn nearest(a: &Features, b: &Features) -> Nearest {
     let (n1, n2) = (a.len(), b.len());
     let bt = DMatrix::from_column_slice(DESCRIPTOR_LEN, n2, &b.descriptors); // columns = b's rows
@@ -54,39 +50,41 @@ fn nearest(a: &Features, b: &Features) -> Nearest {
                 DESCRIPTOR_LEN,
                 &a.descriptors[start * DESCRIPTOR_LEN..(start + rows) * DESCRIPTOR_LEN],
             );
-            let dots = ab * &bt; // rows × n2, column-major
-            let mut row_best = vec![
-                Best2 {
-                    best: (usize::MAX, f32::NEG_INFINITY),
-                    second: f32::NEG_INFINITY
-                };
-                rows
-            ];
-            let mut col_best = vec![(usize::MAX, f32::NEG_INFINITY); n2];
-            for (j, column) in dots.column_iter().enumerate() {
-                for (r, &d) in column.iter().enumerate() {
-                    let rb = &mut row_best[r];
-                    if d > rb.best.1 {
-                        rb.second = rb.best.1;
-                        rb.best = (j, d);
-                    } else if d > rb.second {
-                        rb.second = d;
-                    }
-                    if d > col_best[j].1 {
-                        col_best[j] = (start + r, d);
-                    }
+            let dots = ab * &bt; // rows × n2, column-major: column j = dots of b's row j
+            let mut best = vec![f32::NEG_INFINITY; rows];
+            let mut best_idx = vec![u32::MAX; rows];
+            let mut second = vec![f32::NEG_INFINITY; rows];
+            let mut cols = Vec::with_capacity(n2);
+            for (j, column) in dots.as_slice().chunks_exact(rows).enumerate() {
+                let jj = j as u32;
+                for r in 0..rows {
+                    let d = column[r];
+                    let better = d > best[r];
+                    second[r] = if better { best[r] } else { second[r].max(d) };
+                    best_idx[r] = if better { jj } else { best_idx[r] };
+                    best[r] = if better { d } else { best[r] };
                 }
+                let max = column.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                let arg = column.iter().position(|&d| d == max).unwrap_or(0);
+                cols.push((start + arg, max));
             }
             Nearest {
-                rows: row_best,
-                cols: col_best,
+                row_best: best_idx
+                    .iter()
+                    .zip(&best)
+                    .map(|(&j, &d)| (if j == u32::MAX { usize::MAX } else { j as usize }, d))
+                    .collect(),
+                row_second: second,
+                cols,
             }
         })
         .collect();
-    let mut rows = Vec::with_capacity(n1);
+    let mut row_best = Vec::with_capacity(n1);
+    let mut row_second = Vec::with_capacity(n1);
     let mut cols = vec![(usize::MAX, f32::NEG_INFINITY); n2];
     for block in blocks {
-        rows.extend(block.rows);
+        row_best.extend(block.row_best);
+        row_second.extend(block.row_second);
         for (c, cand) in cols.iter_mut().zip(block.cols) {
             // Strictly greater keeps the earliest row on ties: the same answer as one pass.
             if cand.1 > c.1 {
@@ -94,7 +92,11 @@ fn nearest(a: &Features, b: &Features) -> Nearest {
             }
         }
     }
-    Nearest { rows, cols }
+    Nearest {
+        row_best,
+        row_second,
+        cols,
+    }
 }
 
 fn distance_of_dot(dot: f32) -> f32 {
@@ -107,10 +109,13 @@ pub fn match_features(a: &Features, b: &Features, options: &MatchOptions) -> Res
     if a.is_empty() || b.is_empty() {
         return Ok(Vec::new());
     }
-    let Nearest { rows, cols } = nearest(a, b);
+    let Nearest {
+        row_best,
+        row_second,
+        cols,
+    } = nearest(a, b);
     let mut out = Vec::new();
-    for (i, r) in rows.iter().enumerate() {
-        let (j, dot) = r.best;
+    for (i, (&(j, dot), &second)) in row_best.iter().zip(&row_second).enumerate() {
         if j == usize::MAX {
             continue;
         }
@@ -119,7 +124,7 @@ pub fn match_features(a: &Features, b: &Features, options: &MatchOptions) -> Res
             continue;
         }
         // A lone candidate (one keypoint in b) has no second neighbour and passes the ratio test.
-        if r.second.is_finite() && d >= options.ratio * distance_of_dot(r.second) {
+        if second.is_finite() && d >= options.ratio * distance_of_dot(second) {
             continue;
         }
         if options.mutual_check && cols[j].0 != i {

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use depthmine_geometry::{
     angle_between_rad, reconstruct_two_view, rotation_angle_between_rad, ImageSize, Match, TwoViewOptions,
 };
-use depthmine_groundtruth::{locate_shared_data, read_pfm, PinholeIntrinsics, SimpleSequence};
+use depthmine_groundtruth::{locate_shared_data, read_pfm, PinholeIntrinsics, RgbdSequence, SimpleSequence};
 use nalgebra::{Point2, Point3, Vector3};
 
 fn data_dir() -> Option<PathBuf> {
@@ -29,9 +29,9 @@ fn gt_matches(
     step: usize,
     centred: bool,
 ) -> (Vec<Match>, ImageSize, nalgebra::Isometry3<f64>) {
-    let fi = seq.frame(i).expect("frame i");
-    let fj = seq.frame(j).expect("frame j");
-    let cam_j_from_cam_i = fj.world_from_cam.inverse() * fi.world_from_cam;
+    let fi = seq.load(i).expect("frame i");
+    let fj = seq.load(j).expect("frame j");
+    let cam_j_from_cam_i = fj.world_from_cam.expect("pose").inverse() * fi.world_from_cam.expect("pose");
     let k = &seq.intrinsics;
     let mut matches = Vec::new();
     for y in (0..fi.depth.height).step_by(step) {

@@ -1,22 +1,35 @@
 //! # depthmine-groundtruth
 //!
-//! Ground truth for depthmine: readers for depth and disparity maps (PFM,
-//! 16-bit PNG/PGM), camera poses and intrinsics, and the small RGB-D layout
-//! of `shared/data/rgbd/*` (`color/N`, `depth/N`, `pose.txt`). Every error
-//! names the file and the problem.
+//! Ground truth for depthmine: one [`RgbdSequence`] interface over the RGB-D
+//! layouts (TUM, 7-Scenes/3DMatch, Middlebury, FlyingThings3D and the small
+//! layout of `shared/data/rgbd/*`), PFM and 16-bit depth I/O, poses and
+//! intrinsics, the reprojection check of depth against poses, and the GT
+//! quality of a reconstruction (DESIGN.md §5). Every error names the file.
 
 pub mod depth_map;
 pub mod error;
+pub mod flyingthings;
+pub mod gt_quality;
 pub mod intrinsics;
+pub mod middlebury;
 pub mod pfm;
 pub mod pose;
+pub mod rgbd;
+pub mod seven_scenes;
 pub mod shared_data;
 pub mod simple_layout;
+pub mod tum;
 
 pub use depth_map::{read_depth_u16, DepthMap};
 pub use error::GroundTruthError;
+pub use flyingthings::FlyingThingsSequence;
+pub use gt_quality::{gt_quality, ordinal_agreement, GtQuality, OrdinalAgreement};
 pub use intrinsics::PinholeIntrinsics;
+pub use middlebury::MiddleburySequence;
 pub use pfm::{read_pfm, write_pfm, PfmImage};
 pub use pose::{read_pose_lines, world_from_cam_from_tum_line};
+pub use rgbd::{reprojection_check, ReprojectionCheck, RgbdFrame, RgbdSequence};
+pub use seven_scenes::SevenScenesSequence;
 pub use shared_data::locate_shared_data;
-pub use simple_layout::{SimpleFrame, SimpleSequence};
+pub use simple_layout::SimpleSequence;
+pub use tum::TumSequence;

@@ -1,14 +1,17 @@
 //! The small RGB-D layout of `shared/data/rgbd/*`: `color/N.png`, `depth/N.{png,pgm}`
-//! (uint16) and `pose.txt` whose line N is frame N (1-based), camera-to-world.
+//! (uint16) and `pose.txt` whose line N is frame N (1-based), camera-to-world,
+//! `tx ty tz qx qy qz qw`. Intrinsics and the depth unit come from the caller or from an
+//! `intrinsics.txt` sidecar (`fx fy cx cy [metres_per_unit]`).
 
 use std::path::{Path, PathBuf};
 
 use nalgebra::Isometry3;
 
-use crate::depth_map::{read_depth_u16, DepthMap};
+use crate::depth_map::read_depth_u16;
 use crate::error::GroundTruthError;
 use crate::intrinsics::PinholeIntrinsics;
 use crate::pose::read_pose_lines;
+use crate::rgbd::{RgbdFrame, RgbdSequence};
 
 /// A sequence in the simple layout.
 #[derive(Debug, Clone)]
@@ -17,18 +20,26 @@ pub struct SimpleSequence {
     pub intrinsics: PinholeIntrinsics,
     /// Metres per depth unit (0.001 for NYU's millimetres, 1/5000 for ICL-NUIM).
     pub metres_per_unit: f32,
-    /// Frame numbers present, ascending.
-    pub frames: Vec<u32>,
+    frames: Vec<u32>,
     world_from_cam: Vec<Isometry3<f64>>,
 }
 
-/// One frame's ground truth.
-#[derive(Debug, Clone)]
-pub struct SimpleFrame {
-    pub number: u32,
-    pub color_path: PathBuf,
-    pub depth: DepthMap,
-    pub world_from_cam: Isometry3<f64>,
+/// Reads `fx fy cx cy [metres_per_unit]` from a sidecar file.
+pub fn read_intrinsics_sidecar(path: &Path) -> Result<(PinholeIntrinsics, Option<f32>), GroundTruthError> {
+    let text = std::fs::read_to_string(path).map_err(|e| GroundTruthError::io(path, e))?;
+    let v: Vec<f64> = text
+        .split_whitespace()
+        .map(str::parse)
+        .collect::<Result<_, _>>()
+        .map_err(|_| GroundTruthError::format(path, "expected numbers: fx fy cx cy [metres_per_unit]"))?;
+    match v.as_slice() {
+        [fx, fy, cx, cy] => Ok((PinholeIntrinsics::new(*fx, *fy, *cx, *cy), None)),
+        [fx, fy, cx, cy, s] => Ok((PinholeIntrinsics::new(*fx, *fy, *cx, *cy), Some(*s as f32))),
+        _ => Err(GroundTruthError::format(
+            path,
+            format!("{} numbers; expected fx fy cx cy [metres_per_unit]", v.len()),
+        )),
+    }
 }
 
 impl SimpleSequence {
@@ -68,6 +79,12 @@ impl SimpleSequence {
         })
     }
 
+    /// Opens `root` with intrinsics from `root/intrinsics.txt`.
+    pub fn open_with_sidecar(root: &Path, default_metres_per_unit: f32) -> Result<Self, GroundTruthError> {
+        let (k, unit) = read_intrinsics_sidecar(&root.join("intrinsics.txt"))?;
+        Self::open(root, k, unit.unwrap_or(default_metres_per_unit))
+    }
+
     fn find(&self, dir: &str, number: u32) -> Result<PathBuf, GroundTruthError> {
         ["png", "pgm", "jpg"]
             .iter()
@@ -75,22 +92,35 @@ impl SimpleSequence {
             .find(|p| p.exists())
             .ok_or_else(|| GroundTruthError::format(self.root.join(dir), format!("frame {number} is missing")))
     }
+}
 
-    /// Loads frame `number` (1-based).
-    pub fn frame(&self, number: u32) -> Result<SimpleFrame, GroundTruthError> {
-        let color_path = self.find("color", number)?;
-        let depth = read_depth_u16(&self.find("depth", number)?, self.metres_per_unit, &[])?;
+impl RgbdSequence for SimpleSequence {
+    fn name(&self) -> String {
+        self.root
+            .file_name()
+            .map_or_else(|| self.root.display().to_string(), |n| n.to_string_lossy().into_owned())
+    }
+
+    fn frame_ids(&self) -> Vec<u32> {
+        self.frames.clone()
+    }
+
+    fn load(&self, id: u32) -> Result<RgbdFrame, GroundTruthError> {
+        let color_path = self.find("color", id)?;
+        let depth_path = self.find("depth", id)?;
+        let depth = read_depth_u16(&depth_path, self.metres_per_unit, &[])?;
+        crate::rgbd::check_same_size(&color_path, &depth_path, &depth)?;
         let world_from_cam = *self
             .world_from_cam
-            .get((number as usize).wrapping_sub(1))
-            .ok_or_else(|| {
-                GroundTruthError::format(self.root.join("pose.txt"), format!("no pose for frame {number}"))
-            })?;
-        Ok(SimpleFrame {
-            number,
+            .get((id as usize).wrapping_sub(1))
+            .ok_or_else(|| GroundTruthError::format(self.root.join("pose.txt"), format!("no pose for frame {id}")))?;
+        Ok(RgbdFrame {
+            id,
             color_path,
             depth,
-            world_from_cam,
+            intrinsics: self.intrinsics,
+            world_from_cam: Some(world_from_cam),
+            moving_mask: None,
         })
     }
 }

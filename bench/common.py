@@ -1,0 +1,41 @@
+"""Shared helpers of the benchmark scripts: the local virtualenv with the PyPI anchors,
+building depthmine's binaries, medians."""
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+VENV = ROOT / "bench" / ".venv"
+OUT = ROOT / "bench" / "out"
+PINS = ["numpy", "opencv-python-headless==5.1.*", "pycolmap==4.2.1", "poselib==2.0.5"]
+
+
+def ensure_venv():
+    """Re-executes the calling script inside bench/.venv, creating it and installing the pins."""
+    py = VENV / "bin" / "python"
+    if not py.exists():
+        subprocess.check_call([sys.executable, "-m", "venv", str(VENV)])
+    if Path(sys.executable).resolve() != py.resolve() or os.environ.get("DEPTHMINE_BENCH_VENV") != "1":
+        subprocess.check_call([str(py), "-m", "pip", "install", "-q", *PINS])
+        os.environ["DEPTHMINE_BENCH_VENV"] = "1"
+        os.execv(str(py), [str(py), *sys.argv])
+
+
+def sh(*args, **kw):
+    return subprocess.check_call([str(a) for a in args], **kw)
+
+
+def build(*cargo_args):
+    """Builds with cargo (release) and returns the target directory."""
+    sh("cargo", "build", "--release", "-q", *cargo_args, cwd=ROOT)
+    return Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "release"
+
+
+def median(v):
+    v = sorted(x for x in v if x is not None and not math.isnan(x))
+    if not v:
+        return float("nan")
+    n = len(v)
+    return v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])

@@ -1,0 +1,164 @@
+//! Middlebury stereo: `im0.png`, `im1.png`, `disp0.pfm` (and optional `disp1.pfm`), optional
+//! `calib.txt` (`cam0=[f 0 cx; 0 f cy; 0 0 1]`, `cam1=…`, `doffs`, `baseline` in mm).
+//! Depth = baseline·f / (d + doffs) in metres; frame 0 is the left camera at the origin,
+//! frame 1 the right camera `baseline` to its right. Without `calib.txt` (Cones) depth is
+//! 1/d: only its order is meaningful, and there are no metric poses.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+
+use crate::depth_map::DepthMap;
+use crate::error::GroundTruthError;
+use crate::intrinsics::PinholeIntrinsics;
+use crate::pfm::read_pfm;
+use crate::rgbd::{RgbdFrame, RgbdSequence};
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MiddleburyCalib {
+    pub cam0: PinholeIntrinsics,
+    pub cam1: PinholeIntrinsics,
+    pub doffs: f64,
+    pub baseline_mm: f64,
+}
+
+/// Parses `calib.txt`.
+pub fn read_calib(path: &Path) -> Result<MiddleburyCalib, GroundTruthError> {
+    let text = std::fs::read_to_string(path).map_err(|e| GroundTruthError::io(path, e))?;
+    let value = |key: &str| {
+        text.lines()
+            .find_map(|l| l.trim().strip_prefix(key)?.strip_prefix('=').map(str::trim))
+    };
+    let matrix = |key: &str| -> Result<PinholeIntrinsics, GroundTruthError> {
+        let v = value(key).ok_or_else(|| GroundTruthError::format(path, format!("no {key}")))?;
+        let nums: Vec<f64> = v
+            .trim_matches(|c| c == '[' || c == ']')
+            .split(|c: char| c == ';' || c.is_whitespace())
+            .filter(|s| !s.is_empty())
+            .filter_map(|s| s.parse().ok())
+            .collect();
+        if nums.len() != 9 {
+            return Err(GroundTruthError::format(path, format!("{key}: a 3×3 matrix expected")));
+        }
+        Ok(PinholeIntrinsics::new(nums[0], nums[4], nums[2], nums[5]))
+    };
+    let number = |key: &str| -> Result<f64, GroundTruthError> {
+        value(key)
+            .and_then(|v| v.parse().ok())
+            .ok_or_else(|| GroundTruthError::format(path, format!("no numeric {key}")))
+    };
+    Ok(MiddleburyCalib {
+        cam0: matrix("cam0")?,
+        cam1: matrix("cam1")?,
+        doffs: number("doffs")?,
+        baseline_mm: number("baseline")?,
+    })
+}
+
+#[derive(Debug, Clone)]
+pub struct MiddleburySequence {
+    pub root: PathBuf,
+    pub calib: Option<MiddleburyCalib>,
+}
+
+impl MiddleburySequence {
+    pub fn open(root: &Path) -> Result<Self, GroundTruthError> {
+        for f in ["im0.png", "im1.png", "disp0.pfm"] {
+            if !root.join(f).exists() {
+                return Err(GroundTruthError::format(root.join(f), "missing"));
+            }
+        }
+        let calib_path = root.join("calib.txt");
+        let calib = if calib_path.exists() {
+            Some(read_calib(&calib_path)?)
+        } else {
+            None
+        };
+        Ok(Self {
+            root: root.to_path_buf(),
+            calib,
+        })
+    }
+}
+
+impl RgbdSequence for MiddleburySequence {
+    fn name(&self) -> String {
+        self.root
+            .file_name()
+            .map_or_else(|| self.root.display().to_string(), |n| n.to_string_lossy().into_owned())
+    }
+
+    fn frame_ids(&self) -> Vec<u32> {
+        if self.root.join("disp1.pfm").exists() {
+            vec![0, 1]
+        } else {
+            vec![0]
+        }
+    }
+
+    fn load(&self, id: u32) -> Result<RgbdFrame, GroundTruthError> {
+        if id > 1 {
+            return Err(GroundTruthError::format(
+                &self.root,
+                format!("a stereo pair has frames 0 and 1, not {id}"),
+            ));
+        }
+        let disp_path = self.root.join(format!("disp{id}.pfm"));
+        let disp = read_pfm(&disp_path)?;
+        let (k, f, doffs, baseline_m) = match &self.calib {
+            Some(c) => (
+                if id == 0 { c.cam0 } else { c.cam1 },
+                c.cam0.fx,
+                c.doffs,
+                c.baseline_mm / 1000.0,
+            ),
+            None => {
+                let (w, h) = (disp.width as f64, disp.height as f64);
+                (
+                    PinholeIntrinsics::new(1.0, 1.0, (w - 1.0) / 2.0, (h - 1.0) / 2.0),
+                    1.0,
+                    0.0,
+                    1.0,
+                )
+            }
+        };
+        let depth_m = disp
+            .data
+            .iter()
+            .step_by(disp.channels)
+            .map(|&d| {
+                let z = baseline_m * f / (f64::from(d) + doffs);
+                if d.is_finite() && z.is_finite() && z > 0.0 {
+                    z as f32
+                } else {
+                    f32::NAN
+                }
+            })
+            .collect();
+        let depth = DepthMap {
+            width: disp.width,
+            height: disp.height,
+            depth_m,
+        };
+        let color_path = self.root.join(format!("im{id}.png"));
+        let (w, h) = crate::rgbd::image_size(&color_path)?;
+        if (w as usize, h as usize) != (depth.width, depth.height) {
+            return Err(GroundTruthError::format(
+                &color_path,
+                format!("image is {w}×{h}, disparity {}×{}", depth.width, depth.height),
+            ));
+        }
+        let world_from_cam = self.calib.map(|c| {
+            let x = if id == 0 { 0.0 } else { c.baseline_mm / 1000.0 };
+            Isometry3::from_parts(Translation3::new(x, 0.0, 0.0), UnitQuaternion::identity())
+        });
+        Ok(RgbdFrame {
+            id,
+            color_path,
+            depth,
+            intrinsics: k,
+            world_from_cam,
+            moving_mask: None,
+        })
+    }
+}

@@ -1,0 +1,126 @@
+//! One interface over every RGB-D layout: a sequence lists its frames (by the
+//! layout's own numbers) and loads each with its colour image, metric depth,
+//! intrinsics (as published, principal point possibly off-centre) and pose.
+
+use std::path::PathBuf;
+
+use nalgebra::{Isometry3, Point2, Point3};
+
+use crate::depth_map::DepthMap;
+use crate::error::GroundTruthError;
+use crate::intrinsics::PinholeIntrinsics;
+
+/// One frame with ground truth.
+#[derive(Debug, Clone)]
+pub struct RgbdFrame {
+    /// The layout's own frame number.
+    pub id: u32,
+    pub color_path: PathBuf,
+    /// Metres (or the layout's unit where it has no metric scale), NaN where invalid.
+    pub depth: DepthMap,
+    pub intrinsics: PinholeIntrinsics,
+    /// Camera-to-world, when the layout has poses.
+    pub world_from_cam: Option<Isometry3<f64>>,
+    /// Pixels of independently moving objects (where static-scene reprojection does not hold).
+    pub moving_mask: Option<Vec<bool>>,
+}
+
+/// A sequence of RGB-D frames.
+pub trait RgbdSequence: Send + Sync {
+    /// A name for reports (usually the folder).
+    fn name(&self) -> String;
+    /// Frame numbers, ascending.
+    fn frame_ids(&self) -> Vec<u32>;
+    /// Loads one frame; errors name the file.
+    fn load(&self, id: u32) -> Result<RgbdFrame, GroundTruthError>;
+}
+
+/// Size of an image file, its format read from the content (some `.png` files are TIFFs).
+pub fn image_size(path: &std::path::Path) -> Result<(u32, u32), GroundTruthError> {
+    image::ImageReader::open(path)
+        .map_err(|e| GroundTruthError::io(path, e))?
+        .with_guessed_format()
+        .map_err(|e| GroundTruthError::io(path, e))?
+        .into_dimensions()
+        .map_err(|e| GroundTruthError::Image {
+            path: path.to_path_buf(),
+            source: e,
+        })
+}
+
+/// Fails unless the colour image at `color` has the depth map's size.
+pub fn check_same_size(
+    color: &std::path::Path,
+    depth_path: &std::path::Path,
+    depth: &DepthMap,
+) -> Result<(), GroundTruthError> {
+    let (w, h) = image_size(color)?;
+    if (w as usize, h as usize) != (depth.width, depth.height) {
+        return Err(GroundTruthError::format(
+            color,
+            format!(
+                "colour is {w}×{h} but depth {} is {}×{}",
+                depth_path.display(),
+                depth.width,
+                depth.height
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// How well frame i's depth, moved into frame j with the GT poses, agrees with frame j's depth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReprojectionCheck {
+    /// Pixels of frame i with valid depth that land inside frame j on valid depth.
+    pub compared: usize,
+    /// Of those, the ones within the relative tolerance.
+    pub agreeing: usize,
+}
+
+impl ReprojectionCheck {
+    pub fn fraction(&self) -> f64 {
+        self.agreeing as f64 / self.compared.max(1) as f64
+    }
+}
+
+/// Reprojects every `step`-th pixel of `a` into `b` and compares depths (|z_b − z| ≤ tol·z).
+/// Pixels in either frame's moving mask are skipped. `None` without poses.
+pub fn reprojection_check(
+    a: &RgbdFrame,
+    b: &RgbdFrame,
+    relative_tolerance: f64,
+    step: usize,
+) -> Option<ReprojectionCheck> {
+    let cam_b_from_cam_a = b.world_from_cam?.inverse() * a.world_from_cam?;
+    let (mut compared, mut agreeing) = (0, 0);
+    let masked = |f: &RgbdFrame, i: usize| f.moving_mask.as_ref().is_some_and(|m| m[i]);
+    for y in (0..a.depth.height).step_by(step.max(1)) {
+        for x in (0..a.depth.width).step_by(step.max(1)) {
+            let i = y * a.depth.width + x;
+            let z = f64::from(a.depth.depth_m[i]);
+            if !z.is_finite() || masked(a, i) {
+                continue;
+            }
+            let p = cam_b_from_cam_a * Point3::from(a.intrinsics.unproject(&Point2::new(x as f64, y as f64), z));
+            if p.z <= 0.0 {
+                continue;
+            }
+            let q = b.intrinsics.project(&p.coords);
+            let (xb, yb) = (q.x.round(), q.y.round());
+            if xb < 0.0 || yb < 0.0 || xb >= b.depth.width as f64 || yb >= b.depth.height as f64 {
+                continue;
+            }
+            let j = yb as usize * b.depth.width + xb as usize;
+            let zb = f64::from(b.depth.depth_m[j]);
+            if !zb.is_finite() || masked(b, j) {
+                continue;
+            }
+            compared += 1;
+            if (zb - p.z).abs() <= relative_tolerance * p.z {
+                agreeing += 1;
+            }
+        }
+    }
+    Some(ReprojectionCheck { compared, agreeing })
+}

@@ -1,0 +1,123 @@
+//! 7-Scenes / 3DMatch layout: `frame-XXXXXX.color.{png,jpg}`, `frame-XXXXXX.depth.png`
+//! (uint16 millimetres, 0 and 65535 invalid), `frame-XXXXXX.pose.txt` (4×4 camera-to-world,
+//! metres) and `camera-intrinsics.txt` (3×3 K; 7-Scenes' published 585/585/320/240 if absent).
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry3, Matrix3, Matrix4, Rotation3, Translation3, UnitQuaternion};
+
+use crate::depth_map::read_depth_u16;
+use crate::error::GroundTruthError;
+use crate::intrinsics::PinholeIntrinsics;
+use crate::rgbd::{check_same_size, RgbdFrame, RgbdSequence};
+
+/// 7-Scenes' published Kinect intrinsics.
+pub const SEVEN_SCENES_INTRINSICS: PinholeIntrinsics = PinholeIntrinsics {
+    fx: 585.0,
+    fy: 585.0,
+    cx: 320.0,
+    cy: 240.0,
+};
+
+#[derive(Debug, Clone)]
+pub struct SevenScenesSequence {
+    pub root: PathBuf,
+    pub intrinsics: PinholeIntrinsics,
+    frames: Vec<u32>,
+}
+
+fn read_numbers(path: &Path) -> Result<Vec<f64>, GroundTruthError> {
+    let text = std::fs::read_to_string(path).map_err(|e| GroundTruthError::io(path, e))?;
+    text.split_whitespace()
+        .map(|t| {
+            t.parse()
+                .map_err(|_| GroundTruthError::format(path, format!("not a number: {t:?}")))
+        })
+        .collect()
+}
+
+/// A rigid transform from a 4×4 matrix (the rotation block re-orthonormalised).
+fn isometry_from_matrix(path: &Path, v: &[f64]) -> Result<Isometry3<f64>, GroundTruthError> {
+    if v.len() != 16 || !v.iter().all(|x| x.is_finite()) {
+        return Err(GroundTruthError::format(
+            path,
+            format!("{} numbers; a 4×4 matrix expected", v.len()),
+        ));
+    }
+    let m = Matrix4::from_row_slice(v);
+    let r: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into();
+    let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix(&r));
+    Ok(Isometry3::from_parts(
+        Translation3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]),
+        rot,
+    ))
+}
+
+impl SevenScenesSequence {
+    pub fn open(root: &Path) -> Result<Self, GroundTruthError> {
+        let entries = std::fs::read_dir(root).map_err(|e| GroundTruthError::io(root, e))?;
+        let mut frames: Vec<u32> = entries
+            .filter_map(|e| e.ok())
+            .filter_map(|e| {
+                let name = e.file_name().to_string_lossy().into_owned();
+                name.strip_prefix("frame-")?.strip_suffix(".depth.png")?.parse().ok()
+            })
+            .collect();
+        frames.sort_unstable();
+        if frames.is_empty() {
+            return Err(GroundTruthError::format(root, "no frame-XXXXXX.depth.png files"));
+        }
+        let k_path = root.join("camera-intrinsics.txt");
+        let intrinsics = if k_path.exists() {
+            let k = read_numbers(&k_path)?;
+            if k.len() != 9 {
+                return Err(GroundTruthError::format(&k_path, "a 3×3 matrix expected"));
+            }
+            PinholeIntrinsics::new(k[0], k[4], k[2], k[5])
+        } else {
+            SEVEN_SCENES_INTRINSICS
+        };
+        Ok(Self {
+            root: root.to_path_buf(),
+            intrinsics,
+            frames,
+        })
+    }
+
+    fn path(&self, id: u32, suffix: &str) -> PathBuf {
+        self.root.join(format!("frame-{id:06}.{suffix}"))
+    }
+}
+
+impl RgbdSequence for SevenScenesSequence {
+    fn name(&self) -> String {
+        self.root
+            .file_name()
+            .map_or_else(|| self.root.display().to_string(), |n| n.to_string_lossy().into_owned())
+    }
+
+    fn frame_ids(&self) -> Vec<u32> {
+        self.frames.clone()
+    }
+
+    fn load(&self, id: u32) -> Result<RgbdFrame, GroundTruthError> {
+        let color_path = ["color.png", "color.jpg"]
+            .iter()
+            .map(|s| self.path(id, s))
+            .find(|p| p.exists())
+            .ok_or_else(|| GroundTruthError::format(self.path(id, "color.png"), "colour image is missing"))?;
+        let depth_path = self.path(id, "depth.png");
+        let depth = read_depth_u16(&depth_path, 0.001, &[65535])?;
+        check_same_size(&color_path, &depth_path, &depth)?;
+        let pose_path = self.path(id, "pose.txt");
+        let world_from_cam = Some(isometry_from_matrix(&pose_path, &read_numbers(&pose_path)?)?);
+        Ok(RgbdFrame {
+            id,
+            color_path,
+            depth,
+            intrinsics: self.intrinsics,
+            world_from_cam,
+            moving_mask: None,
+        })
+    }
+}
