@@ -8,6 +8,7 @@ mod exit;
 mod matches_io;
 mod output;
 mod pair_matching;
+mod quality_plot;
 mod two_view_report;
 mod viz;
 
@@ -41,6 +42,11 @@ enum Command {
     Match(commands::match_pair::MatchArgs),
     /// Match two images and reconstruct them: `match` + `two-view` in one call.
     Reconstruct(commands::reconstruct::ReconstructArgs),
+    /// A synthetic RGB-D video (TUM layout) whose scenes provoke SfM failure modes.
+    Synth(commands::synth::SynthArgs),
+    /// Quality Assessment Network: training sets.
+    #[command(subcommand)]
+    Qanet(commands::qanet::QanetCommand),
 }
 
 fn init_logging(quiet: bool, verbose: u8) {
@@ -66,6 +72,8 @@ fn main() -> ExitCode {
         Command::TwoView(args) => commands::two_view::run(args),
         Command::Match(args) => commands::match_pair::run(args),
         Command::Reconstruct(args) => commands::reconstruct::run(args),
+        Command::Synth(args) => commands::synth::run(args),
+        Command::Qanet(command) => commands::qanet::run(command),
     };
     match result {
         Ok(ExitStatus::Success) => ExitCode::SUCCESS,

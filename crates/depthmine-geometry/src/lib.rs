@@ -24,6 +24,7 @@ pub mod focal_search;
 pub mod fundamental;
 pub mod matches_file;
 pub mod ransac;
+pub mod record;
 pub mod synthetic;
 pub mod triangulation;
 pub mod two_view;
@@ -33,6 +34,7 @@ pub use cues::{PointCues, ReconstructionCues};
 pub use focal_search::{FocalObservability, FocalSample, FocalSearchOptions};
 pub use fundamental::{estimate_fundamental, FundamentalEstimate, FundamentalOptions, MinimalSolver, OutlierPolicy};
 pub use matches_file::{MatchesFile, MatchesFileError, MIN_MATCHES};
+pub use record::{GtQualityRecord, PointRecord, ReconstructionRecord, TimingsRecord};
 pub use two_view::{
     reconstruct_from_fundamental, reconstruct_two_view, validate_input, InputError, ReconstructedPoint, Reconstruction,
     Rejection, TwoViewError, TwoViewOptions, TwoViewTimings,

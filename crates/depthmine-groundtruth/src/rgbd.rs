@@ -33,6 +33,10 @@ pub trait RgbdSequence: Send + Sync {
     fn frame_ids(&self) -> Vec<u32>;
     /// Loads one frame; errors name the file.
     fn load(&self, id: u32) -> Result<RgbdFrame, GroundTruthError>;
+    /// The synthetic scenario the sequence was generated with, if any.
+    fn scenario(&self) -> Option<String> {
+        None
+    }
 }
 
 /// Size of an image file, its format read from the content (some `.png` files are TIFFs).
@@ -85,7 +89,9 @@ impl ReprojectionCheck {
 }
 
 /// Reprojects every `step`-th pixel of `a` into `b` and compares depths (|z_b − z| ≤ tol·z).
-/// Pixels in either frame's moving mask are skipped. `None` without poses.
+/// Frame b's depth is interpolated bilinearly in inverse depth at the sub-pixel position
+/// (exact on planes, where 1/z is affine in the pixel coordinates); the four neighbours must
+/// be valid. Pixels in either frame's moving mask are skipped. `None` without poses.
 pub fn reprojection_check(
     a: &RgbdFrame,
     b: &RgbdFrame,
@@ -95,6 +101,7 @@ pub fn reprojection_check(
     let cam_b_from_cam_a = b.world_from_cam?.inverse() * a.world_from_cam?;
     let (mut compared, mut agreeing) = (0, 0);
     let masked = |f: &RgbdFrame, i: usize| f.moving_mask.as_ref().is_some_and(|m| m[i]);
+    let (wb, hb) = (b.depth.width, b.depth.height);
     for y in (0..a.depth.height).step_by(step.max(1)) {
         for x in (0..a.depth.width).step_by(step.max(1)) {
             let i = y * a.depth.width + x;
@@ -107,15 +114,23 @@ pub fn reprojection_check(
                 continue;
             }
             let q = b.intrinsics.project(&p.coords);
-            let (xb, yb) = (q.x.round(), q.y.round());
-            if xb < 0.0 || yb < 0.0 || xb >= b.depth.width as f64 || yb >= b.depth.height as f64 {
+            if !(q.x >= 0.0 && q.y >= 0.0 && q.x <= (wb - 1) as f64 && q.y <= (hb - 1) as f64) {
                 continue;
             }
-            let j = yb as usize * b.depth.width + xb as usize;
-            let zb = f64::from(b.depth.depth_m[j]);
-            if !zb.is_finite() || masked(b, j) {
+            let (x0, y0) = ((q.x.floor() as usize).min(wb - 2), (q.y.floor() as usize).min(hb - 2));
+            let (fx, fy) = (q.x - x0 as f64, q.y - y0 as f64);
+            let corners = [
+                y0 * wb + x0,
+                y0 * wb + x0 + 1,
+                (y0 + 1) * wb + x0,
+                (y0 + 1) * wb + x0 + 1,
+            ];
+            if corners.iter().any(|&j| !b.depth.depth_m[j].is_finite() || masked(b, j)) {
                 continue;
             }
+            let inv = corners.map(|j| 1.0 / f64::from(b.depth.depth_m[j]));
+            let inv_zb = (inv[0] * (1.0 - fx) + inv[1] * fx) * (1.0 - fy) + (inv[2] * (1.0 - fx) + inv[3] * fx) * fy;
+            let zb = 1.0 / inv_zb;
             compared += 1;
             if (zb - p.z).abs() <= relative_tolerance * p.z {
                 agreeing += 1;

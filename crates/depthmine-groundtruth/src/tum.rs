@@ -63,13 +63,13 @@ fn nearest<T>(list: &[(f64, T)], t: f64) -> Option<&T> {
 
 impl TumSequence {
     pub fn open(root: &Path, default_intrinsics: Option<PinholeIntrinsics>) -> Result<Self, GroundTruthError> {
+        let rgb = read_list(&root.join("rgb.txt"))?;
         let intrinsics = match read_intrinsics_sidecar(&root.join("intrinsics.txt")) {
             Ok((k, _)) => k,
             Err(_) => default_intrinsics.ok_or_else(|| {
                 GroundTruthError::format(root.join("intrinsics.txt"), "missing, and no intrinsics were given")
             })?,
         };
-        let rgb = read_list(&root.join("rgb.txt"))?;
         let depth = read_list(&root.join("depth.txt"))?;
         let gt_path = root.join("groundtruth.txt");
         let poses: Vec<(f64, Isometry3<f64>)> = if gt_path.exists() {
@@ -134,6 +134,16 @@ impl RgbdSequence for TumSequence {
 
     fn frame_ids(&self) -> Vec<u32> {
         (0..self.frames.len() as u32).collect()
+    }
+
+    /// `scenario` of the `scenario.json` that `depthmine synth` writes beside the sequence.
+    fn scenario(&self) -> Option<String> {
+        let text = std::fs::read_to_string(self.root.join("scenario.json")).ok()?;
+        let key = "\"scenario\":";
+        let rest = &text[text.find(key)? + key.len()..];
+        let start = rest.find('"')? + 1;
+        let end = start + rest[start..].find('"')?;
+        Some(rest[start..end].to_string())
     }
 
     fn load(&self, id: u32) -> Result<RgbdFrame, GroundTruthError> {

@@ -2,5 +2,7 @@
 
 pub mod features_args;
 pub mod match_pair;
+pub mod qanet;
 pub mod reconstruct;
+pub mod synth;
 pub mod two_view;

@@ -1,0 +1,89 @@
+//! `depthmine synth`: a synthetic RGB-D video in the TUM layout.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use depthmine_synth::{load_photos, write_sequence, Scenario, SynthOptions};
+
+use crate::exit::{CliError, ExitStatus};
+use crate::output::print_line;
+
+#[derive(Debug, Args)]
+pub struct SynthArgs {
+    /// Output folder (must not exist or be empty; written under a temporary name, then renamed).
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    #[arg(long, default_value_t = 30)]
+    pub frames: usize,
+    /// Frame size WxH.
+    #[arg(long, default_value = "320x240")]
+    pub size: String,
+    /// general, forward, sideways, pure_rotation, tiny_baseline, moving_objects,
+    /// large_moving_object, low_texture, repetitive_texture, photometric; drawn from the seed if omitted.
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// Folder of photographs used as textures (besides procedural ones); none if omitted.
+    #[arg(long)]
+    pub textures: Option<PathBuf>,
+}
+
+pub fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let (w, h) = s
+        .split_once(['x', 'X', '×'])
+        .with_context(|| format!("size {s:?} is not WxH"))?;
+    Ok((
+        w.trim().parse().with_context(|| format!("bad width in {s:?}"))?,
+        h.trim().parse().with_context(|| format!("bad height in {s:?}"))?,
+    ))
+}
+
+pub fn run(args: &SynthArgs) -> Result<ExitStatus> {
+    let (width, height) = parse_size(&args.size).map_err(CliError::bad_input)?;
+    let scenario = match &args.scenario {
+        None => None,
+        Some(name) => match Scenario::from_name(name) {
+            Some(s) => Some(s),
+            None => bail!(CliError::bad_input(anyhow::anyhow!(
+                "unknown scenario {name:?}; one of {}",
+                Scenario::ALL.iter().map(|s| s.name()).collect::<Vec<_>>().join(", ")
+            ))),
+        },
+    };
+    let photos = match &args.textures {
+        Some(dir) => load_photos(dir)?,
+        None => Vec::new(),
+    };
+    let options = SynthOptions {
+        seed: args.seed,
+        frames: args.frames,
+        width,
+        height,
+        scenario,
+        ..Default::default()
+    };
+    let t = Instant::now();
+    let summary = write_sequence(&args.out, &options, &photos).map_err(|e| match e {
+        depthmine_synth::SynthError::InvalidOptions(_) | depthmine_synth::SynthError::OutputExists(_) => {
+            CliError::bad_input(e.into()).into()
+        }
+        other => anyhow::Error::from(other),
+    })?;
+    let secs = t.elapsed().as_secs_f64();
+    print_line(&format!(
+        "wrote {} frames ({}×{}, {}, HFOV {:.1}°, {} moving objects) to {} in {:.2} s ({:.1} frames/s)",
+        summary.frames,
+        width,
+        height,
+        summary.scenario.name(),
+        summary.hfov_deg,
+        summary.moving_objects,
+        args.out.display(),
+        secs,
+        summary.frames as f64 / secs
+    ))?;
+    Ok(ExitStatus::Success)
+}

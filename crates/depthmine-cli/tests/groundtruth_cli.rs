@@ -1,0 +1,173 @@
+//! `depthmine synth` and `depthmine qanet build-set` end to end.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn depthmine(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_depthmine"))
+        .args(args)
+        .output()
+        .expect("run depthmine")
+}
+
+fn tmp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("depthmine-gt-cli-{name}-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    std::fs::create_dir_all(&dir).expect("tmp dir");
+    dir
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+fn ok(out: &Output) -> String {
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn synth_then_build_set_gives_scored_records() {
+    let dir = tmp_dir("set");
+    let seqs: Vec<PathBuf> = [(7, "general"), (8, "moving_objects")]
+        .iter()
+        .map(|(seed, scenario)| {
+            let out = dir.join(format!("seq{seed}"));
+            ok(&depthmine(&[
+                "synth",
+                "--out",
+                s(&out),
+                "--seed",
+                &seed.to_string(),
+                "--frames",
+                "12",
+                "--scenario",
+                scenario,
+            ]));
+            assert!(
+                out.join("groundtruth.txt").is_file()
+                    && out.join("rgb/0011.png").is_file()
+                    && out.join("depth/0011.png").is_file()
+            );
+            out
+        })
+        .collect();
+    assert!(seqs[1].join("mask.txt").is_file(), "moving objects come with masks");
+    // An existing output folder is never overwritten.
+    let again = depthmine(&["synth", "--out", s(&seqs[0]), "--seed", "9"]);
+    assert_eq!(
+        again.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    let set = dir.join("set.jsonl");
+    let stdout = ok(&depthmine(&[
+        "qanet",
+        "build-set",
+        "--rgbd",
+        s(&seqs[0]),
+        s(&seqs[1]),
+        "--pairs-per-sequence",
+        "6",
+        "--gap",
+        "2:6",
+        "--out",
+        s(&set),
+        "--no-progress",
+    ]));
+    assert!(stdout.contains("per scenario"), "{stdout}");
+    let records: Vec<serde_json::Value> = std::fs::read_to_string(&set)
+        .expect("set")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("json line"))
+        .collect();
+    assert!(records.len() >= 6, "{} records", records.len());
+    for r in &records {
+        for key in [
+            "sequence",
+            "frames",
+            "width",
+            "height",
+            "focal_px",
+            "mean_reproj_error_px",
+            "points",
+            "gt_quality",
+            "scenario",
+            "timings_ms",
+        ] {
+            assert!(r.get(key).is_some(), "record misses {key}");
+        }
+        let q = r["gt_quality"]["mean"].as_f64().expect("quality");
+        assert!((0.0..=1.0).contains(&q));
+        let p = &r["points"][0];
+        for key in [
+            "x1",
+            "y1",
+            "x2",
+            "y2",
+            "depth1",
+            "depth2",
+            "sampson_px",
+            "tri_angle_deg",
+        ] {
+            assert!(p.get(key).is_some(), "point misses {key}");
+        }
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("set.summary.json")).expect("summary")).expect("json");
+    assert_eq!(summary["records"].as_u64(), Some(records.len() as u64));
+    assert!(std::fs::read_to_string(dir.join("set.quality.svg"))
+        .expect("svg")
+        .starts_with("<svg"));
+    // Same seed, same set.
+    let set2 = dir.join("set2.jsonl");
+    ok(&depthmine(&[
+        "qanet",
+        "build-set",
+        "--rgbd",
+        s(&seqs[0]),
+        s(&seqs[1]),
+        "--pairs-per-sequence",
+        "6",
+        "--gap",
+        "2:6",
+        "--out",
+        s(&set2),
+        "--no-progress",
+    ]));
+    let strip = |p: &Path| -> Vec<serde_json::Value> {
+        std::fs::read_to_string(p)
+            .expect("set")
+            .lines()
+            .map(|l| {
+                let mut v: serde_json::Value = serde_json::from_str(l).expect("json");
+                v.as_object_mut().expect("object").remove("timings_ms");
+                v
+            })
+            .collect()
+    };
+    assert_eq!(strip(&set), strip(&set2));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn build_set_reports_unreadable_inputs() {
+    let dir = tmp_dir("bad");
+    std::fs::create_dir_all(dir.join("empty")).expect("dir");
+    let out = depthmine(&[
+        "qanet",
+        "build-set",
+        "--rgbd",
+        s(&dir.join("empty")),
+        s(&dir.join("missing")),
+        "--out",
+        s(&dir.join("x.jsonl")),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("no readable sequence"), "{stderr}");
+    assert!(stderr.contains("rgb.txt"), "the error names the missing file: {stderr}");
+    assert!(!dir.join("x.jsonl").exists());
+    std::fs::remove_dir_all(&dir).ok();
+}

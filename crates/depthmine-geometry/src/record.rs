@@ -1,0 +1,101 @@
+//! The JSON record of one reconstruction, as training sets (`qanet build-set`) and the miner
+//! write it: enough to recompute every QANet cue and, with the depth maps, the GT quality.
+
+use serde::{Deserialize, Serialize};
+
+use crate::two_view::{Reconstruction, TwoViewTimings};
+use crate::types::Match;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PointRecord {
+    pub x1: f64,
+    pub y1: f64,
+    pub x2: f64,
+    pub y2: f64,
+    /// Reconstructed depths (units of the baseline); `null` for a point behind a camera.
+    pub depth1: Option<f64>,
+    pub depth2: Option<f64>,
+    pub sampson_px: f64,
+    pub tri_angle_deg: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GtQualityRecord {
+    pub q1: f64,
+    pub q2: f64,
+    pub mean: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReconstructionRecord {
+    pub sequence: String,
+    /// The layout's own frame numbers.
+    pub frames: [u32; 2],
+    pub width: u32,
+    pub height: u32,
+    pub focal_px: f64,
+    pub focal_observable: bool,
+    pub mean_reproj_error_px: f64,
+    pub num_matches: usize,
+    pub points: Vec<PointRecord>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub gt_quality: Option<GtQualityRecord>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub scenario: Option<String>,
+    pub timings_ms: TimingsRecord,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct TimingsRecord {
+    pub features: f64,
+    pub matching: f64,
+    pub two_view: TwoViewTimings,
+}
+
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+impl ReconstructionRecord {
+    /// The record of `recon` made from `matches` (the same slice the reconstruction used).
+    pub fn new(sequence: String, frames: [u32; 2], matches: &[Match], recon: &Reconstruction) -> Self {
+        let points = recon
+            .points
+            .iter()
+            .map(|p| {
+                let m = &matches[p.match_index];
+                PointRecord {
+                    x1: m.point_in_image1.x,
+                    y1: m.point_in_image1.y,
+                    x2: m.point_in_image2.x,
+                    y2: m.point_in_image2.y,
+                    depth1: if p.in_front { finite(p.depth_in_cam1) } else { None },
+                    depth2: if p.in_front { finite(p.depth_in_cam2) } else { None },
+                    sampson_px: p.sampson_px,
+                    tri_angle_deg: if p.tri_angle_rad.is_finite() {
+                        p.tri_angle_rad.to_degrees()
+                    } else {
+                        0.0
+                    },
+                }
+            })
+            .collect();
+        Self {
+            sequence,
+            frames,
+            width: recon.image_size.width,
+            height: recon.image_size.height,
+            focal_px: recon.focal_px,
+            focal_observable: recon.focal_observability.observable,
+            mean_reproj_error_px: recon.mean_reproj_error_px,
+            num_matches: matches.len(),
+            points,
+            gt_quality: None,
+            scenario: None,
+            timings_ms: TimingsRecord {
+                two_view: recon.timings,
+                ..Default::default()
+            },
+        }
+    }
+}

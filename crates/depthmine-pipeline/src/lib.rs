@@ -1,0 +1,12 @@
+//! # depthmine-pipeline
+//!
+//! The library stages wired together, one code path for every caller:
+//!
+//! ```text
+//! RGB-D sequence ─► sampled frame pairs (seeded, gap range) ─► SIFT once per frame
+//!               ─► matches ─► two-view reconstruction ─► GT quality ─► ReconstructionRecord
+//! ```
+
+pub mod training_set;
+
+pub use training_set::{build_training_set, BuildSetOptions, SequenceReport, TrainingSet};

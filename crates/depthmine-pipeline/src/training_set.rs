@@ -1,0 +1,232 @@
+//! QANet training sets: the real pipeline on sampled frame pairs of RGB-D sequences, each
+//! reconstruction scored against the depth maps (DESIGN.md §5).
+
+use std::collections::{BTreeMap, HashMap};
+use std::time::Instant;
+
+use depthmine_features::{extract_features, match_features, Backend, Features, GrayImage, MatchOptions, SiftOptions};
+use depthmine_geometry::{
+    reconstruct_two_view, GtQualityRecord, ImageSize, Match, ReconstructionRecord, TwoViewError, TwoViewOptions,
+};
+use depthmine_groundtruth::{ordinal_agreement, RgbdFrame, RgbdSequence};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+/// Options of [`build_training_set`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct BuildSetOptions {
+    /// Pairs sampled per sequence. Default 30.
+    pub pairs_per_sequence: usize,
+    /// Temporal gap between the frames of a pair, in positions of the sequence's frame list. Default 1..=10.
+    pub gap_min: usize,
+    pub gap_max: usize,
+    /// Seed of the pair sampler (and of RANSAC). Default 0.
+    pub seed: u64,
+    pub sift: SiftOptions,
+    pub matching: MatchOptions,
+    pub two_view: TwoViewOptions,
+    pub backend: Backend,
+}
+
+impl BuildSetOptions {
+    pub fn new(backend: Backend) -> Self {
+        Self {
+            pairs_per_sequence: 30,
+            gap_min: 1,
+            gap_max: 10,
+            seed: 0,
+            sift: SiftOptions::default(),
+            matching: MatchOptions::default(),
+            two_view: TwoViewOptions::default(),
+            backend,
+        }
+    }
+}
+
+/// What one sequence gave.
+#[derive(Debug, Clone, Default)]
+pub struct SequenceReport {
+    pub sequence: String,
+    pub records: Vec<ReconstructionRecord>,
+    /// Rejected pairs per reason code (plus `no_gt_quality` when no pair of points was comparable).
+    pub rejections: BTreeMap<String, usize>,
+    /// A sequence or frame that could not be read: the error, naming the file.
+    pub error: Option<String>,
+    pub pairs_attempted: usize,
+}
+
+/// The whole set.
+#[derive(Debug, Clone, Default)]
+pub struct TrainingSet {
+    pub sequences: Vec<SequenceReport>,
+}
+
+impl TrainingSet {
+    pub fn records(&self) -> impl Iterator<Item = &ReconstructionRecord> {
+        self.sequences.iter().flat_map(|s| s.records.iter())
+    }
+
+    pub fn rejections(&self) -> BTreeMap<String, usize> {
+        let mut total = BTreeMap::new();
+        for s in &self.sequences {
+            for (k, v) in &s.rejections {
+                *total.entry(k.clone()).or_insert(0) += v;
+            }
+        }
+        total
+    }
+}
+
+/// Frame pairs (positions in `ids`), seeded per sequence name, deduplicated, in sampling order.
+fn sample_pairs(ids: &[u32], name: &str, options: &BuildSetOptions) -> Vec<(usize, usize)> {
+    let salt = name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x1000_0000_01b3)
+    });
+    let mut rng = ChaCha8Rng::seed_from_u64(options.seed ^ salt);
+    let (lo, hi) = (options.gap_min.max(1), options.gap_max.max(options.gap_min.max(1)));
+    if ids.len() <= lo {
+        return Vec::new();
+    }
+    let mut pairs = Vec::new();
+    let mut attempts = 0;
+    while pairs.len() < options.pairs_per_sequence && attempts < 20 * options.pairs_per_sequence {
+        attempts += 1;
+        let gap = rng.random_range(lo..=hi);
+        if gap >= ids.len() {
+            continue;
+        }
+        let i = rng.random_range(0..ids.len() - gap);
+        if !pairs.contains(&(i, i + gap)) {
+            pairs.push((i, i + gap));
+        }
+    }
+    pairs
+}
+
+struct LoadedFrame {
+    frame: RgbdFrame,
+    features: Features,
+    features_ms: f64,
+}
+
+fn load_frame(seq: &dyn RgbdSequence, id: u32, options: &BuildSetOptions) -> Result<LoadedFrame, String> {
+    let frame = seq.load(id).map_err(|e| e.to_string())?;
+    let image = GrayImage::read(&frame.color_path).map_err(|e| e.to_string())?;
+    if (image.width as usize, image.height as usize) != (frame.depth.width, frame.depth.height) {
+        return Err(format!("{}: colour and depth sizes differ", frame.color_path.display()));
+    }
+    let t = Instant::now();
+    let features = extract_features(&image, &options.sift, options.backend).map_err(|e| e.to_string())?;
+    Ok(LoadedFrame {
+        frame,
+        features,
+        features_ms: t.elapsed().as_secs_f64() * 1e3,
+    })
+}
+
+/// GT quality of a record from the two frames' depth maps (DESIGN.md §5).
+pub fn gt_quality_of(record: &ReconstructionRecord, a: &RgbdFrame, b: &RgbdFrame) -> Option<GtQualityRecord> {
+    let nan = f64::NAN;
+    let gt1: Vec<f64> = record
+        .points
+        .iter()
+        .map(|p| f64::from(a.depth.at_nearest(p.x1, p.y1)))
+        .collect();
+    let gt2: Vec<f64> = record
+        .points
+        .iter()
+        .map(|p| f64::from(b.depth.at_nearest(p.x2, p.y2)))
+        .collect();
+    let rec1: Vec<f64> = record.points.iter().map(|p| p.depth1.unwrap_or(nan)).collect();
+    let rec2: Vec<f64> = record.points.iter().map(|p| p.depth2.unwrap_or(nan)).collect();
+    let q1 = ordinal_agreement(&gt1, &rec1).fraction()?;
+    let q2 = ordinal_agreement(&gt2, &rec2).fraction()?;
+    Some(GtQualityRecord {
+        q1,
+        q2,
+        mean: 0.5 * (q1 + q2),
+    })
+}
+
+fn process_sequence(seq: &dyn RgbdSequence, options: &BuildSetOptions, on_pair: &(dyn Fn() + Sync)) -> SequenceReport {
+    let name = seq.name();
+    let mut report = SequenceReport {
+        sequence: name.clone(),
+        ..Default::default()
+    };
+    let ids = seq.frame_ids();
+    let pairs = sample_pairs(&ids, &name, options);
+    let mut cache: HashMap<usize, LoadedFrame> = HashMap::new();
+    let scenario = seq.scenario();
+    for (i, j) in pairs {
+        report.pairs_attempted += 1;
+        for k in [i, j] {
+            if let std::collections::hash_map::Entry::Vacant(slot) = cache.entry(k) {
+                match load_frame(seq, ids[k], options) {
+                    Ok(f) => {
+                        slot.insert(f);
+                    }
+                    Err(e) => {
+                        report.error = Some(e);
+                        return report;
+                    }
+                }
+            }
+        }
+        let (a, b) = (&cache[&i], &cache[&j]);
+        let t = Instant::now();
+        let found = match match_features(&a.features, &b.features, &options.matching) {
+            Ok(m) => m,
+            Err(e) => {
+                report.error = Some(e.to_string());
+                return report;
+            }
+        };
+        let matching_ms = t.elapsed().as_secs_f64() * 1e3;
+        let matches: Vec<Match> = found
+            .iter()
+            .map(|m| {
+                let (p, q) = (&a.features.keypoints[m.index1], &b.features.keypoints[m.index2]);
+                Match::new(f64::from(p.x), f64::from(p.y), f64::from(q.x), f64::from(q.y))
+            })
+            .collect();
+        let size = ImageSize::new(a.features.width, a.features.height);
+        let mut two_view = options.two_view;
+        two_view.fundamental.ransac.seed = options.seed;
+        match reconstruct_two_view(&matches, size, &two_view) {
+            Ok(recon) => {
+                let mut record = ReconstructionRecord::new(name.clone(), [ids[i], ids[j]], &matches, &recon);
+                record.timings_ms.features = a.features_ms + b.features_ms;
+                record.timings_ms.matching = matching_ms;
+                record.scenario = scenario.clone();
+                match gt_quality_of(&record, &a.frame, &b.frame) {
+                    Some(q) => {
+                        record.gt_quality = Some(q);
+                        report.records.push(record);
+                    }
+                    None => *report.rejections.entry("no_gt_quality".into()).or_insert(0) += 1,
+                }
+            }
+            Err(TwoViewError::Rejected(why)) => *report.rejections.entry(why.code().into()).or_insert(0) += 1,
+            Err(TwoViewError::Input(e)) => *report.rejections.entry(format!("input: {e}")).or_insert(0) += 1,
+        }
+        on_pair();
+    }
+    report
+}
+
+/// Builds a training set from `sequences` (in parallel across sequences; the result is in
+/// the order of `sequences` and does not depend on the thread count). `on_pair` is called
+/// after each pair, for progress display.
+pub fn build_training_set(
+    sequences: &[Box<dyn RgbdSequence>],
+    options: &BuildSetOptions,
+    on_pair: &(dyn Fn() + Sync),
+) -> TrainingSet {
+    let sequences = sequences
+        .par_iter()
+        .map(|s| process_sequence(s.as_ref(), options, on_pair))
+        .collect();
+    TrainingSet { sequences }
+}
