@@ -11,11 +11,10 @@ import argparse
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from common import OUT, ROOT, build, ensure_venv, median  # noqa: E402
+from common import OUT, ROOT, build, ensure_venv, median, timed  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
 CONTRAST = 0.02  # depthmine's default (COLMAP's peak threshold in OpenCV units)
@@ -39,15 +38,6 @@ def frames():
         cv2.imwrite(str(out), img[60:420])
         crops.append(out)
     return {"640x480": full, "640x360": crops}
-
-
-def timed(fn, reps):
-    times, out = [], None
-    for _ in range(reps):
-        t = time.perf_counter()
-        out = fn()
-        times.append((time.perf_counter() - t) * 1e3)
-    return median(times), out
 
 
 def cv_sift():

@@ -12,11 +12,10 @@ import json
 import math
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from common import OUT, build, ensure_venv, median, sh  # noqa: E402
+from common import OUT, build, ensure_venv, median, sh, timed  # noqa: E402
 
 
 def read_jsonl(path):
@@ -28,15 +27,6 @@ def write_jsonl(path, rows):
     with open(path, "w") as f:
         for r in rows:
             f.write(json.dumps(r) + "\n")
-
-
-def timed(fn, reps):
-    times, out = [], None
-    for _ in range(reps):
-        t = time.perf_counter()
-        out = fn()
-        times.append((time.perf_counter() - t) * 1e3)
-    return median(times), out
 
 
 def run_opencv(scenes, reps):

@@ -64,3 +64,25 @@ pub fn read_depth_u16(path: &Path, metres_per_unit: f32, invalid: &[u16]) -> Res
         depth_m,
     })
 }
+
+/// Depth from a disparity map: z = `focal_times_baseline` / (d + `doffs`); NaN where unknown.
+pub fn depth_from_disparity(disparity: &crate::pfm::PfmImage, focal_times_baseline: f64, doffs: f64) -> DepthMap {
+    let depth_m = disparity
+        .data
+        .iter()
+        .step_by(disparity.channels)
+        .map(|&d| {
+            let z = focal_times_baseline / (f64::from(d) + doffs);
+            if d.is_finite() && z.is_finite() && z > 0.0 {
+                z as f32
+            } else {
+                f32::NAN
+            }
+        })
+        .collect();
+    DepthMap {
+        width: disparity.width,
+        height: disparity.height,
+        depth_m,
+    }
+}

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Matrix3, Matrix4, Rotation3, Translation3, UnitQuaternion};
 
-use crate::depth_map::DepthMap;
+use crate::depth_map::depth_from_disparity;
 use crate::error::GroundTruthError;
 use crate::intrinsics::PinholeIntrinsics;
 use crate::pfm::read_pfm;
@@ -85,9 +85,7 @@ impl FlyingThingsSequence {
 
 impl RgbdSequence for FlyingThingsSequence {
     fn name(&self) -> String {
-        self.root
-            .file_name()
-            .map_or_else(|| self.root.display().to_string(), |n| n.to_string_lossy().into_owned())
+        crate::rgbd::folder_name(&self.root)
     }
 
     fn frame_ids(&self) -> Vec<u32> {
@@ -104,24 +102,12 @@ impl RgbdSequence for FlyingThingsSequence {
         let disp_path = self.root.join("disparity").join(format!("{id:04}.pfm"));
         let disp = read_pfm(&disp_path)?;
         let k = FLYINGTHINGS_INTRINSICS;
-        let depth_m = disp
-            .data
-            .iter()
-            .step_by(disp.channels)
-            .map(|&d| {
-                let z = k.fx * FLYINGTHINGS_BASELINE / f64::from(d.abs());
-                if d.is_finite() && z.is_finite() && z > 0.0 {
-                    z as f32
-                } else {
-                    f32::NAN
-                }
-            })
-            .collect();
-        let depth = DepthMap {
-            width: disp.width,
-            height: disp.height,
-            depth_m,
+        // Some FlyingThings3D releases store left disparities as negative values.
+        let disp = crate::pfm::PfmImage {
+            data: disp.data.iter().map(|d| d.abs()).collect(),
+            ..disp
         };
+        let depth = depth_from_disparity(&disp, k.fx * FLYINGTHINGS_BASELINE, 0.0);
         let color_path = self.root.join("left").join(format!("{id:04}.png"));
         check_same_size(&color_path, &disp_path, &depth)?;
         Ok(RgbdFrame {

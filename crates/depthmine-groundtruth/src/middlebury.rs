@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
-use crate::depth_map::DepthMap;
+use crate::depth_map::depth_from_disparity;
 use crate::error::GroundTruthError;
 use crate::intrinsics::PinholeIntrinsics;
 use crate::pfm::read_pfm;
@@ -83,9 +83,7 @@ impl MiddleburySequence {
 
 impl RgbdSequence for MiddleburySequence {
     fn name(&self) -> String {
-        self.root
-            .file_name()
-            .map_or_else(|| self.root.display().to_string(), |n| n.to_string_lossy().into_owned())
+        crate::rgbd::folder_name(&self.root)
     }
 
     fn frame_ids(&self) -> Vec<u32> {
@@ -122,24 +120,7 @@ impl RgbdSequence for MiddleburySequence {
                 )
             }
         };
-        let depth_m = disp
-            .data
-            .iter()
-            .step_by(disp.channels)
-            .map(|&d| {
-                let z = baseline_m * f / (f64::from(d) + doffs);
-                if d.is_finite() && z.is_finite() && z > 0.0 {
-                    z as f32
-                } else {
-                    f32::NAN
-                }
-            })
-            .collect();
-        let depth = DepthMap {
-            width: disp.width,
-            height: disp.height,
-            depth_m,
-        };
+        let depth = depth_from_disparity(&disp, baseline_m * f, doffs);
         let color_path = self.root.join(format!("im{id}.png"));
         let (w, h) = crate::rgbd::image_size(&color_path)?;
         if (w as usize, h as usize) != (depth.width, depth.height) {

@@ -39,6 +39,12 @@ pub trait RgbdSequence: Send + Sync {
     }
 }
 
+/// The last component of a sequence folder, for reports.
+pub fn folder_name(root: &std::path::Path) -> String {
+    root.file_name()
+        .map_or_else(|| root.display().to_string(), |n| n.to_string_lossy().into_owned())
+}
+
 /// Size of an image file, its format read from the content (some `.png` files are TIFFs).
 pub fn image_size(path: &std::path::Path) -> Result<(u32, u32), GroundTruthError> {
     image::ImageReader::open(path)

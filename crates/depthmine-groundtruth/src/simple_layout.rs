@@ -96,9 +96,7 @@ impl SimpleSequence {
 
 impl RgbdSequence for SimpleSequence {
     fn name(&self) -> String {
-        self.root
-            .file_name()
-            .map_or_else(|| self.root.display().to_string(), |n| n.to_string_lossy().into_owned())
+        crate::rgbd::folder_name(&self.root)
     }
 
     fn frame_ids(&self) -> Vec<u32> {
