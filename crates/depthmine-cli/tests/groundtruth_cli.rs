@@ -148,6 +148,43 @@ fn synth_then_build_set_gives_scored_records() {
             .collect()
     };
     assert_eq!(strip(&set), strip(&set2));
+    // The hand-made rankings of the set, against its upper bound and random.
+    let v: serde_json::Value =
+        serde_json::from_str(&ok(&depthmine(&["qanet", "baselines", "--data", s(&set), "--json"]))).expect("json");
+    let (upper, random) = (
+        v["auc_upper"].as_f64().expect("upper"),
+        v["auc_random"].as_f64().expect("random"),
+    );
+    assert!(upper >= random);
+    for name in [
+        "reprojection_error",
+        "inlier_count",
+        "median_triangulation_angle",
+        "focal_observability",
+    ] {
+        let auc = v["baselines"][name]["auc"].as_f64().expect("auc");
+        assert!(auc <= upper + 1e-9, "{name}");
+    }
+    // Bad records are errors naming the line.
+    let text = std::fs::read_to_string(&set).expect("set");
+    let first = text.lines().next().expect("a record");
+    let mut no_points: serde_json::Value = serde_json::from_str(first).expect("json");
+    no_points["points"] = serde_json::json!([]);
+    for (name, body, expected) in [
+        (
+            "malformed.jsonl",
+            format!("{first}\n{{\"sequence\": 3}}\n"),
+            ":2: not a reconstruction record",
+        ),
+        ("nopoints.jsonl", format!("{no_points}\n"), ":1: record has no points"),
+    ] {
+        let p = dir.join(name);
+        std::fs::write(&p, body).expect("write");
+        let out = depthmine(&["qanet", "baselines", "--data", s(&p)]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{stderr}");
+        assert!(stderr.contains(expected), "{name}: {stderr}");
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 

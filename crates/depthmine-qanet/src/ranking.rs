@@ -1,0 +1,96 @@
+//! Quality-ranking curves and their summary numbers.
+
+use serde::Serialize;
+
+/// Mean GT quality of the top n % of `quality` ranked by `score` (descending), n = 1..=100.
+/// Ties in score keep the input order, so the curve is deterministic.
+pub fn ranking_curve(score: &[f64], quality: &[f64]) -> Vec<f64> {
+    assert_eq!(score.len(), quality.len(), "one score per reconstruction");
+    let n = quality.len();
+    if n == 0 {
+        return vec![f64::NAN; 100];
+    }
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| score[b].total_cmp(&score[a]).then(a.cmp(&b)));
+    let mut prefix = Vec::with_capacity(n + 1);
+    prefix.push(0.0);
+    for &i in &order {
+        prefix.push(prefix.last().copied().unwrap_or(0.0) + quality[i]);
+    }
+    (1..=100)
+        .map(|pct| {
+            let k = ((pct as f64 / 100.0 * n as f64).round() as usize).clamp(1, n);
+            prefix[k] / k as f64
+        })
+        .collect()
+}
+
+/// Area under a curve of 100 points, in % (the curve's mean × 100).
+pub fn auc_percent(curve: &[f64]) -> f64 {
+    100.0 * curve.iter().sum::<f64>() / curve.len().max(1) as f64
+}
+
+/// A ranking's numbers beside the upper bound and random.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RankingReport {
+    pub auc: f64,
+    pub auc_upper: f64,
+    pub auc_random: f64,
+    /// (auc − random) / (upper − random).
+    pub gap_share: f64,
+    /// Mean GT quality of the top 10 % and 20 %.
+    pub top10: f64,
+    pub top20: f64,
+    pub curve: Vec<f64>,
+    pub curve_upper: Vec<f64>,
+}
+
+/// Evaluates `score` as a ranking of reconstructions with GT `quality`.
+pub fn evaluate_ranking(score: &[f64], quality: &[f64]) -> RankingReport {
+    let curve = ranking_curve(score, quality);
+    let curve_upper = ranking_curve(quality, quality);
+    let auc = auc_percent(&curve);
+    let auc_upper = auc_percent(&curve_upper);
+    let auc_random = 100.0 * quality.iter().sum::<f64>() / quality.len().max(1) as f64;
+    let gap = auc_upper - auc_random;
+    RankingReport {
+        auc,
+        auc_upper,
+        auc_random,
+        gap_share: if gap > 0.0 { (auc - auc_random) / gap } else { f64::NAN },
+        top10: curve[9],
+        top20: curve[19],
+        curve,
+        curve_upper,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn perfect_ranking_is_the_upper_bound_and_constant_is_random() {
+        let quality = [0.9, 0.1, 0.5, 0.7, 0.3];
+        let r = evaluate_ranking(&quality, &quality);
+        assert_eq!(r.auc, r.auc_upper);
+        assert!((r.gap_share - 1.0).abs() < 1e-12);
+        assert_eq!(r.curve[0], 0.9, "the top 1 % of 5 is the best one");
+        assert!((r.curve[99] - 0.5).abs() < 1e-12, "100 % is the overall mean");
+        // The reversed ranking is below random.
+        let reversed: Vec<f64> = quality.iter().map(|q| -q).collect();
+        assert!(evaluate_ranking(&reversed, &quality).gap_share < 0.0);
+        // A curve is non-increasing for the perfect ranking.
+        assert!(r.curve_upper.windows(2).all(|w| w[0] >= w[1] - 1e-12));
+    }
+
+    #[test]
+    fn hand_computed_curve() {
+        // Scores rank qualities as 1.0, 0.0, 0.5, 0.5 (n = 4).
+        let curve = ranking_curve(&[4.0, 3.0, 2.0, 1.0], &[1.0, 0.0, 0.5, 0.5]);
+        assert_eq!(curve[24], 1.0); // top 25 % = 1 item
+        assert_eq!(curve[49], 0.5); // top 50 % = 2 items: (1 + 0)/2
+        assert!((curve[74] - 0.5).abs() < 1e-12); // 3 items
+        assert_eq!(curve[99], 0.5);
+    }
+}
