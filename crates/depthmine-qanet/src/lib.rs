@@ -1,17 +1,33 @@
 //! # depthmine-qanet
 //!
-//! Evaluation of reconstruction rankings (paper §4.1, DESIGN.md §7):
+//! The Quality Assessment Network and its evaluation (paper §3.2, §4.1; DESIGN.md §6–§7):
 //!
 //! ```text
-//! records (GT quality) × scores ─► quality-ranking curve (mean GT quality of the top n %, n = 1..100)
-//!                              ─► AUC, top-10/20 %, share of the random→upper-bound gap
+//! ReconstructionRecord ─► cues (canonical point order, logs) ─► standardise ─► QANet (burn) ─► score
+//! records × scores ─► quality-ranking curve ─► AUC, top-10/20 %, share of the random→upper gap
 //! ```
 //!
 //! with the upper bound (ranked by GT), random (the overall mean) and the hand-made
-//! rankings every learned ranking must beat.
+//! rankings a learned one must beat.
 
 pub mod baselines;
+pub mod cues;
+pub mod model;
 pub mod ranking;
+pub mod train;
 
 pub use baselines::{baseline_scores, Baseline};
+pub use cues::{Ablation, RecordCues, Standardization};
+pub use model::{Batch, QaNet};
 pub use ranking::{evaluate_ranking, ranking_curve, RankingReport};
+pub use train::{score, train, EpochReport, TrainOptions, Trained};
+
+/// The CPU device QANet trains and scores on by default (burn's `flex` backend).
+pub fn default_device(autodiff: bool) -> burn::tensor::Device {
+    let d = burn::tensor::Device::flex();
+    if autodiff {
+        d.autodiff()
+    } else {
+        d
+    }
+}

@@ -1,0 +1,101 @@
+//! The QANet network (paper §3.2, DESIGN.md §6): a shared MLP over each point's cues,
+//! max-pooled over the points (padding masked so it never wins), an MLP over the two
+//! reconstruction cues, both concatenated into fully connected layers giving one score.
+//!
+//! Sizes: points 6→64→128→256, reconstruction 2→32, head 288→64→1. The widths follow
+//! PointNet's classification branch scaled down: the inputs are six numbers, and the
+//! pooled code only has to separate reconstructions by quality.
+
+use burn::module::Module;
+use burn::nn::{Linear, LinearConfig};
+use burn::tensor::activation::relu;
+use burn::tensor::{Bool, Device, Tensor, TensorData};
+
+use crate::cues::{Ablation, RecordCues, Standardization, POINT_DIM, RECON_DIM};
+
+pub const POINT_WIDTHS: [usize; 4] = [POINT_DIM, 64, 128, 256];
+pub const RECON_WIDTHS: [usize; 2] = [RECON_DIM, 32];
+pub const HEAD_WIDTHS: [usize; 3] = [256 + 32, 64, 1];
+
+#[derive(Module, Debug)]
+pub struct QaNet {
+    pub point: Vec<Linear>,
+    pub recon: Vec<Linear>,
+    pub head: Vec<Linear>,
+}
+
+fn layers(widths: &[usize], device: &Device) -> Vec<Linear> {
+    widths
+        .windows(2)
+        .map(|w| LinearConfig::new(w[0], w[1]).init(device))
+        .collect()
+}
+
+/// Applies `layers` with ReLU between them (and after the last when `relu_last`).
+fn mlp<const D: usize>(layers: &[Linear], mut x: Tensor<D>, relu_last: bool) -> Tensor<D> {
+    for (k, layer) in layers.iter().enumerate() {
+        x = layer.forward(x);
+        if relu_last || k + 1 < layers.len() {
+            x = relu(x);
+        }
+    }
+    x
+}
+
+/// A batch of records as tensors: points `[B, N, 6]` (zero-padded), padding mask `[B, N]`, recon `[B, 2]`.
+pub struct Batch {
+    pub points: Tensor<3>,
+    pub padding: Tensor<2, Bool>,
+    pub recon: Tensor<2>,
+}
+
+impl Batch {
+    /// Standardises, ablates and pads `cues` into tensors on `device`.
+    pub fn new(cues: &[&RecordCues], standardization: &Standardization, ablation: &Ablation, device: &Device) -> Self {
+        let b = cues.len();
+        let n = cues.iter().map(|c| c.points.len()).max().unwrap_or(1).max(1);
+        let (pmask, rmask) = ablation.masks();
+        let s = standardization;
+        let mut points = vec![0f32; b * n * POINT_DIM];
+        let mut padding = vec![true; b * n];
+        let mut recon = vec![0f32; b * RECON_DIM];
+        for (i, c) in cues.iter().enumerate() {
+            for (k, p) in c.points.iter().enumerate() {
+                padding[i * n + k] = false;
+                for d in 0..POINT_DIM {
+                    points[(i * n + k) * POINT_DIM + d] = (p[d] - s.point_mean[d]) / s.point_std[d] * pmask[d];
+                }
+            }
+            for d in 0..RECON_DIM {
+                recon[i * RECON_DIM + d] = (c.recon[d] - s.recon_mean[d]) / s.recon_std[d] * rmask[d];
+            }
+        }
+        Self {
+            points: Tensor::from_data(TensorData::new(points, [b, n, POINT_DIM]), device),
+            padding: Tensor::from_data(TensorData::new(padding, [b, n]), device),
+            recon: Tensor::from_data(TensorData::new(recon, [b, RECON_DIM]), device),
+        }
+    }
+}
+
+impl QaNet {
+    pub fn new(device: &Device) -> Self {
+        Self {
+            point: layers(&POINT_WIDTHS, device),
+            recon: layers(&RECON_WIDTHS, device),
+            head: layers(&HEAD_WIDTHS, device),
+        }
+    }
+
+    /// Scores `[B]` of a batch.
+    pub fn forward(&self, batch: &Batch) -> Tensor<1> {
+        let [b, n, _] = batch.points.dims();
+        let width = POINT_WIDTHS[POINT_WIDTHS.len() - 1];
+        let features = mlp(&self.point, batch.points.clone(), true); // [B, N, 256], ≥ 0
+                                                                     // Padding is set below any real feature (ReLU output ≥ 0), so it never wins the max.
+        let mask: Tensor<3, Bool> = batch.padding.clone().reshape([b, n, 1]).expand([b, n, width]);
+        let pooled: Tensor<2> = features.mask_fill(mask, -1.0).max_dim(1).reshape([b, width]);
+        let recon = mlp(&self.recon, batch.recon.clone(), true);
+        mlp(&self.head, Tensor::cat(vec![pooled, recon], 1), false).reshape([b])
+    }
+}

@@ -1,0 +1,119 @@
+//! QANet's invariances and a learning test on seeded synthetic records.
+
+use depthmine_geometry::{PointRecord, ReconstructionRecord, TimingsRecord};
+use depthmine_qanet::{
+    default_device, evaluate_ranking, score, train, Ablation, RecordCues, Standardization, TrainOptions,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// A record whose quality q shows in its cues the way real ones do: worse reconstructions
+/// have larger Sampson distances, narrower triangulation angles and larger reprojection error.
+fn toy_record(rng: &mut ChaCha8Rng, q: f64) -> ReconstructionRecord {
+    let n = rng.random_range(30..200);
+    let points = (0..n)
+        .map(|_| PointRecord {
+            x1: rng.random_range(0.0..639.0),
+            y1: rng.random_range(0.0..479.0),
+            x2: rng.random_range(0.0..639.0),
+            y2: rng.random_range(0.0..479.0),
+            depth1: Some(rng.random_range(1.0..10.0)),
+            depth2: Some(rng.random_range(1.0..10.0)),
+            sampson_px: (1.0 - q) * rng.random_range(0.0..1.0) + rng.random_range(0.0..0.2),
+            tri_angle_deg: q * rng.random_range(0.5..6.0),
+        })
+        .collect();
+    ReconstructionRecord {
+        sequence: "toy".into(),
+        frames: [0, 1],
+        width: 640,
+        height: 480,
+        focal_px: rng.random_range(300.0..900.0),
+        focal_observable: true,
+        mean_reproj_error_px: (1.0 - q) * 0.6 + rng.random_range(0.0..0.3),
+        num_matches: n,
+        points,
+        gt_quality: None,
+        scenario: None,
+        timings_ms: TimingsRecord::default(),
+    }
+}
+
+fn toy_set(seed: u64, n: usize) -> Vec<(RecordCues, f32)> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            let q = rng.random_range(0.3..1.0);
+            (RecordCues::from_record(&toy_record(&mut rng, q), 512), q as f32)
+        })
+        .collect()
+}
+
+#[test]
+fn score_ignores_point_order_and_padding() {
+    let device = default_device(false);
+    let model = depthmine_qanet::QaNet::new(&device);
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let record = toy_record(&mut rng, 0.7);
+    let mut shuffled = record.clone();
+    shuffled.points.reverse();
+    shuffled.points.rotate_left(11);
+    let (a, b) = (
+        RecordCues::from_record(&record, 512),
+        RecordCues::from_record(&shuffled, 512),
+    );
+    let s = Standardization::identity();
+    let ab = Ablation::default();
+    let alone = score(&model, std::slice::from_ref(&a), &s, &ab, &device)[0];
+    let permuted = score(&model, &[b], &s, &ab, &device)[0];
+    assert!((alone - permuted).abs() < 1e-6, "{alone} vs {permuted}");
+    // Batched with a record of many more points, this record is padded: its score must not move.
+    let big = RecordCues::from_record(&toy_record(&mut rng, 0.2), 512);
+    assert!(big.points.len() != a.points.len());
+    let padded = score(&model, &[big, a], &s, &ab, &device)[1];
+    assert!((alone - padded).abs() < 1e-5, "{alone} vs {padded}");
+}
+
+#[test]
+fn training_learns_to_rank() {
+    let device = default_device(true);
+    let (train_set, val_set) = (toy_set(1, 256), toy_set(2, 128));
+    let options = TrainOptions {
+        epochs: 12,
+        seed: 3,
+        ..Default::default()
+    };
+    let trained = train(&train_set, Some(&val_set), &options, &device, |_| {});
+    let first = trained.history.first().expect("epochs");
+    let last = trained.history.last().expect("epochs");
+    assert!(
+        last.mean_loss < first.mean_loss * 0.9,
+        "loss {} -> {}",
+        first.mean_loss,
+        last.mean_loss
+    );
+    let cues: Vec<RecordCues> = val_set.iter().map(|(c, _)| c.clone()).collect();
+    let q: Vec<f64> = val_set.iter().map(|(_, q)| f64::from(*q)).collect();
+    let r = evaluate_ranking(
+        &score(
+            &trained.model,
+            &cues,
+            &trained.standardization,
+            &trained.ablation,
+            &device,
+        ),
+        &q,
+    );
+    eprintln!(
+        "toy validation: AUC {:.2} (random {:.2}, upper {:.2}), gap share {:.3}",
+        r.auc, r.auc_random, r.auc_upper, r.gap_share
+    );
+    assert!(r.gap_share > 0.5, "gap share {}", r.gap_share);
+    // Same seed, same model.
+    let again = train(&train_set, Some(&val_set), &options, &device, |_| {});
+    let r2 = evaluate_ranking(
+        &score(&again.model, &cues, &again.standardization, &again.ablation, &device),
+        &q,
+    );
+    assert_eq!(r.auc, r2.auc);
+}
