@@ -165,6 +165,54 @@ fn synth_then_build_set_gives_scored_records() {
         let auc = v["baselines"][name]["auc"].as_f64().expect("auc");
         assert!(auc <= upper + 1e-9, "{name}");
     }
+    // Train a (tiny) model and evaluate it: the documented JSON keys, and a model file from
+    // another version is refused with its name.
+    let model = dir.join("model.json");
+    ok(&depthmine(&[
+        "qanet",
+        "train",
+        "--train",
+        s(&set),
+        "--val",
+        s(&set),
+        "--out",
+        s(&model),
+        "--epochs",
+        "2",
+        "--no-progress",
+    ]));
+    let e: serde_json::Value = serde_json::from_str(&ok(&depthmine(&[
+        "qanet",
+        "eval",
+        "--model",
+        s(&model),
+        "--data",
+        s(&set),
+        "--json",
+    ])))
+    .expect("json");
+    for key in [
+        "auc",
+        "auc_upper",
+        "auc_random",
+        "gap_share",
+        "top10",
+        "top20",
+        "baselines",
+    ] {
+        assert!(e.get(key).is_some(), "eval misses {key}");
+    }
+    let old = dir.join("old.json");
+    std::fs::write(
+        &old,
+        std::fs::read_to_string(&model)
+            .expect("model")
+            .replace("\"version\":1", "\"version\":0"),
+    )
+    .expect("write");
+    let out = depthmine(&["qanet", "eval", "--model", s(&old), "--data", s(&set)]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("old.json"));
     // Bad records are errors naming the line.
     let text = std::fs::read_to_string(&set).expect("set");
     let first = text.lines().next().expect("a record");

@@ -13,12 +13,14 @@
 pub mod baselines;
 pub mod cues;
 pub mod model;
+pub mod model_file;
 pub mod ranking;
 pub mod train;
 
 pub use baselines::{baseline_scores, Baseline};
 pub use cues::{Ablation, RecordCues, Standardization};
 pub use model::{Batch, QaNet};
+pub use model_file::{LoadedModel, ModelFileError};
 pub use ranking::{evaluate_ranking, ranking_curve, RankingReport};
 pub use train::{score, train, EpochReport, TrainOptions, Trained};
 

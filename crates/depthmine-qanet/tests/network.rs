@@ -116,4 +116,26 @@ fn training_learns_to_rank() {
         &q,
     );
     assert_eq!(r.auc, r2.auc);
+    // The model file round-trips to the same scores; other versions are refused.
+    let json = depthmine_qanet::model_file::to_json(
+        &trained.model,
+        &trained.standardization,
+        &trained.ablation,
+        serde_json::json!({"test": true}),
+    );
+    let loaded = depthmine_qanet::model_file::from_json(&json, "test", &device).expect("load");
+    let s3 = score(&loaded.model, &cues, &loaded.standardization, &loaded.ablation, &device);
+    let s1 = score(
+        &trained.model,
+        &cues,
+        &trained.standardization,
+        &trained.ablation,
+        &device,
+    );
+    assert_eq!(s1, s3);
+    let other = json.replace("\"version\":1", "\"version\":99");
+    let err = depthmine_qanet::model_file::from_json(&other, "old.json", &device)
+        .expect_err("version")
+        .to_string();
+    assert!(err.contains("old.json") && err.contains("version 99"), "{err}");
 }

@@ -1,9 +1,11 @@
-//! `depthmine qanet …`: QANet's data and the rankings it is measured against (the network follows).
+//! `depthmine qanet …`: training sets, training, evaluation and the hand-made rankings.
 
 use clap::Subcommand;
 
 pub mod baselines;
 pub mod build_set;
+pub mod eval;
+pub mod train;
 
 #[derive(Debug, Subcommand)]
 pub enum QanetCommand {
@@ -11,11 +13,17 @@ pub enum QanetCommand {
     BuildSet(build_set::BuildSetArgs),
     /// AUC of the hand-made rankings (reprojection error, inlier count, triangulation angle, focal observability) on a set.
     Baselines(baselines::BaselinesArgs),
+    /// Train QANet with the pairwise ranking loss (split by sequence; best validation epoch kept).
+    Train(train::TrainArgs),
+    /// A model's quality-ranking AUC beside the upper bound, random and the hand-made rankings.
+    Eval(eval::EvalArgs),
 }
 
 pub fn run(command: &QanetCommand) -> anyhow::Result<crate::exit::ExitStatus> {
     match command {
         QanetCommand::BuildSet(args) => build_set::run(args),
         QanetCommand::Baselines(args) => baselines::run(args),
+        QanetCommand::Train(args) => train::run(args),
+        QanetCommand::Eval(args) => eval::run(args),
     }
 }

@@ -1,0 +1,175 @@
+//! The model file: one JSON document holding the format version, the layer widths, the
+//! cue standardisation and ablation (so a model is self-describing), every weight, and how
+//! the model was trained.
+
+use std::path::Path;
+
+use burn::module::Param;
+use burn::nn::Linear;
+use burn::tensor::{Device, Tensor, TensorData};
+use serde::{Deserialize, Serialize};
+
+use crate::cues::{Ablation, Standardization};
+use crate::model::{QaNet, HEAD_WIDTHS, POINT_WIDTHS, RECON_WIDTHS};
+
+pub const FORMAT: &str = "depthmine-qanet";
+pub const VERSION: u32 = 1;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ModelFileError {
+    #[error("{path}: {source}")]
+    Io { path: String, source: std::io::Error },
+    #[error("{path}: not a QANet model file: {message}")]
+    Format { path: String, message: String },
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct LayerFile {
+    d_input: usize,
+    d_output: usize,
+    weight: Vec<f32>,
+    bias: Vec<f32>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct ModelFile {
+    format: String,
+    version: u32,
+    point_widths: Vec<usize>,
+    recon_widths: Vec<usize>,
+    head_widths: Vec<usize>,
+    standardization: Standardization,
+    ablation: Ablation,
+    point: Vec<LayerFile>,
+    recon: Vec<LayerFile>,
+    head: Vec<LayerFile>,
+    /// Free-form provenance: the command, data, seeds and results.
+    training: serde_json::Value,
+}
+
+/// A loaded model with what it needs to score.
+#[derive(Debug, Clone)]
+pub struct LoadedModel {
+    pub model: QaNet,
+    pub standardization: Standardization,
+    pub ablation: Ablation,
+    pub training: serde_json::Value,
+}
+
+fn layer_file(l: &Linear) -> LayerFile {
+    let w = l.weight.val();
+    let [d_input, d_output] = w.dims();
+    LayerFile {
+        d_input,
+        d_output,
+        weight: w.into_data().try_to_vec::<f32>().unwrap_or_default(),
+        bias: l
+            .bias
+            .as_ref()
+            .map(|b| b.val().into_data().try_to_vec::<f32>().unwrap_or_default())
+            .unwrap_or_default(),
+    }
+}
+
+/// Serialises a model to JSON.
+pub fn to_json(
+    model: &QaNet,
+    standardization: &Standardization,
+    ablation: &Ablation,
+    training: serde_json::Value,
+) -> String {
+    let file = ModelFile {
+        format: FORMAT.into(),
+        version: VERSION,
+        point_widths: POINT_WIDTHS.to_vec(),
+        recon_widths: RECON_WIDTHS.to_vec(),
+        head_widths: HEAD_WIDTHS.to_vec(),
+        standardization: standardization.clone(),
+        ablation: *ablation,
+        point: model.point.iter().map(layer_file).collect(),
+        recon: model.recon.iter().map(layer_file).collect(),
+        head: model.head.iter().map(layer_file).collect(),
+        training,
+    };
+    serde_json::to_string(&file).unwrap_or_default()
+}
+
+fn load_layers(
+    path: &str,
+    layers: &[LayerFile],
+    widths: &[usize],
+    device: &Device,
+) -> Result<Vec<Linear>, ModelFileError> {
+    let bad = |message: String| ModelFileError::Format {
+        path: path.into(),
+        message,
+    };
+    if layers.len() + 1 != widths.len() {
+        return Err(bad(format!("{} layers for widths {widths:?}", layers.len())));
+    }
+    layers
+        .iter()
+        .zip(widths.windows(2))
+        .map(|(l, w)| {
+            if (l.d_input, l.d_output) != (w[0], w[1]) || l.weight.len() != w[0] * w[1] || l.bias.len() != w[1] {
+                return Err(bad(format!(
+                    "a layer is {}×{}, expected {}×{}",
+                    l.d_input, l.d_output, w[0], w[1]
+                )));
+            }
+            if !l.weight.iter().chain(&l.bias).all(|v| v.is_finite()) {
+                return Err(bad("non-finite weights".into()));
+            }
+            Ok(Linear {
+                weight: Param::from_tensor(Tensor::<2>::from_data(
+                    TensorData::new(l.weight.clone(), [w[0], w[1]]),
+                    device,
+                )),
+                bias: Some(Param::from_tensor(Tensor::<1>::from_data(
+                    TensorData::new(l.bias.clone(), [w[1]]),
+                    device,
+                ))),
+            })
+        })
+        .collect()
+}
+
+/// Parses a model from JSON; `origin` names it in errors (a path, or "the shipped model").
+pub fn from_json(text: &str, origin: &str, device: &Device) -> Result<LoadedModel, ModelFileError> {
+    let bad = |message: String| ModelFileError::Format {
+        path: origin.into(),
+        message,
+    };
+    let file: ModelFile = serde_json::from_str(text).map_err(|e| bad(e.to_string()))?;
+    if file.format != FORMAT {
+        return Err(bad(format!("format {:?}", file.format)));
+    }
+    if file.version != VERSION {
+        return Err(bad(format!(
+            "version {} (this depthmine reads version {VERSION})",
+            file.version
+        )));
+    }
+    if file.point_widths != POINT_WIDTHS || file.recon_widths != RECON_WIDTHS || file.head_widths != HEAD_WIDTHS {
+        return Err(bad("layer widths differ from this depthmine's QANet".into()));
+    }
+    let model = QaNet {
+        point: load_layers(origin, &file.point, &POINT_WIDTHS, device)?,
+        recon: load_layers(origin, &file.recon, &RECON_WIDTHS, device)?,
+        head: load_layers(origin, &file.head, &HEAD_WIDTHS, device)?,
+    };
+    Ok(LoadedModel {
+        model,
+        standardization: file.standardization,
+        ablation: file.ablation,
+        training: file.training,
+    })
+}
+
+pub fn load(path: &Path, device: &Device) -> Result<LoadedModel, ModelFileError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ModelFileError::Io {
+        path: path.display().to_string(),
+        source: e,
+    })?;
+    from_json(&text, &path.display().to_string(), device)
+}
