@@ -62,6 +62,21 @@ impl FeatureArgs {
         }
     }
 
+    /// Features of both images, matched, with these flags.
+    pub fn match_images(
+        &self,
+        image1: &std::path::Path,
+        image2: &std::path::Path,
+    ) -> anyhow::Result<crate::pair_matching::PairMatches> {
+        crate::pair_matching::match_pair(
+            image1,
+            image2,
+            &self.sift_options(),
+            &self.match_options(),
+            self.backend()?,
+        )
+    }
+
     pub fn match_options(&self) -> MatchOptions {
         MatchOptions {
             ratio: self.ratio,

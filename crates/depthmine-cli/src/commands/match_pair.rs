@@ -9,7 +9,6 @@ use depthmine_geometry::{MatchesFile, MIN_MATCHES};
 use crate::commands::features_args::FeatureArgs;
 use crate::exit::ExitStatus;
 use crate::matches_io::write_matches;
-use crate::pair_matching::match_pair;
 
 #[derive(Debug, Args)]
 pub struct MatchArgs {
@@ -25,14 +24,7 @@ pub struct MatchArgs {
 }
 
 pub fn run(args: &MatchArgs) -> Result<ExitStatus> {
-    let backend = args.features.backend()?;
-    let pair = match_pair(
-        &args.image1,
-        &args.image2,
-        &args.features.sift_options(),
-        &args.features.match_options(),
-        backend,
-    )?;
+    let pair = args.features.match_images(&args.image1, &args.image2)?;
     write_matches(&args.out, &MatchesFile::from_matches(pair.size, &pair.matches))?;
     if pair.matches.len() < MIN_MATCHES {
         tracing::warn!(
@@ -41,7 +33,7 @@ pub fn run(args: &MatchArgs) -> Result<ExitStatus> {
         );
     }
     tracing::info!(
-        "{} + {} keypoints, {} matches ({backend:?}: features {:.1} ms, matching {:.1} ms) -> {}",
+        "{} + {} keypoints, {} matches (features {:.1} ms, matching {:.1} ms) -> {}",
         pair.num_keypoints[0],
         pair.num_keypoints[1],
         pair.matches.len(),

@@ -10,7 +10,6 @@ use serde::Serialize;
 use crate::commands::features_args::FeatureArgs;
 use crate::exit::{CliError, ExitStatus};
 use crate::output::print_line;
-use crate::pair_matching::match_pair;
 use crate::two_view_report::TwoViewReport;
 use crate::viz::draw_matches;
 
@@ -41,14 +40,7 @@ struct ReconstructReport {
 }
 
 pub fn run(args: &ReconstructArgs) -> Result<ExitStatus> {
-    let backend = args.features.backend()?;
-    let pair = match_pair(
-        &args.image1,
-        &args.image2,
-        &args.features.sift_options(),
-        &args.features.match_options(),
-        backend,
-    )?;
+    let pair = args.features.match_images(&args.image1, &args.image2)?;
     let options = TwoViewOptions::default().with_seed(args.seed);
     let (two_view, inliers) = match reconstruct_two_view(&pair.matches, pair.size, &options) {
         Ok(r) => (TwoViewReport::from_reconstruction(&r, pair.matches.len()), r.inliers),

@@ -288,9 +288,11 @@ pub fn estimate_fundamental(
     let mut kept = ransac.inliers.clone();
     let mut fundamental = ransac.model;
     let mut rounds = 0;
-    let mut converged = false;
-    // Phase 1: refit and re-classify over all matches (the set may grow or shrink).
-    while rounds < options.max_fixed_point_iterations {
+    // Refit and re-classify over all matches (the set may grow or shrink) until the set is a
+    // fixed point; if that has not happened after `max_fixed_point_iterations` rounds
+    // (oscillation), only let it shrink, which must terminate.
+    let mut shrink_only = false;
+    loop {
         if kept.len() < options.min_inliers {
             return Err(too_few(kept.len()));
         }
@@ -303,33 +305,18 @@ pub fn estimate_fundamental(
             options.reweight_iterations,
         )
         .ok_or_else(|| too_few(kept.len()))?;
-        let next = inliers_of(&fundamental, &points1, &points2, threshold_sq);
+        let next: Vec<usize> = if shrink_only {
+            kept.iter()
+                .copied()
+                .filter(|&i| sampson_distance_sq(&fundamental, &points1[i], &points2[i]) < threshold_sq)
+                .collect()
+        } else {
+            inliers_of(&fundamental, &points1, &points2, threshold_sq)
+        };
         if next == kept {
-            converged = true;
             break;
         }
-        kept = next;
-    }
-    // Phase 2 (only if phase 1 oscillated): shrink-only, which must terminate.
-    while !converged {
-        if kept.len() < options.min_inliers {
-            return Err(too_few(kept.len()));
-        }
-        rounds += 1;
-        fundamental = refit(
-            &points1,
-            &points2,
-            &kept,
-            Some(&fundamental),
-            options.reweight_iterations,
-        )
-        .ok_or_else(|| too_few(kept.len()))?;
-        let next: Vec<usize> = kept
-            .iter()
-            .copied()
-            .filter(|&i| sampson_distance_sq(&fundamental, &points1[i], &points2[i]) < threshold_sq)
-            .collect();
-        converged = next.len() == kept.len();
+        shrink_only |= rounds >= options.max_fixed_point_iterations;
         kept = next;
     }
     if kept.len() < options.min_inliers {
