@@ -202,6 +202,30 @@ fn synth_then_build_set_gives_scored_records() {
     ] {
         assert!(e.get(key).is_some(), "eval misses {key}");
     }
+    // The shipped model needs no --model; the report has the curves and the table.
+    let report = dir.join("report");
+    ok(&depthmine(&[
+        "qanet",
+        "eval",
+        "--data",
+        s(&set),
+        "--report",
+        s(&report),
+    ]));
+    for f in ["curves.svg", "table.md", "table.json"] {
+        assert!(report.join(f).is_file(), "report misses {f}");
+    }
+    let scored = dir.join("scored.jsonl");
+    ok(&depthmine(&["qanet", "score", "--data", s(&set), "--out", s(&scored)]));
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(&scored)
+        .expect("scored")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("json"))
+        .collect();
+    assert_eq!(lines.len(), records.len());
+    assert!(lines
+        .iter()
+        .all(|l| l["qanet_score"].as_f64().is_some_and(f64::is_finite)));
     let old = dir.join("old.json");
     std::fs::write(
         &old,

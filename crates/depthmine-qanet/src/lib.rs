@@ -15,13 +15,16 @@ pub mod cues;
 pub mod model;
 pub mod model_file;
 pub mod ranking;
+pub mod shipped;
 pub mod train;
 
 pub use baselines::{baseline_scores, Baseline};
+pub use burn::tensor::Device;
 pub use cues::{Ablation, RecordCues, Standardization};
 pub use model::{Batch, QaNet};
 pub use model_file::{LoadedModel, ModelFileError};
 pub use ranking::{evaluate_ranking, ranking_curve, RankingReport};
+pub use shipped::shipped_model;
 pub use train::{score, train, EpochReport, TrainOptions, Trained};
 
 /// The CPU device QANet trains and scores on by default (burn's `flex` backend).

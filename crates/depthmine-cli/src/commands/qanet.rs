@@ -5,6 +5,7 @@ use clap::Subcommand;
 pub mod baselines;
 pub mod build_set;
 pub mod eval;
+pub mod score;
 pub mod train;
 
 #[derive(Debug, Subcommand)]
@@ -17,6 +18,8 @@ pub enum QanetCommand {
     Train(train::TrainArgs),
     /// A model's quality-ranking AUC beside the upper bound, random and the hand-made rankings.
     Eval(eval::EvalArgs),
+    /// Add QANet's score to every record of a set.
+    Score(score::ScoreArgs),
 }
 
 pub fn run(command: &QanetCommand) -> anyhow::Result<crate::exit::ExitStatus> {
@@ -25,5 +28,6 @@ pub fn run(command: &QanetCommand) -> anyhow::Result<crate::exit::ExitStatus> {
         QanetCommand::Baselines(args) => baselines::run(args),
         QanetCommand::Train(args) => train::run(args),
         QanetCommand::Eval(args) => eval::run(args),
+        QanetCommand::Score(args) => score::run(args),
     }
 }

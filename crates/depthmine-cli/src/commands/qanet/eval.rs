@@ -14,18 +14,30 @@ use crate::output::print_line;
 
 #[derive(Debug, Args)]
 pub struct EvalArgs {
+    /// Model file; the shipped model if omitted.
     #[arg(long)]
-    pub model: PathBuf,
+    pub model: Option<PathBuf>,
     #[arg(long)]
     pub data: PathBuf,
     /// One JSON object: auc, auc_upper, auc_random, gap_share, top10, top20, baselines.
     #[arg(long)]
     pub json: bool,
+    /// Write the curves (SVG) and the table (Markdown and JSON) into this folder.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+}
+
+/// The model of `--model`, or the shipped one.
+pub fn load_model(path: Option<&PathBuf>, device: &depthmine_qanet::Device) -> Result<depthmine_qanet::LoadedModel> {
+    Ok(match path {
+        Some(p) => depthmine_qanet::model_file::load(p, device).map_err(|e| CliError::bad_input(e.into()))?,
+        None => depthmine_qanet::shipped_model(device)?,
+    })
 }
 
 pub fn run(args: &EvalArgs) -> Result<ExitStatus> {
     let device = default_device(false);
-    let model = depthmine_qanet::model_file::load(&args.model, &device).map_err(|e| CliError::bad_input(e.into()))?;
+    let model = load_model(args.model.as_ref(), &device)?;
     let records: Vec<_> = read_set(&args.data)
         .map_err(CliError::bad_input)?
         .into_iter()
@@ -37,17 +49,21 @@ pub fn run(args: &EvalArgs) -> Result<ExitStatus> {
         &score(&model.model, &cues, &model.standardization, &model.ablation, &device),
         &quality,
     );
-    let baselines: Vec<(Baseline, f64)> = Baseline::ALL
+    let baseline_reports: Vec<(Baseline, depthmine_qanet::RankingReport)> = Baseline::ALL
         .iter()
-        .map(|&b| (b, evaluate_ranking(&baseline_scores(&records, b), &quality).auc))
+        .map(|&b| (b, evaluate_ranking(&baseline_scores(&records, b), &quality)))
         .collect();
+    let baselines: Vec<(Baseline, f64)> = baseline_reports.iter().map(|(b, r)| (*b, r.auc)).collect();
+    let table = serde_json::json!({
+        "records": records.len(), "auc": r.auc, "auc_upper": r.auc_upper, "auc_random": r.auc_random,
+        "gap_share": r.gap_share, "top10": r.top10, "top20": r.top20,
+        "baselines": baselines.iter().map(|(b, a)| (b.name().to_string(), serde_json::json!(a))).collect::<serde_json::Map<_, _>>(),
+    });
+    if let Some(dir) = &args.report {
+        write_report(dir, &r, &baseline_reports, &table)?;
+    }
     if args.json {
-        let v = serde_json::json!({
-            "records": records.len(), "auc": r.auc, "auc_upper": r.auc_upper, "auc_random": r.auc_random,
-            "gap_share": r.gap_share, "top10": r.top10, "top20": r.top20,
-            "baselines": baselines.iter().map(|(b, a)| (b.name().to_string(), serde_json::json!(a))).collect::<serde_json::Map<_, _>>(),
-        });
-        print_line(&serde_json::to_string(&v)?)?;
+        print_line(&serde_json::to_string(&table)?)?;
     } else {
         let mut out = format!(
             "{} reconstructions: QANet AUC {:.2} % (upper {:.2}, random {:.2}; {:.3} of the gap), top 10 % {:.3}, top 20 % {:.3}\n",
@@ -65,4 +81,46 @@ pub fn run(args: &EvalArgs) -> Result<ExitStatus> {
         print_line(out.trim_end())?;
     }
     Ok(ExitStatus::Success)
+}
+
+/// curves.svg, table.md and table.json in `dir`.
+fn write_report(
+    dir: &std::path::Path,
+    qanet: &depthmine_qanet::RankingReport,
+    baselines: &[(Baseline, depthmine_qanet::RankingReport)],
+    table: &serde_json::Value,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
+    let random = vec![qanet.auc_random / 100.0; 100];
+    let mut series: Vec<(String, &[f64], &str)> = vec![
+        (format!("QANet ({:.2})", qanet.auc), &qanet.curve, "#d62728"),
+        (
+            format!("Upperbound ({:.2})", qanet.auc_upper),
+            &qanet.curve_upper,
+            "#000000",
+        ),
+        (format!("Random ({:.2})", qanet.auc_random), &random, "#7f7f7f"),
+    ];
+    let colours = ["#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e"];
+    for ((b, r), c) in baselines.iter().zip(colours) {
+        series.push((format!("{} ({:.2})", b.name(), r.auc), &r.curve, c));
+    }
+    crate::atomic::write_atomically(
+        &dir.join("curves.svg"),
+        crate::quality_plot::curves_svg(&series, "Quality-ranking curves").as_bytes(),
+    )?;
+    let mut md = format!(
+        "| ranking | AUC % |\n|---|---|\n| QANet | {:.2} |\n| Upperbound | {:.2} |\n| Random | {:.2} |\n",
+        qanet.auc, qanet.auc_upper, qanet.auc_random
+    );
+    for (b, r) in baselines {
+        md.push_str(&format!("| {} | {:.2} |\n", b.name(), r.auc));
+    }
+    md.push_str(&format!(
+        "\nQANet: {:.3} of the random→upper gap; mean GT quality of the top 10 % {:.3}, top 20 % {:.3}.\n",
+        qanet.gap_share, qanet.top10, qanet.top20
+    ));
+    crate::atomic::write_atomically(&dir.join("table.md"), md.as_bytes())?;
+    crate::atomic::write_atomically(&dir.join("table.json"), serde_json::to_string_pretty(table)?.as_bytes())?;
+    Ok(())
 }
