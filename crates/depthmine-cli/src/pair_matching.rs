@@ -47,13 +47,7 @@ pub fn match_pair(
     let t = Instant::now();
     let found = match_features(&f1, &f2, matching)?;
     let matching_ms = t.elapsed().as_secs_f64() * 1e3;
-    let matches = found
-        .iter()
-        .map(|m| {
-            let (a, b) = (&f1.keypoints[m.index1], &f2.keypoints[m.index2]);
-            Match::new(f64::from(a.x), f64::from(a.y), f64::from(b.x), f64::from(b.y))
-        })
-        .collect();
+    let matches = depthmine_pipeline::matches_between(&f1, &f2, &found);
     if img1.contrast() < 1e-3 {
         tracing::warn!("{}: the image has almost no texture", path1.display());
     }

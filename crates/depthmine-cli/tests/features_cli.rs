@@ -12,14 +12,7 @@ fn depthmine(args: &[&str]) -> Output {
 }
 
 fn data_dir() -> Option<PathBuf> {
-    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let dir = std::env::var_os("DEPTHMINE_SHARED_DATA")
-        .map(PathBuf::from)
-        .or_else(|| {
-            here.ancestors()
-                .map(|a| a.join("shared/data"))
-                .find(|p| p.join("README.md").is_file())
-        });
+    let dir = depthmine_groundtruth::locate_shared_data(Path::new(env!("CARGO_MANIFEST_DIR")));
     if dir.is_none() {
         eprintln!("skipping: shared/data not found (set DEPTHMINE_SHARED_DATA)");
     }

@@ -9,4 +9,4 @@
 
 pub mod training_set;
 
-pub use training_set::{build_training_set, BuildSetOptions, SequenceReport, TrainingSet};
+pub use training_set::{build_training_set, matches_between, BuildSetOptions, SequenceReport, TrainingSet};

@@ -4,11 +4,13 @@
 use std::collections::{BTreeMap, HashMap};
 use std::time::Instant;
 
-use depthmine_features::{extract_features, match_features, Backend, Features, GrayImage, MatchOptions, SiftOptions};
+use depthmine_features::{
+    extract_features, match_features, Backend, FeatureMatch, Features, GrayImage, MatchOptions, SiftOptions,
+};
 use depthmine_geometry::{
     reconstruct_two_view, GtQualityRecord, ImageSize, Match, ReconstructionRecord, TwoViewError, TwoViewOptions,
 };
-use depthmine_groundtruth::{ordinal_agreement, RgbdFrame, RgbdSequence};
+use depthmine_groundtruth::{gt_quality, RgbdFrame, RgbdSequence};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -140,13 +142,23 @@ pub fn gt_quality_of(record: &ReconstructionRecord, a: &RgbdFrame, b: &RgbdFrame
         .collect();
     let rec1: Vec<f64> = record.points.iter().map(|p| p.depth1.unwrap_or(nan)).collect();
     let rec2: Vec<f64> = record.points.iter().map(|p| p.depth2.unwrap_or(nan)).collect();
-    let q1 = ordinal_agreement(&gt1, &rec1).fraction()?;
-    let q2 = ordinal_agreement(&gt2, &rec2).fraction()?;
+    let q = gt_quality(&gt1, &rec1, &gt2, &rec2)?;
     Some(GtQualityRecord {
-        q1,
-        q2,
-        mean: 0.5 * (q1 + q2),
+        q1: q.q1,
+        q2: q.q2,
+        mean: q.mean,
     })
+}
+
+/// The pixel correspondences of feature matches between `a` and `b`.
+pub fn matches_between(a: &Features, b: &Features, found: &[FeatureMatch]) -> Vec<Match> {
+    found
+        .iter()
+        .map(|m| {
+            let (p, q) = (&a.keypoints[m.index1], &b.keypoints[m.index2]);
+            Match::new(f64::from(p.x), f64::from(p.y), f64::from(q.x), f64::from(q.y))
+        })
+        .collect()
 }
 
 fn process_sequence(seq: &dyn RgbdSequence, options: &BuildSetOptions, on_pair: &(dyn Fn() + Sync)) -> SequenceReport {
@@ -184,13 +196,7 @@ fn process_sequence(seq: &dyn RgbdSequence, options: &BuildSetOptions, on_pair: 
             }
         };
         let matching_ms = t.elapsed().as_secs_f64() * 1e3;
-        let matches: Vec<Match> = found
-            .iter()
-            .map(|m| {
-                let (p, q) = (&a.features.keypoints[m.index1], &b.features.keypoints[m.index2]);
-                Match::new(f64::from(p.x), f64::from(p.y), f64::from(q.x), f64::from(q.y))
-            })
-            .collect();
+        let matches = matches_between(&a.features, &b.features, &found);
         let size = ImageSize::new(a.features.width, a.features.height);
         let mut two_view = options.two_view;
         two_view.fundamental.ransac.seed = options.seed;
