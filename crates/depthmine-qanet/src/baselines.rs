@@ -56,3 +56,19 @@ pub fn baseline_score(record: &ReconstructionRecord, baseline: Baseline) -> f64 
 pub fn baseline_scores(records: &[ReconstructionRecord], baseline: Baseline) -> Vec<f64> {
     records.iter().map(|r| baseline_score(r, baseline)).collect()
 }
+
+/// Every hand-made ranking of `records` evaluated against their GT `quality`.
+pub fn evaluate_baselines(
+    records: &[ReconstructionRecord],
+    quality: &[f64],
+) -> Vec<(Baseline, crate::ranking::RankingReport)> {
+    Baseline::ALL
+        .iter()
+        .map(|&b| {
+            (
+                b,
+                crate::ranking::evaluate_ranking(&baseline_scores(records, b), quality),
+            )
+        })
+        .collect()
+}

@@ -18,7 +18,7 @@ pub mod ranking;
 pub mod shipped;
 pub mod train;
 
-pub use baselines::{baseline_scores, Baseline};
+pub use baselines::{baseline_scores, evaluate_baselines, Baseline};
 pub use burn::tensor::Device;
 pub use cues::{Ablation, RecordCues, Standardization};
 pub use model::{Batch, QaNet};

@@ -5,7 +5,6 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use depthmine_geometry::ReconstructionRecord;
-use depthmine_qanet::{baseline_scores, evaluate_ranking, Baseline};
 
 use crate::exit::{CliError, ExitStatus};
 use crate::output::print_line;
@@ -62,10 +61,7 @@ pub fn run(args: &BaselinesArgs) -> Result<ExitStatus> {
         })
         .collect::<Result<_>>()
         .map_err(CliError::bad_input)?;
-    let reports: Vec<(Baseline, depthmine_qanet::RankingReport)> = Baseline::ALL
-        .iter()
-        .map(|&b| (b, evaluate_ranking(&baseline_scores(&records, b), &quality)))
-        .collect();
+    let reports = depthmine_qanet::evaluate_baselines(&records, &quality);
     let first = &reports[0].1;
     if args.json {
         let v = serde_json::json!({

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use depthmine_qanet::{baseline_scores, default_device, evaluate_ranking, score, Baseline, RecordCues};
+use depthmine_qanet::{default_device, evaluate_ranking, score, Baseline, RecordCues};
 
 use crate::commands::qanet::baselines::read_set;
 use crate::commands::qanet::train::MAX_POINTS;
@@ -49,10 +49,7 @@ pub fn run(args: &EvalArgs) -> Result<ExitStatus> {
         &score(&model.model, &cues, &model.standardization, &model.ablation, &device),
         &quality,
     );
-    let baseline_reports: Vec<(Baseline, depthmine_qanet::RankingReport)> = Baseline::ALL
-        .iter()
-        .map(|&b| (b, evaluate_ranking(&baseline_scores(&records, b), &quality)))
-        .collect();
+    let baseline_reports = depthmine_qanet::evaluate_baselines(&records, &quality);
     let baselines: Vec<(Baseline, f64)> = baseline_reports.iter().map(|(b, r)| (*b, r.auc)).collect();
     let table = serde_json::json!({
         "records": records.len(), "auc": r.auc, "auc_upper": r.auc_upper, "auc_random": r.auc_random,
