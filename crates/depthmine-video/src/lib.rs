@@ -1,0 +1,26 @@
+//! # depthmine-video
+//!
+//! Where frames come from (DESIGN.md §1, "video ─► frames ─► shots"):
+//!
+//! ```text
+//! video file (FFmpeg, in process) ─┐
+//!                                   ├─► Frame (RGB8, working size, 0-based index) ─► shot boundaries
+//! image folder (sorted names)   ───┘
+//! ```
+//!
+//! Decoding is streaming: a [`FrameSource`] yields one frame at a time, so memory does not
+//! grow with the video's length.
+
+pub mod error;
+pub mod frame;
+pub mod image_folder;
+pub mod shots;
+pub mod source;
+pub mod video_file;
+
+pub use error::VideoError;
+pub use frame::{Frame, FrameSize};
+pub use image_folder::ImageFolder;
+pub use shots::{detect_shots, Shot, ShotDetector, ShotOptions};
+pub use source::{open_input, FrameSource, InputKind, VideoOptions};
+pub use video_file::VideoFile;

@@ -1,0 +1,79 @@
+//! One interface over video files and image folders.
+
+use std::path::{Path, PathBuf};
+
+use crate::error::VideoError;
+use crate::frame::{Frame, FrameSize};
+use crate::image_folder::ImageFolder;
+use crate::video_file::VideoFile;
+
+/// Options of frame input.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VideoOptions {
+    /// Downscale so the long side is at most this many pixels (never upscale). Default 640;
+    /// `None` keeps the native size.
+    pub max_long_side: Option<u32>,
+    /// Stop after this many frames. Default: all.
+    pub max_frames: Option<usize>,
+    /// Refuse frames larger than this many pixels (a corrupt header, not a video). Default 2²⁶.
+    pub max_pixels: u64,
+}
+
+impl Default for VideoOptions {
+    fn default() -> Self {
+        Self {
+            max_long_side: Some(640),
+            max_frames: None,
+            max_pixels: 1 << 26,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InputKind {
+    VideoFile,
+    ImageFolder,
+}
+
+/// A stream of frames in order; `next_frame` returns `Ok(None)` at the end.
+pub trait FrameSource {
+    fn path(&self) -> &Path;
+    /// The working size of the frames (after downscaling).
+    fn size(&self) -> FrameSize;
+    fn next_frame(&mut self) -> Result<Option<Frame>, VideoError>;
+}
+
+/// Opens a video file or an image folder.
+pub fn open_input(path: &Path, options: &VideoOptions) -> Result<Box<dyn FrameSource>, VideoError> {
+    Ok(match input_kind(path)? {
+        InputKind::ImageFolder => Box::new(ImageFolder::open(path, options)?),
+        InputKind::VideoFile => Box::new(VideoFile::open(path, options)?),
+    })
+}
+
+/// What `path` is: a folder of images or a (supposed) video file.
+pub fn input_kind(path: &Path) -> Result<InputKind, VideoError> {
+    let meta = std::fs::metadata(path).map_err(|_| VideoError::Missing {
+        path: PathBuf::from(path),
+    })?;
+    if meta.is_dir() {
+        return Ok(InputKind::ImageFolder);
+    }
+    if meta.len() == 0 {
+        return Err(VideoError::Empty {
+            path: PathBuf::from(path),
+        });
+    }
+    Ok(InputKind::VideoFile)
+}
+
+pub(crate) fn check_size(path: &Path, width: u32, height: u32, options: &VideoOptions) -> Result<(), VideoError> {
+    if width < 16 || height < 16 || u64::from(width) * u64::from(height) > options.max_pixels {
+        return Err(VideoError::AbsurdSize {
+            path: PathBuf::from(path),
+            width,
+            height,
+        });
+    }
+    Ok(())
+}

@@ -1,0 +1,181 @@
+//! A video file decoded in process by FFmpeg (ffmpeg-next), one frame at a time, converted
+//! to RGB8 at the working size by swscale.
+
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use ffmpeg_next as ffmpeg;
+use ffmpeg::format::Pixel;
+use ffmpeg::software::scaling::{Context as Scaler, Flags};
+use ffmpeg::util::frame::video::Video;
+
+use crate::error::VideoError;
+use crate::frame::{Frame, FrameSize};
+use crate::source::{check_size, FrameSource, VideoOptions};
+
+pub struct VideoFile {
+    path: PathBuf,
+    input: ffmpeg::format::context::Input,
+    stream_index: usize,
+    time_base: f64,
+    decoder: ffmpeg::decoder::Video,
+    scaler: Option<(Scaler, Pixel, u32, u32)>,
+    size: FrameSize,
+    options: VideoOptions,
+    next_index: usize,
+    flushed: bool,
+    finished: bool,
+}
+
+fn init() {
+    static INIT: Once = Once::new();
+    INIT.call_once(|| {
+        // Errors of initialisation resurface when opening the file.
+        ffmpeg::init().ok();
+        // FFmpeg's own log goes to stderr; a library must not print.
+        ffmpeg::util::log::set_level(ffmpeg::util::log::Level::Quiet);
+    });
+}
+
+impl VideoFile {
+    pub fn open(path: &Path, options: &VideoOptions) -> Result<Self, VideoError> {
+        init();
+        let p = PathBuf::from(path);
+        let open_err = |e: ffmpeg::Error| VideoError::Open {
+            path: p.clone(),
+            message: e.to_string(),
+        };
+        let input = ffmpeg::format::input(&path).map_err(open_err)?;
+        let stream = input
+            .streams()
+            .best(ffmpeg::media::Type::Video)
+            .ok_or_else(|| VideoError::NoVideoStream { path: p.clone() })?;
+        let stream_index = stream.index();
+        let tb = stream.time_base();
+        let time_base = if tb.denominator() != 0 {
+            f64::from(tb.numerator()) / f64::from(tb.denominator())
+        } else {
+            0.0
+        };
+        let context = ffmpeg::codec::context::Context::from_parameters(stream.parameters()).map_err(open_err)?;
+        let decoder = context.decoder().video().map_err(open_err)?;
+        check_size(path, decoder.width(), decoder.height(), options)?;
+        let native = FrameSize {
+            width: decoder.width(),
+            height: decoder.height(),
+        };
+        Ok(Self {
+            path: p,
+            input,
+            stream_index,
+            time_base,
+            decoder,
+            scaler: None,
+            size: native.fit_long_side(options.max_long_side),
+            options: *options,
+            next_index: 0,
+            flushed: false,
+            finished: false,
+        })
+    }
+
+    fn decode_error(&self, e: ffmpeg::Error) -> VideoError {
+        VideoError::Decode {
+            path: self.path.clone(),
+            frame: self.next_index,
+            message: e.to_string(),
+        }
+    }
+
+    /// Converts a decoded frame to RGB8 at the working size (rebuilding the scaler when the
+    /// stream changes format or size mid-way).
+    fn convert(&mut self, decoded: &Video) -> Result<Frame, VideoError> {
+        let key = (decoded.format(), decoded.width(), decoded.height());
+        if self.scaler.as_ref().is_none_or(|(_, f, w, h)| (*f, *w, *h) != key) {
+            let scaler = Scaler::get(
+                key.0,
+                key.1,
+                key.2,
+                Pixel::RGB24,
+                self.size.width,
+                self.size.height,
+                Flags::AREA,
+            )
+            .map_err(|e| self.decode_error(e))?;
+            self.scaler = Some((scaler, key.0, key.1, key.2));
+        }
+        let mut rgb = Video::empty();
+        if let Some((scaler, ..)) = self.scaler.as_mut() {
+            scaler.run(decoded, &mut rgb).map_err(|e| VideoError::Decode {
+                path: self.path.clone(),
+                frame: self.next_index,
+                message: e.to_string(),
+            })?;
+        }
+        // Rows are padded to the stride: copy width·3 bytes of each.
+        let (w, h) = (self.size.width as usize, self.size.height as usize);
+        let stride = rgb.stride(0);
+        let data = rgb.data(0);
+        let mut packed = Vec::with_capacity(w * h * 3);
+        for y in 0..h {
+            packed.extend_from_slice(&data[y * stride..y * stride + w * 3]);
+        }
+        let time_s = decoded.timestamp().map(|t| t as f64 * self.time_base);
+        let frame = Frame {
+            index: self.next_index,
+            size: self.size,
+            rgb: packed,
+            time_s,
+        };
+        self.next_index += 1;
+        Ok(frame)
+    }
+}
+
+impl FrameSource for VideoFile {
+    fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn size(&self) -> FrameSize {
+        self.size
+    }
+
+    fn next_frame(&mut self) -> Result<Option<Frame>, VideoError> {
+        if self.finished || self.options.max_frames.is_some_and(|m| self.next_index >= m) {
+            return Ok(None);
+        }
+        let mut decoded = Video::empty();
+        loop {
+            if self.decoder.receive_frame(&mut decoded).is_ok() {
+                return self.convert(&decoded).map(Some);
+            }
+            if self.flushed {
+                self.finished = true;
+                return Ok(None);
+            }
+            let mut packet = ffmpeg::Packet::empty();
+            match packet.read(&mut self.input) {
+                Ok(()) => {
+                    if packet.stream() == self.stream_index {
+                        // A damaged packet is skipped, as players do; a file with no
+                        // decodable frame at all still fails (0 frames) further up.
+                        self.decoder.send_packet(&packet).ok();
+                    }
+                }
+                Err(ffmpeg::Error::Eof) => {
+                    self.decoder.send_eof().ok();
+                    self.flushed = true;
+                }
+                Err(e) => {
+                    // A truncated file ends the stream: flush what was decoded.
+                    if self.next_index == 0 {
+                        return Err(self.decode_error(e));
+                    }
+                    self.decoder.send_eof().ok();
+                    self.flushed = true;
+                }
+            }
+        }
+    }
+}

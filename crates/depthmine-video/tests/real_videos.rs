@@ -1,0 +1,128 @@
+//! Decoding and shot detection on the real clips of `shared/data/video` (skipped when absent).
+
+use std::path::{Path, PathBuf};
+
+use depthmine_video::{open_input, FrameSource, ShotDetector, ShotOptions, VideoError, VideoOptions};
+
+fn video(name: &str) -> Option<PathBuf> {
+    let Some(dir) = depthmine_groundtruth::locate_shared_data(Path::new(env!("CARGO_MANIFEST_DIR"))) else {
+        eprintln!("skipped: shared/data not found (set DEPTHMINE_SHARED_DATA)");
+        return None;
+    };
+    Some(dir.join("video").join(name))
+}
+
+fn decode_all(source: &mut dyn FrameSource) -> Vec<depthmine_video::Frame> {
+    let mut frames = Vec::new();
+    while let Some(f) = source.next_frame().expect("decodes") {
+        frames.push(f);
+    }
+    frames
+}
+
+#[test]
+fn decodes_every_clip_at_its_size() {
+    for (name, frames, w, h) in [
+        ("bikes.mp4", 250, 640, 272),
+        ("carphone_pristine.mp4", 120, 176, 144),
+        ("tree.avi", 0, 320, 240),
+    ] {
+        let Some(path) = video(name) else { return };
+        let mut src = open_input(&path, &VideoOptions::default()).expect("opens");
+        assert_eq!((src.size().width, src.size().height), (w, h), "{name}");
+        let all = decode_all(src.as_mut());
+        println!("{name}: {} frames", all.len());
+        if frames > 0 {
+            assert_eq!(all.len(), frames, "{name}");
+        } else {
+            assert!(all.len() > 30, "{name}");
+        }
+        for (i, f) in all.iter().enumerate() {
+            assert_eq!(f.index, i);
+            assert_eq!(f.rgb.len(), (w * h * 3) as usize);
+        }
+        // Not a constant image.
+        let first = &all[0].rgb;
+        assert!(first.iter().any(|&v| v != first[0]));
+    }
+}
+
+#[test]
+fn downscales_to_the_working_size() {
+    let Some(path) = video("bikes.mp4") else { return };
+    let options = VideoOptions {
+        max_long_side: Some(320),
+        max_frames: Some(3),
+        ..Default::default()
+    };
+    let mut src = open_input(&path, &options).expect("opens");
+    let frames = decode_all(src.as_mut());
+    assert_eq!(frames.len(), 3);
+    assert_eq!((frames[0].size.width, frames[0].size.height), (320, 136));
+}
+
+#[test]
+fn bikes_shots_are_at_its_cuts() {
+    let Some(path) = video("bikes.mp4") else { return };
+    let mut src = open_input(&path, &VideoOptions::default()).expect("opens");
+    let mut detector = ShotDetector::new(ShotOptions::default());
+    while let Some(f) = src.next_frame().expect("decodes") {
+        detector.push(&f);
+    }
+    let starts: Vec<usize> = detector.finish().iter().map(|s| s.start).collect();
+    println!("bikes.mp4 shot starts: {starts:?}");
+    // The cuts, checked by eye; FFmpeg's scene filter (`select='gt(scene,0.3)'`) finds all but 76.
+    let expected = [0usize, 30, 76, 137, 187, 242];
+    assert_eq!(starts.len(), expected.len(), "{starts:?}");
+    for (s, e) in starts.iter().zip(expected) {
+        assert!(s.abs_diff(e) <= 1, "{starts:?} vs {expected:?}");
+    }
+}
+
+#[test]
+fn bad_files_are_named_errors() {
+    let dir = std::env::temp_dir().join(format!("depthmine-video-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let empty = dir.join("empty.mp4");
+    std::fs::write(&empty, b"").expect("write");
+    let text = dir.join("text.mp4");
+    std::fs::write(&text, b"this is not a video\n".repeat(50)).expect("write");
+    let missing = dir.join("missing.mp4");
+    let opts = VideoOptions::default();
+    assert!(matches!(open_input(&empty, &opts), Err(VideoError::Empty { .. })));
+    assert!(matches!(open_input(&missing, &opts), Err(VideoError::Missing { .. })));
+    let err = open_input(&text, &opts).err().expect("a text file is not a video");
+    assert!(err.to_string().contains("text.mp4"), "{err}");
+    let empty_folder = dir.join("frames");
+    std::fs::create_dir_all(&empty_folder).expect("mkdir");
+    assert!(open_input(&empty_folder, &opts).is_err());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn truncated_video_gives_its_first_frames_or_a_named_error() {
+    let Some(path) = video("bikes.mp4") else { return };
+    let bytes = std::fs::read(&path).expect("read");
+    let dir = std::env::temp_dir().join(format!("depthmine-video-trunc-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let cut = dir.join("cut.mp4");
+    std::fs::write(&cut, &bytes[..bytes.len() / 3]).expect("write");
+    match open_input(&cut, &VideoOptions::default()) {
+        Ok(mut src) => {
+            let mut n = 0;
+            loop {
+                match src.next_frame() {
+                    Ok(Some(_)) => n += 1,
+                    Ok(None) => break,
+                    Err(e) => {
+                        assert!(e.to_string().contains("cut.mp4"), "{e}");
+                        break;
+                    }
+                }
+            }
+            assert!(n < 250, "a third of the file cannot hold every frame ({n})");
+        }
+        Err(e) => assert!(e.to_string().contains("cut.mp4"), "{e}"),
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
