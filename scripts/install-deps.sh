@@ -8,7 +8,7 @@ PACKAGES=(
   libavcodec-dev libavformat-dev libavutil-dev libswscale-dev libavfilter-dev libavdevice-dev
   ffmpeg                                             # the CLI encodes test videos
   libfontconfig1-dev fonts-dejavu-core               # plots
-  python3 python3-venv                               # format checks with numpy, benchmark anchors
+  python3 python3-venv python3-numpy                 # format checks with numpy, benchmark anchors
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

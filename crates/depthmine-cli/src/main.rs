@@ -47,6 +47,14 @@ enum Command {
     /// Quality Assessment Network: training sets.
     #[command(subcommand)]
     Qanet(commands::qanet::QanetCommand),
+    /// Mine videos (or image folders) into a YouTube3D-format relative-depth dataset.
+    Mine(commands::mine::MineArgs),
+    /// Join dataset folders (the shards of one run) into one.
+    Merge(commands::merge::MergeArgs),
+    /// Draw one mined image's relative-depth pairs (closer red, farther blue).
+    View(commands::view::ViewArgs),
+    /// Mine a bundled synthetic clip into ./depthmine-demo and print where the report is.
+    Demo(commands::demo::DemoArgs),
 }
 
 fn init_logging(quiet: bool, verbose: u8) {
@@ -61,6 +69,7 @@ fn init_logging(quiet: bool, verbose: u8) {
     tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .with_target(false)
         .init();
 }
@@ -74,9 +83,14 @@ fn main() -> ExitCode {
         Command::Reconstruct(args) => commands::reconstruct::run(args),
         Command::Synth(args) => commands::synth::run(args),
         Command::Qanet(command) => commands::qanet::run(command),
+        Command::Mine(args) => commands::mine::run(args),
+        Command::Merge(args) => commands::merge::run(args),
+        Command::View(args) => commands::view::run(args),
+        Command::Demo(args) => commands::demo::run(args),
     };
     match result {
         Ok(ExitStatus::Success) => ExitCode::SUCCESS,
+        Ok(ExitStatus::SomeInputsFailed) => ExitCode::from(CliError::SOME_INPUTS_FAILED),
         Err(err) => {
             let code = err.downcast_ref::<CliError>().map_or(1, |e| e.code);
             eprintln!("error: {err:#}");

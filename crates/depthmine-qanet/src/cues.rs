@@ -6,6 +6,8 @@ use serde::{Deserialize, Serialize};
 
 /// Per-point cues: x1, y1, x2, y2 in [−1, 1], ln(1 + Sampson px), ln(1 + triangulation angle °).
 pub const POINT_DIM: usize = 6;
+/// Points per reconstruction the network sees (an evenly spaced subset in canonical order).
+pub const MAX_POINTS: usize = 512;
 /// Per-reconstruction cues: ln(focal / width), ln(1 + mean reprojection error px).
 pub const RECON_DIM: usize = 2;
 

@@ -20,10 +20,10 @@ pub mod train;
 
 pub use baselines::{baseline_scores, evaluate_baselines, Baseline};
 pub use burn::tensor::Device;
-pub use cues::{Ablation, RecordCues, Standardization};
+pub use cues::{Ablation, RecordCues, Standardization, MAX_POINTS};
 pub use model::{Batch, QaNet};
 pub use model_file::{LoadedModel, ModelFileError};
-pub use ranking::{evaluate_ranking, ranking_curve, RankingReport};
+pub use ranking::{choose_threshold, evaluate_ranking, ranking_curve, RankingReport, ThresholdChoice};
 pub use shipped::shipped_model;
 pub use train::{score, train, EpochReport, TrainOptions, Trained};
 

@@ -9,8 +9,12 @@ use burn::nn::Linear;
 use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
-use crate::cues::{Ablation, Standardization};
+use depthmine_geometry::ReconstructionRecord;
+use sha2::{Digest, Sha256};
+
+use crate::cues::{Ablation, RecordCues, Standardization, MAX_POINTS};
 use crate::model::{QaNet, HEAD_WIDTHS, POINT_WIDTHS, RECON_WIDTHS};
+use crate::train::score;
 
 pub const FORMAT: &str = "depthmine-qanet";
 pub const VERSION: u32 = 1;
@@ -54,6 +58,16 @@ pub struct LoadedModel {
     pub standardization: Standardization,
     pub ablation: Ablation,
     pub training: serde_json::Value,
+    /// SHA-256 of the model file's bytes (hex): provenance of everything scored with it.
+    pub sha256: String,
+}
+
+impl LoadedModel {
+    /// Scores of `records` in one batched call (the miner's and `qanet score`'s entry point).
+    pub fn score_records(&self, records: &[ReconstructionRecord], device: &Device) -> Vec<f64> {
+        let cues: Vec<RecordCues> = records.iter().map(|r| RecordCues::from_record(r, MAX_POINTS)).collect();
+        score(&self.model, &cues, &self.standardization, &self.ablation, device)
+    }
 }
 
 fn layer_file(l: &Linear) -> LayerFile {
@@ -163,6 +177,10 @@ pub fn from_json(text: &str, origin: &str, device: &Device) -> Result<LoadedMode
         standardization: file.standardization,
         ablation: file.ablation,
         training: file.training,
+        sha256: Sha256::digest(text.as_bytes())
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect(),
     })
 }
 

@@ -65,9 +65,62 @@ pub fn evaluate_ranking(score: &[f64], quality: &[f64]) -> RankingReport {
     }
 }
 
+/// The filter threshold a miner should use: the lowest score τ such that the reconstructions
+/// scoring ≥ τ have a mean GT quality of at least `target` (high precision, as much recall as
+/// that allows).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ThresholdChoice {
+    pub threshold: f64,
+    /// Share of the reconstructions kept at τ.
+    pub kept_fraction: f64,
+    /// Mean GT quality of the kept ones.
+    pub mean_quality: f64,
+}
+
+/// `None` when not even the best-scored reconstruction reaches `target`.
+pub fn choose_threshold(score: &[f64], quality: &[f64], target: f64) -> Option<ThresholdChoice> {
+    assert_eq!(score.len(), quality.len(), "one score per reconstruction");
+    let mut order: Vec<usize> = (0..score.len()).collect();
+    order.sort_by(|&a, &b| score[b].total_cmp(&score[a]).then(a.cmp(&b)));
+    let mut sum = 0.0;
+    let mut best = None;
+    for (k, &i) in order.iter().enumerate() {
+        sum += quality[i];
+        // Only cut between distinct scores: a threshold keeps all of a tie or none.
+        let next_differs = order.get(k + 1).is_none_or(|&j| score[j] < score[i]);
+        let mean = sum / (k + 1) as f64;
+        if next_differs && mean >= target {
+            best = Some(ThresholdChoice {
+                threshold: score[i],
+                kept_fraction: (k + 1) as f64 / score.len() as f64,
+                mean_quality: mean,
+            });
+        }
+    }
+    best
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn threshold_is_the_lowest_score_keeping_the_target_quality() {
+        let score = [5.0, 4.0, 3.0, 2.0, 1.0];
+        let quality = [1.0, 0.9, 0.8, 0.95, 0.1];
+        // Means of the top k: 1.0, 0.95, 0.9, 0.9125, 0.75.
+        let c = choose_threshold(&score, &quality, 0.9).expect("reachable");
+        assert_eq!(c.threshold, 2.0);
+        assert!((c.kept_fraction - 0.8).abs() < 1e-12);
+        assert_eq!(
+            choose_threshold(&score, &quality, 0.999).map(|c| c.threshold),
+            Some(5.0)
+        );
+        assert!(choose_threshold(&score, &quality, 1.01).is_none());
+        // Ties are kept or dropped together.
+        let c = choose_threshold(&[1.0, 1.0], &[1.0, 0.5], 0.9);
+        assert!(c.is_none());
+    }
 
     #[test]
     fn perfect_ranking_is_the_upper_bound_and_constant_is_random() {

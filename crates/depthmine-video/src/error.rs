@@ -13,7 +13,11 @@ pub enum VideoError {
     #[error("{}: no video stream", path.display())]
     NoVideoStream { path: PathBuf },
     #[error("{}: decoding failed at frame {frame}: {message}", path.display())]
-    Decode { path: PathBuf, frame: usize, message: String },
+    Decode {
+        path: PathBuf,
+        frame: usize,
+        message: String,
+    },
     #[error("{}: absurd frame size {width}×{height}", path.display())]
     AbsurdSize { path: PathBuf, width: u32, height: u32 },
     #[error("{}: {message}", path.display())]

@@ -37,28 +37,39 @@ pub struct Frame {
     pub time_s: Option<f64>,
 }
 
-impl Frame {
-    /// Luma (BT.601) of the frame, as the feature extractor reads it.
-    pub fn luma(&self) -> Vec<u8> {
-        self.rgb
-            .chunks_exact(3)
-            .map(|p| ((77 * u32::from(p[0]) + 150 * u32::from(p[1]) + 29 * u32::from(p[2]) + 128) >> 8) as u8)
-            .collect()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn fit_long_side_keeps_aspect_and_never_upscales() {
-        let s = FrameSize { width: 1920, height: 1080 };
-        assert_eq!(s.fit_long_side(Some(640)), FrameSize { width: 640, height: 360 });
+        let s = FrameSize {
+            width: 1920,
+            height: 1080,
+        };
+        assert_eq!(
+            s.fit_long_side(Some(640)),
+            FrameSize {
+                width: 640,
+                height: 360
+            }
+        );
         assert_eq!(s.fit_long_side(None), s);
-        let small = FrameSize { width: 176, height: 144 };
+        let small = FrameSize {
+            width: 176,
+            height: 144,
+        };
         assert_eq!(small.fit_long_side(Some(640)), small);
-        let tall = FrameSize { width: 1080, height: 1920 };
-        assert_eq!(tall.fit_long_side(Some(640)), FrameSize { width: 360, height: 640 });
+        let tall = FrameSize {
+            width: 1080,
+            height: 1920,
+        };
+        assert_eq!(
+            tall.fit_long_side(Some(640)),
+            FrameSize {
+                width: 360,
+                height: 640
+            }
+        );
     }
 }

@@ -88,8 +88,19 @@ fn signature(frame: &Frame) -> Signature {
 
 /// The change between two frames: (histogram distance 0..1, mean absolute thumbnail difference).
 fn change(a: &Signature, b: &Signature) -> (f64, f64) {
-    let hist: f32 = a.histogram.iter().zip(&b.histogram).map(|(x, y)| (x - y).abs()).sum::<f32>() / 6.0;
-    let thumb: f32 = a.thumbnail.iter().zip(&b.thumbnail).map(|(x, y)| (x - y).abs()).sum::<f32>()
+    let hist: f32 = a
+        .histogram
+        .iter()
+        .zip(&b.histogram)
+        .map(|(x, y)| (x - y).abs())
+        .sum::<f32>()
+        / 6.0;
+    let thumb: f32 = a
+        .thumbnail
+        .iter()
+        .zip(&b.thumbnail)
+        .map(|(x, y)| (x - y).abs())
+        .sum::<f32>()
         / (THUMB * THUMB) as f32;
     (f64::from(hist), f64::from(thumb))
 }
@@ -138,7 +149,9 @@ impl ShotDetector {
         let (hist, thumb) = change(&prev, self.previous.as_ref().unwrap_or(&prev));
         let o = &self.options;
         let cut = hist > o.histogram_threshold.max(o.relative_factor * median(&self.recent_hist))
-            && thumb > o.thumbnail_threshold.max(o.relative_factor * median(&self.recent_thumb))
+            && thumb
+                > o.thumbnail_threshold
+                    .max(o.relative_factor * median(&self.recent_thumb))
             || hist > 2.0 * o.histogram_threshold && thumb > 2.0 * o.thumbnail_threshold;
         // (the second rule: a change this large is a cut even right after fast motion)
         let cut = cut && index - self.shot_start >= o.min_shot_frames;
@@ -233,7 +246,10 @@ mod tests {
     #[test]
     fn one_static_shot_and_empty_input() {
         let frames: Vec<Frame> = (0..10).map(|i| frame(i, 0, 0)).collect();
-        assert_eq!(detect_shots(&frames, &ShotOptions::default()), vec![Shot { start: 0, end: 10 }]);
+        assert_eq!(
+            detect_shots(&frames, &ShotOptions::default()),
+            vec![Shot { start: 0, end: 10 }]
+        );
         assert!(detect_shots(&[], &ShotOptions::default()).is_empty());
     }
 }

@@ -6,6 +6,7 @@ pub mod baselines;
 pub mod build_set;
 pub mod eval;
 pub mod score;
+pub mod threshold;
 pub mod train;
 
 #[derive(Debug, Subcommand)]
@@ -20,6 +21,8 @@ pub enum QanetCommand {
     Eval(eval::EvalArgs),
     /// Add QANet's score to every record of a set.
     Score(score::ScoreArgs),
+    /// The mining threshold τ for a model: the lowest score whose kept reconstructions reach a mean GT quality on validation data.
+    Threshold(threshold::ThresholdArgs),
 }
 
 pub fn run(command: &QanetCommand) -> anyhow::Result<crate::exit::ExitStatus> {
@@ -29,5 +32,6 @@ pub fn run(command: &QanetCommand) -> anyhow::Result<crate::exit::ExitStatus> {
         QanetCommand::Train(args) => train::run(args),
         QanetCommand::Eval(args) => eval::run(args),
         QanetCommand::Score(args) => score::run(args),
+        QanetCommand::Threshold(args) => threshold::run(args),
     }
 }

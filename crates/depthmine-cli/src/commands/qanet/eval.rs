@@ -5,10 +5,9 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use depthmine_qanet::{default_device, evaluate_ranking, score, Baseline, RecordCues};
+use depthmine_qanet::{default_device, evaluate_ranking, Baseline};
 
 use crate::commands::qanet::baselines::read_set;
-use crate::commands::qanet::train::MAX_POINTS;
 use crate::exit::{CliError, ExitStatus};
 use crate::output::print_line;
 
@@ -44,11 +43,7 @@ pub fn run(args: &EvalArgs) -> Result<ExitStatus> {
         .filter(|r| r.gt_quality.is_some())
         .collect();
     let quality: Vec<f64> = records.iter().filter_map(|r| r.gt_quality.map(|q| q.mean)).collect();
-    let cues: Vec<RecordCues> = records.iter().map(|r| RecordCues::from_record(r, MAX_POINTS)).collect();
-    let r = evaluate_ranking(
-        &score(&model.model, &cues, &model.standardization, &model.ablation, &device),
-        &quality,
-    );
+    let r = evaluate_ranking(&model.score_records(&records, &device), &quality);
     let baseline_reports = depthmine_qanet::evaluate_baselines(&records, &quality);
     let baselines: Vec<(Baseline, f64)> = baseline_reports.iter().map(|(b, r)| (*b, r.auc)).collect();
     let table = serde_json::json!({

@@ -4,11 +4,10 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use depthmine_qanet::{default_device, score, RecordCues};
+use depthmine_qanet::default_device;
 
 use crate::commands::qanet::baselines::read_set;
 use crate::commands::qanet::eval::load_model;
-use crate::commands::qanet::train::MAX_POINTS;
 use crate::exit::{CliError, ExitStatus};
 use crate::output::print_line;
 
@@ -28,9 +27,8 @@ pub fn run(args: &ScoreArgs) -> Result<ExitStatus> {
     let device = default_device(false);
     let model = load_model(args.model.as_ref(), &device)?;
     let records = read_set(&args.data).map_err(CliError::bad_input)?;
-    let cues: Vec<RecordCues> = records.iter().map(|r| RecordCues::from_record(r, MAX_POINTS)).collect();
     let t = std::time::Instant::now();
-    let scores = score(&model.model, &cues, &model.standardization, &model.ablation, &device);
+    let scores = model.score_records(&records, &device);
     let secs = t.elapsed().as_secs_f64();
     let mut text = String::new();
     for (r, s) in records.iter().zip(&scores) {

@@ -7,15 +7,12 @@ use std::time::Instant;
 use anyhow::Result;
 use clap::{Args, ValueEnum};
 use depthmine_geometry::ReconstructionRecord;
-use depthmine_qanet::{default_device, train, Ablation, RecordCues, TrainOptions};
+use depthmine_qanet::{default_device, train, Ablation, RecordCues, TrainOptions, MAX_POINTS};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::commands::qanet::baselines::read_set;
 use crate::exit::{CliError, ExitStatus};
 use crate::output::print_line;
-
-/// Points per reconstruction the network sees (an evenly spaced subset in canonical order).
-pub const MAX_POINTS: usize = 512;
 
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
 pub enum AblateArg {

@@ -1,0 +1,40 @@
+//! `depthmine merge`: shard folders → one dataset folder with one index and report.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+use depthmine_mine::{merge_datasets, report::write_report, Layout, RunInfo};
+
+use crate::exit::{CliError, ExitStatus};
+use crate::output::print_line;
+
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// Dataset folders written by `depthmine mine` with the same options and model.
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// The merged folder (created; may already hold some of the videos).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+pub fn run(args: &MergeArgs) -> Result<ExitStatus> {
+    let (manifests, summary) = merge_datasets(&args.inputs, &args.out).map_err(|e| match e {
+        depthmine_mine::MineError::Io { .. } => anyhow::Error::from(e),
+        other => CliError::bad_input(other.into()).into(),
+    })?;
+    let layout = Layout::new(&args.out);
+    let tau = RunInfo::read(&layout)?.and_then(|r| r.threshold);
+    write_report(&layout, &manifests, tau)?;
+    print_line(&format!(
+        "merged {} folders into {}: {} inputs ({} failed), {} images, {} pairs",
+        args.inputs.len(),
+        args.out.display(),
+        summary.videos,
+        summary.failed,
+        summary.images,
+        summary.point_pairs
+    ))?;
+    Ok(ExitStatus::Success)
+}

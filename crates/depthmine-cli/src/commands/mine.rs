@@ -1,0 +1,296 @@
+//! `depthmine mine`: inputs (paths, globs, list files) → the miner, with progress bars, shards
+//! (flag or array-job environment), a summary, and exit code 3 when some inputs failed.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use depthmine_mine::{mine, select_shard, MineEvent, MineOptions, MineSummary, Scorer, Shard};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use crate::commands::features_args::FeatureArgs;
+use crate::commands::qanet::eval::load_model;
+use crate::exit::{CliError, ExitStatus};
+use crate::output::print_line;
+
+#[derive(Debug, Args)]
+pub struct MineArgs {
+    /// Videos (any container/codec FFmpeg reads), image folders, globs ("clips/*.mp4"), or
+    /// @FILE: a list file with one input per line.
+    #[arg(required_unless_present = "list")]
+    pub inputs: Vec<String>,
+    /// A list file with one input per line (as @FILE).
+    #[arg(long)]
+    pub list: Option<PathBuf>,
+    /// Dataset folder (created; a run into an existing one resumes it).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// This worker's share: I/N takes inputs I, I+N, I+2N, … (0-based).
+    #[arg(long, conflicts_with = "shards")]
+    pub shard: Option<String>,
+    /// Number of shards, the index read from SLURM_ARRAY_TASK_ID (minus SLURM_ARRAY_TASK_MIN) or JOB_COMPLETION_INDEX.
+    #[arg(long)]
+    pub shards: Option<usize>,
+    /// Keep reconstructions whose QANet score is at least this.
+    #[arg(long, default_value_t = MineOptions::DEFAULT_THRESHOLD, conflicts_with = "no_filter")]
+    pub threshold: f64,
+    /// Keep every reconstruction (the unfiltered YT_UF baseline); scores are still recorded.
+    #[arg(long)]
+    pub no_filter: bool,
+    /// QANet model file; the shipped model if omitted.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Working size: the long side of the frames in pixels (never upscaled); 0 keeps the native size.
+    #[arg(long, default_value_t = 640)]
+    pub max_long_side: u32,
+    /// Temporal gap range of the frame pairs, MIN:MAX frames.
+    #[arg(long, default_value = "4:20")]
+    pub gap: String,
+    /// One pair per this many frames of a shot.
+    #[arg(long, default_value_t = 6)]
+    pub frames_per_pair: usize,
+    /// At most this many pairs per shot.
+    #[arg(long, default_value_t = 40)]
+    pub max_pairs_per_shot: usize,
+    /// At most this many relative-depth pairs per image.
+    #[arg(long, default_value_t = 300)]
+    pub pairs_per_image: usize,
+    /// Skip point pairs whose depth ratio is below this.
+    #[arg(long, default_value_t = 1.02)]
+    pub depth_ratio: f64,
+    /// No progress bars.
+    #[arg(long)]
+    pub no_progress: bool,
+    #[command(flatten)]
+    pub features: FeatureArgs,
+}
+
+fn has_glob(s: &str) -> bool {
+    s.contains(['*', '?', '['])
+}
+
+fn read_list(path: &Path) -> Result<Vec<String>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read the list file {}", path.display()))?;
+    Ok(text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+        .map(String::from)
+        .collect())
+}
+
+/// Paths, globs (sorted matches) and list files, in the order given, without duplicates. A
+/// path that does not exist is kept: it becomes a failure of the run, not an abort.
+pub fn expand_inputs(inputs: &[String], list: Option<&Path>) -> Result<Vec<PathBuf>> {
+    let mut words: Vec<String> = Vec::new();
+    for i in inputs {
+        match i.strip_prefix('@') {
+            Some(file) => words.extend(read_list(Path::new(file))?),
+            None => words.push(i.clone()),
+        }
+    }
+    if let Some(l) = list {
+        words.extend(read_list(l)?);
+    }
+    let mut out: Vec<PathBuf> = Vec::new();
+    for w in words {
+        if has_glob(&w) && !Path::new(&w).exists() {
+            let mut matches: Vec<PathBuf> = glob::glob(&w)
+                .with_context(|| format!("bad glob {w:?}"))?
+                .filter_map(|p| p.ok())
+                .collect();
+            matches.sort();
+            if matches.is_empty() {
+                out.push(PathBuf::from(w));
+            }
+            out.extend(matches);
+        } else {
+            out.push(PathBuf::from(w));
+        }
+    }
+    let mut seen = std::collections::HashSet::new();
+    out.retain(|p| seen.insert(p.clone()));
+    Ok(out)
+}
+
+fn env_usize(name: &str) -> Option<usize> {
+    std::env::var(name).ok()?.trim().parse().ok()
+}
+
+/// The shard from `--shard`, or `--shards` with the index an array job provides.
+pub fn shard_of(shard: Option<&str>, shards: Option<usize>) -> Result<Shard> {
+    if let Some(s) = shard {
+        return Shard::parse(s).map_err(|e| CliError::bad_input(anyhow::anyhow!(e)).into());
+    }
+    let count = shards.or_else(|| env_usize("SLURM_ARRAY_TASK_COUNT"));
+    let Some(count) = count else {
+        return Ok(Shard::ALL);
+    };
+    let index = match (env_usize("SLURM_ARRAY_TASK_ID"), env_usize("JOB_COMPLETION_INDEX")) {
+        (Some(id), _) => id - env_usize("SLURM_ARRAY_TASK_MIN").unwrap_or(0).min(id),
+        (None, Some(i)) => i,
+        (None, None) => {
+            return Err(CliError::bad_input(anyhow::anyhow!(
+                "--shards {count} needs SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX in the environment (or use --shard I/N)"
+            ))
+            .into())
+        }
+    };
+    Shard::new(index, count).map_err(|e| CliError::bad_input(anyhow::anyhow!(e)).into())
+}
+
+pub fn mine_options(args: &MineArgs) -> Result<MineOptions> {
+    let mut o = MineOptions::new(args.features.backend()?);
+    o.sift = args.features.sift_options();
+    o.matching = args.features.match_options();
+    o.seed = args.seed;
+    o.threshold = (!args.no_filter).then_some(args.threshold);
+    o.video.max_long_side = (args.max_long_side > 0).then_some(args.max_long_side);
+    let (lo, hi) = args
+        .gap
+        .split_once(':')
+        .with_context(|| format!("--gap {:?} is not MIN:MAX", args.gap))
+        .map_err(CliError::bad_input)?;
+    o.pairs.gap_min = lo
+        .trim()
+        .parse()
+        .map_err(|_| CliError::bad_input(anyhow::anyhow!("bad --gap {lo:?}")))?;
+    o.pairs.gap_max = hi
+        .trim()
+        .parse()
+        .map_err(|_| CliError::bad_input(anyhow::anyhow!("bad --gap {hi:?}")))?;
+    o.pairs.frames_per_pair = args.frames_per_pair;
+    o.pairs.max_pairs_per_shot = args.max_pairs_per_shot;
+    o.relative.max_pairs_per_image = args.pairs_per_image;
+    o.relative.min_depth_ratio = args.depth_ratio;
+    o.validate().map_err(|e| CliError::bad_input(anyhow::anyhow!(e)))?;
+    Ok(o)
+}
+
+/// Runs the miner with progress bars (unless hidden) on a pool of `jobs` threads.
+pub fn run_miner(
+    inputs: &[PathBuf],
+    out: &Path,
+    options: &MineOptions,
+    model: Option<&PathBuf>,
+    jobs: Option<usize>,
+    progress: bool,
+) -> Result<MineSummary> {
+    let device = depthmine_qanet::default_device(false);
+    let scorer = Scorer::new(load_model(model, &device)?, device);
+    // One SIFT per rayon task: the backend's own threads would oversubscribe the cores.
+    depthmine_features::set_backend_threads(1);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.unwrap_or(0))
+        .build()
+        .context("cannot start the worker threads")?;
+    let multi = MultiProgress::with_draw_target(if progress && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        ProgressDrawTarget::stderr()
+    } else {
+        ProgressDrawTarget::hidden()
+    });
+    let videos = multi.add(ProgressBar::new(inputs.len() as u64));
+    videos.set_style(
+        ProgressStyle::with_template("videos {bar:30} {pos}/{len} {elapsed_precise} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let pairs = multi.add(ProgressBar::new_spinner());
+    let counts = Mutex::new((0u64, 0u64));
+    let on_event = |e: MineEvent| match e {
+        MineEvent::Started { already_done, .. } => {
+            videos.set_position(already_done as u64);
+            if already_done > 0 {
+                videos.set_message(format!("(resumed: {already_done} already done)"));
+            }
+        }
+        MineEvent::VideoStarted { input } => tracing::info!("mining {}", input.display()),
+        MineEvent::PairDone { kept } => {
+            if let Ok(mut c) = counts.lock() {
+                c.0 += 1;
+                c.1 += u64::from(kept);
+                pairs.set_message(format!("pairs {} kept {}", c.0, c.1));
+                pairs.tick();
+            }
+        }
+        MineEvent::VideoFinished { manifest } => {
+            videos.inc(1);
+            if let Some(reason) = &manifest.reason {
+                tracing::warn!("{}: {reason}", manifest.input);
+            }
+        }
+    };
+    let summary = pool
+        .install(|| mine(inputs, out, options, &scorer, &on_event))
+        .map_err(|e| match e {
+            // A folder mined with other options, or invalid options: the user's to fix.
+            depthmine_mine::MineError::OptionsChanged { .. } | depthmine_mine::MineError::Options(_) => {
+                CliError::bad_input(e.into()).into()
+            }
+            other => anyhow::Error::from(other),
+        })?;
+    videos.finish_and_clear();
+    pairs.finish_and_clear();
+    Ok(summary)
+}
+
+pub fn print_summary(summary: &MineSummary, out: &Path) -> Result<()> {
+    print_line(&format!(
+        "{} inputs mined ({} already done), {} failed; {} images, {} relative-depth pairs written",
+        summary.processed,
+        summary.skipped_done,
+        summary.failed.len(),
+        summary.images,
+        summary.point_pairs
+    ))?;
+    for (input, reason) in &summary.failed {
+        print_line(&format!("  failed: {input}: {reason}"))?;
+    }
+    let d = &summary.dataset;
+    print_line(&format!(
+        "dataset {}: {} inputs ({} failed), {} images, {} pairs; index {}, report {}",
+        out.display(),
+        d.videos,
+        d.failed,
+        d.images,
+        d.point_pairs,
+        out.join("index.csv").display(),
+        out.join("report.html").display()
+    ))
+}
+
+pub fn run(args: &MineArgs) -> Result<ExitStatus> {
+    let options = mine_options(args)?;
+    let all = expand_inputs(&args.inputs, args.list.as_deref()).map_err(CliError::bad_input)?;
+    let shard = shard_of(args.shard.as_deref(), args.shards)?;
+    let inputs = select_shard(&all, shard);
+    if shard != Shard::ALL {
+        tracing::info!(
+            "shard {}/{}: {} of {} inputs",
+            shard.index,
+            shard.count,
+            inputs.len(),
+            all.len()
+        );
+    }
+    let summary = run_miner(
+        &inputs,
+        &args.out,
+        &options,
+        args.model.as_ref(),
+        args.jobs,
+        !args.no_progress,
+    )?;
+    print_summary(&summary, &args.out)?;
+    Ok(if summary.failed.is_empty() {
+        ExitStatus::Success
+    } else {
+        ExitStatus::SomeInputsFailed
+    })
+}

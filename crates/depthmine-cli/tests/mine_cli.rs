@@ -1,0 +1,493 @@
+//! `depthmine mine`, `merge`, `view` end to end: synthetic videos with known depth, the real
+//! clips of shared/data, resume after SIGKILL, shards + merge, bad inputs, the numpy format.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use depthmine_groundtruth::{RgbdSequence, TumSequence};
+
+fn depthmine(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_depthmine"))
+        .args(args)
+        .output()
+        .expect("run depthmine")
+}
+
+fn tmp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("depthmine-mine-cli-{name}-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    std::fs::create_dir_all(&dir).expect("tmp dir");
+    dir
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+fn ok(out: &Output) -> String {
+    assert!(
+        out.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn have_ffmpeg() -> bool {
+    let found = Command::new("ffmpeg")
+        .arg("-version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !found {
+        eprintln!("skipped: the ffmpeg CLI is not installed (scripts/install-deps.sh installs it)");
+    }
+    found
+}
+
+/// A synthetic RGB-D sequence and its frames encoded as H.264 by the ffmpeg CLI.
+fn synth_video(dir: &Path, name: &str, seed: u64, scenario: &str, frames: usize) -> (PathBuf, PathBuf) {
+    let seq = dir.join(format!("{name}-seq"));
+    ok(&depthmine(&[
+        "synth",
+        "--out",
+        s(&seq),
+        "--seed",
+        &seed.to_string(),
+        "--frames",
+        &frames.to_string(),
+        "--scenario",
+        scenario,
+    ]));
+    let video = dir.join(format!("{name}.mp4"));
+    let out = Command::new("ffmpeg")
+        .args(["-v", "error", "-y", "-framerate", "25", "-i"])
+        .arg(seq.join("rgb").join("%04d.png"))
+        .args(["-c:v", "libx264", "-crf", "16", "-pix_fmt", "yuv420p"])
+        .arg(&video)
+        .output()
+        .expect("ffmpeg");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    (seq, video)
+}
+
+fn read_npy(path: &Path) -> (usize, Vec<f32>) {
+    let a = depthmine_mine::read_npy_f32(path).expect("annotation");
+    assert_eq!(a.shape.len(), 2);
+    assert_eq!(a.shape[0], 5, "{}", path.display());
+    (a.shape[1], a.data)
+}
+
+fn records(out: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(out.join("records.jsonl"))
+        .expect("records.jsonl")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("json line"))
+        .collect()
+}
+
+/// (agreeing pairs, compared pairs) of a dataset against the synthetic GT depth of `seqs`
+/// (video file name → its sequence).
+fn gt_agreement(out: &Path, seqs: &[(&str, &Path)]) -> (usize, usize) {
+    let (mut agree, mut total) = (0, 0);
+    for r in records(out) {
+        let video = r["video"].as_str().expect("video");
+        let Some((_, seq)) = seqs.iter().find(|(n, _)| video.ends_with(n)) else {
+            continue;
+        };
+        let seq = TumSequence::open(seq, None).expect("sequence");
+        let ids = seq.frame_ids();
+        let frame = seq
+            .load(ids[r["frame"].as_u64().expect("frame") as usize])
+            .expect("frame");
+        let (w, h) = (frame.depth.width as f32, frame.depth.height as f32);
+        let (n, d) = read_npy(&out.join(r["annotation_path"].as_str().expect("path")));
+        for k in 0..n {
+            let at = |row: usize| d[row * n + k];
+            let za = frame
+                .depth
+                .at_nearest(f64::from(at(1) * w - 0.5), f64::from(at(0) * h - 0.5));
+            let zb = frame
+                .depth
+                .at_nearest(f64::from(at(3) * w - 0.5), f64::from(at(2) * h - 0.5));
+            if !(za > 0.0 && zb > 0.0) || za == zb {
+                continue;
+            }
+            total += 1;
+            agree += usize::from((za > zb) == (at(4) > 0.0));
+        }
+    }
+    (agree, total)
+}
+
+#[test]
+fn synthetic_videos_give_pairs_that_agree_with_gt_depth() {
+    if !have_ffmpeg() {
+        return;
+    }
+    let dir = tmp_dir("gt");
+    // Easy scenes and the failure modes QANet must catch (moving objects, repetitive and weak
+    // texture, tiny baselines).
+    let clips: Vec<(String, PathBuf, PathBuf)> = [
+        (21u64, "general"),
+        (22, "forward"),
+        (23, "moving_objects"),
+        (51, "large_moving_object"),
+        (52, "repetitive_texture"),
+        (51, "low_texture"),
+        (52, "tiny_baseline"),
+    ]
+    .iter()
+    .map(|(seed, scenario)| {
+        let name = scenario.to_string();
+        let (seq, video) = synth_video(&dir, &name, *seed, scenario, 60);
+        (format!("{name}.mp4"), seq, video)
+    })
+    .collect();
+    let videos: Vec<&str> = clips.iter().map(|(_, _, v)| s(v)).collect();
+    let seqs: Vec<(&str, &Path)> = clips.iter().map(|(n, q, _)| (n.as_str(), q.as_path())).collect();
+    let filtered = dir.join("yt");
+    let unfiltered = dir.join("yt_uf");
+    let mut args = vec!["mine", "--out", s(&filtered), "--no-progress"];
+    args.extend(&videos);
+    ok(&depthmine(&args));
+    let mut args = vec!["mine", "--out", s(&unfiltered), "--no-progress", "--no-filter"];
+    args.extend(&videos);
+    ok(&depthmine(&args));
+    let (a, n) = gt_agreement(&filtered, &seqs);
+    let (ua, un) = gt_agreement(&unfiltered, &seqs);
+    let (share, ushare) = (a as f64 / n.max(1) as f64, ua as f64 / un.max(1) as f64);
+    println!(
+        "QANet-filtered: {a}/{n} = {:.2} % agree with GT; unfiltered: {ua}/{un} = {:.2} %",
+        100.0 * share,
+        100.0 * ushare
+    );
+    assert!(n >= 300, "too few pairs to judge ({n})");
+    assert!(share >= 0.95, "filtered agreement {share}");
+    assert!(
+        ushare + 0.03 < share,
+        "the filter must help clearly: {ushare} vs {share}"
+    );
+    assert!(un > n, "unfiltered keeps more pairs");
+}
+
+#[test]
+fn real_clips_mine_into_a_valid_dataset() {
+    let Some(data) = depthmine_groundtruth::locate_shared_data(Path::new(env!("CARGO_MANIFEST_DIR"))) else {
+        eprintln!("skipped: shared/data not found");
+        return;
+    };
+    let dir = tmp_dir("real");
+    let out = dir.join("ds");
+    let v = |n: &str| data.join("video").join(n);
+    let (bikes, tree, carphone) = (v("bikes.mp4"), v("tree.avi"), v("carphone_pristine.mp4"));
+    let text = ok(&depthmine(&[
+        "mine",
+        s(&bikes),
+        s(&tree),
+        s(&carphone),
+        "--out",
+        s(&out),
+        "--no-progress",
+    ]));
+    println!("{text}");
+    let manifests: Vec<serde_json::Value> = std::fs::read_dir(out.join("manifests"))
+        .expect("manifests")
+        .map(|e| serde_json::from_str(&std::fs::read_to_string(e.expect("entry").path()).expect("read")).expect("json"))
+        .collect();
+    assert_eq!(manifests.len(), 3);
+    for m in &manifests {
+        assert_eq!(m["status"], "done", "{m}");
+        assert!(
+            m["stats"]["pairs_planned"].as_u64().expect("pairs") > 0,
+            "{}",
+            m["input"]
+        );
+    }
+    let bikes_m = manifests
+        .iter()
+        .find(|m| m["input"].as_str().is_some_and(|i| i.ends_with("bikes.mp4")))
+        .expect("bikes");
+    let starts: Vec<u64> = bikes_m["stats"]["shots"]
+        .as_array()
+        .expect("shots")
+        .iter()
+        .map(|s| s["start"].as_u64().expect("start"))
+        .collect();
+    assert_eq!(starts, vec![0, 30, 76, 137, 187, 242]);
+    check_dataset_with_numpy(&out);
+    assert!(out.join("report.html").is_file());
+    let report = std::fs::read_to_string(out.join("report.html")).expect("report");
+    assert!(
+        report.contains("τ = 2.630") && report.contains("<img src=\"report/"),
+        "histogram with τ and a gallery"
+    );
+    // `view` draws one image's pairs.
+    let first = std::fs::read_to_string(out.join("index.csv")).expect("index");
+    let image = first
+        .lines()
+        .next()
+        .expect("an image")
+        .split(',')
+        .next()
+        .expect("path")
+        .to_string();
+    let png = dir.join("view.png");
+    ok(&depthmine(&["view", s(&out.join(&image)), "--out", s(&png)]));
+    assert!(image::open(&png).is_ok());
+}
+
+/// Loads `index.csv` and every annotation with numpy and checks shapes, ranges and relations.
+fn check_dataset_with_numpy(out: &Path) {
+    let script = r#"
+import csv, os, sys
+import numpy as np
+root = sys.argv[1]
+rows = list(csv.reader(open(os.path.join(root, "index.csv"))))
+assert rows, "empty index"
+for image, annotation in rows:
+    assert os.path.isfile(os.path.join(root, image)), image
+    a = np.load(os.path.join(root, annotation))
+    assert a.dtype == np.float32 and a.ndim == 2 and a.shape[0] == 5 and a.shape[1] >= 10, (annotation, a.shape)
+    assert np.all((a[:4] >= 0) & (a[:4] <= 1)), annotation
+    assert set(np.unique(a[4]).tolist()) <= {-1.0, 1.0}, annotation
+    assert np.any(a[0] != a[2]) or np.any(a[1] != a[3]), annotation
+print(len(rows), "images ok")
+"#;
+    for python in ["python3", "/usr/bin/python3"] {
+        let has_numpy = Command::new(python)
+            .args(["-c", "import numpy"])
+            .output()
+            .is_ok_and(|o| o.status.success());
+        if has_numpy {
+            let o = Command::new(python)
+                .args(["-c", script, s(out)])
+                .output()
+                .expect("python");
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            println!("numpy: {}", String::from_utf8_lossy(&o.stdout).trim());
+            return;
+        }
+    }
+    eprintln!("skipped the numpy check: no python3 with numpy (scripts/install-deps.sh installs python3-numpy)");
+}
+
+/// Four short synthetic clips for resume and shard tests.
+fn small_clips(dir: &Path) -> Vec<PathBuf> {
+    [(31u64, "general"), (32, "forward"), (33, "sideways"), (34, "general")]
+        .iter()
+        .enumerate()
+        .map(|(k, (seed, scenario))| synth_video(dir, &format!("clip{k}"), *seed, scenario, 40).1)
+        .collect()
+}
+
+fn annotations(out: &Path) -> Vec<(String, Vec<u8>)> {
+    std::fs::read_to_string(out.join("index.csv"))
+        .expect("index")
+        .lines()
+        .map(|l| {
+            let ann = l.split(',').nth(1).expect("annotation column").to_string();
+            let bytes = std::fs::read(out.join(&ann)).expect("annotation file");
+            (ann, bytes)
+        })
+        .collect()
+}
+
+#[test]
+fn a_killed_run_resumes_to_the_same_dataset() {
+    if !have_ffmpeg() {
+        return;
+    }
+    let dir = tmp_dir("resume");
+    let clips = small_clips(&dir);
+    let clip_args: Vec<&str> = clips.iter().map(|p| s(p)).collect();
+    let whole = dir.join("whole");
+    let mut args = vec!["mine", "--out", s(&whole), "--no-progress", "--seed", "5"];
+    args.extend(&clip_args);
+    ok(&depthmine(&args));
+
+    let resumed = dir.join("resumed");
+    let mut args = vec![
+        "mine",
+        "--out",
+        s(&resumed),
+        "--no-progress",
+        "--seed",
+        "5",
+        "--jobs",
+        "1",
+    ];
+    args.extend(&clip_args);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_depthmine"))
+        .args(&args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn");
+    // Kill it once the first video is done and before the last.
+    let start = Instant::now();
+    let manifests = |d: &Path| std::fs::read_dir(d.join("manifests")).map(|r| r.count()).unwrap_or(0);
+    while manifests(&resumed) == 0 && start.elapsed() < Duration::from_secs(120) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().expect("SIGKILL");
+    child.wait().ok();
+    let done = manifests(&resumed);
+    assert!(
+        (1..clips.len()).contains(&done),
+        "killed after {done} of {} videos",
+        clips.len()
+    );
+    let text = ok(&depthmine(&args));
+    assert!(text.contains(&format!("({done} already done)")), "{text}");
+    assert_eq!(
+        std::fs::read_to_string(whole.join("index.csv")).expect("index"),
+        std::fs::read_to_string(resumed.join("index.csv")).expect("index")
+    );
+    assert_eq!(annotations(&whole), annotations(&resumed));
+    assert!(!annotations(&whole).is_empty());
+
+    // Shards 0/3, 1/3, 2/3 then merge: the same dataset as one run.
+    let mut shard_dirs = Vec::new();
+    for i in 0..3 {
+        let d = dir.join(format!("shard{i}"));
+        let shard = format!("{i}/3");
+        let mut args = vec![
+            "mine",
+            "--out",
+            s(&d),
+            "--no-progress",
+            "--seed",
+            "5",
+            "--shard",
+            &shard,
+        ];
+        args.extend(&clip_args);
+        ok(&depthmine(&args));
+        shard_dirs.push(d);
+    }
+    let merged = dir.join("merged");
+    let mut args = vec!["merge", "--out", s(&merged)];
+    args.extend(shard_dirs.iter().map(|d| s(d)));
+    ok(&depthmine(&args));
+    assert_eq!(
+        std::fs::read_to_string(whole.join("index.csv")).expect("index"),
+        std::fs::read_to_string(merged.join("index.csv")).expect("index")
+    );
+    assert_eq!(annotations(&whole), annotations(&merged));
+    // The array-job environment gives the same shard as the flag.
+    let env_dir = dir.join("env-shard");
+    let mut args = vec![
+        "mine",
+        "--out",
+        s(&env_dir),
+        "--no-progress",
+        "--seed",
+        "5",
+        "--shards",
+        "3",
+    ];
+    args.extend(&clip_args);
+    let o = Command::new(env!("CARGO_BIN_EXE_depthmine"))
+        .args(&args)
+        .env("JOB_COMPLETION_INDEX", "1")
+        .output()
+        .expect("run");
+    ok(&o);
+    assert_eq!(
+        std::fs::read_to_string(env_dir.join("index.csv")).expect("index"),
+        std::fs::read_to_string(shard_dirs[1].join("index.csv")).expect("index")
+    );
+    // Resuming with other options is refused, not mixed in.
+    let mut args = vec!["mine", "--out", s(&whole), "--no-progress", "--seed", "6"];
+    args.extend(&clip_args);
+    let o = depthmine(&args);
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn bad_inputs_are_reported_and_the_batch_goes_on() {
+    if !have_ffmpeg() {
+        return;
+    }
+    let dir = tmp_dir("bad");
+    let (_, good) = synth_video(&dir, "good", 41, "general", 40);
+    let zero = dir.join("zero.mp4");
+    std::fs::write(&zero, b"").expect("write");
+    let text = dir.join("text.mp4");
+    std::fs::write(&text, "not a video at all\n".repeat(100)).expect("write");
+    let truncated = dir.join("truncated.mp4");
+    let bytes = std::fs::read(&good).expect("read");
+    std::fs::write(&truncated, &bytes[..bytes.len() / 4]).expect("write");
+    let missing = dir.join("missing.mp4");
+    let one_frame = dir.join("one_frame.mp4");
+    let still = dir.join("still.mp4");
+    for (out, filter) in [
+        (&one_frame, "testsrc=size=320x240:rate=25:duration=0.04"),
+        (&still, "color=c=gray:size=320x240:rate=25:duration=2"),
+    ] {
+        let o = Command::new("ffmpeg")
+            .args([
+                "-v", "error", "-y", "-f", "lavfi", "-i", filter, "-c:v", "libx264", "-pix_fmt", "yuv420p",
+            ])
+            .arg(out)
+            .output()
+            .expect("ffmpeg");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let out = dir.join("ds");
+    let o = depthmine(&[
+        "mine",
+        s(&zero),
+        s(&text),
+        s(&truncated),
+        s(&missing),
+        s(&one_frame),
+        s(&still),
+        s(&good),
+        "--out",
+        s(&out),
+        "--no-progress",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "some inputs failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let failures: Vec<serde_json::Value> = std::fs::read_to_string(out.join("failures.jsonl"))
+        .expect("failures")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("json"))
+        .collect();
+    let failed: Vec<&str> = failures.iter().map(|f| f["input"].as_str().expect("input")).collect();
+    for bad in [&zero, &text, &missing, &one_frame] {
+        assert!(
+            failed.contains(&s(bad)),
+            "{} not in failures: {failed:?}",
+            bad.display()
+        );
+        let f = failures.iter().find(|f| f["input"] == s(bad)).expect("failure");
+        assert!(!f["reason"].as_str().expect("reason").is_empty());
+    }
+    // A truncated file either fails or yields what was decodable; a still video yields no pair, with a reason.
+    let manifest = |p: &Path| -> serde_json::Value {
+        let id = depthmine_mine::Layout::video_id(p);
+        serde_json::from_str(
+            &std::fs::read_to_string(out.join("manifests").join(format!("{id}.json"))).expect("manifest"),
+        )
+        .expect("json")
+    };
+    let still_m = manifest(&still);
+    assert_eq!(still_m["stats"]["images"], 0);
+    assert!(still_m["reason"].as_str().is_some_and(|r| !r.is_empty()), "{still_m}");
+    let t = manifest(&truncated);
+    assert!(
+        t["status"] == "failed" || t["stats"]["frames_decoded"].as_u64().expect("frames") < 40,
+        "{t}"
+    );
+    // The good video went through.
+    assert!(manifest(&good)["stats"]["images"].as_u64().expect("images") > 0);
+    check_dataset_with_numpy(&out);
+}

@@ -1,0 +1,274 @@
+//! The dataset folder (DESIGN.md §8): where each file goes, the global index rebuilt from the
+//! per-video manifests, and merging shard folders.
+//!
+//! ```text
+//! DIR/images/<video_id>/<frame>.jpg        DIR/index.csv      image_path,annotation_path (no header)
+//! DIR/annotations/<video_id>/<frame>.npy   DIR/records.jsonl  one ImageRecord per image
+//! DIR/manifests/<video_id>.json            DIR/failures.jsonl {"input", "reason"} per failed input
+//! DIR/run.json                             DIR/report.html
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::MineError;
+use crate::fsutil::{sha256_hex, write_atomically};
+use crate::manifest::{VideoManifest, VideoStatus};
+
+/// Paths inside a dataset folder.
+#[derive(Debug, Clone)]
+pub struct Layout {
+    pub root: PathBuf,
+}
+
+impl Layout {
+    pub fn new(root: impl Into<PathBuf>) -> Self {
+        Self { root: root.into() }
+    }
+
+    /// A folder-safe, unique name for an input: its file stem and 8 hex digits of the path's hash
+    /// (two `clip.mp4` in different folders never collide; the same path always gives the same id).
+    pub fn video_id(input: &Path) -> String {
+        let stem: String = input
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .take(48)
+            .collect();
+        let hash = sha256_hex(input.to_string_lossy().as_bytes());
+        format!("{}-{}", if stem.is_empty() { "input" } else { &stem }, &hash[..8])
+    }
+
+    pub fn image_rel(video_id: &str, frame: usize) -> String {
+        format!("images/{video_id}/{frame:06}.jpg")
+    }
+
+    pub fn annotation_rel(video_id: &str, frame: usize) -> String {
+        format!("annotations/{video_id}/{frame:06}.npy")
+    }
+
+    pub fn path(&self, rel: &str) -> PathBuf {
+        self.root.join(rel)
+    }
+
+    pub fn manifests_dir(&self) -> PathBuf {
+        self.root.join("manifests")
+    }
+
+    pub fn manifest(&self, video_id: &str) -> PathBuf {
+        self.manifests_dir().join(format!("{video_id}.json"))
+    }
+
+    pub fn run_info(&self) -> PathBuf {
+        self.root.join("run.json")
+    }
+
+    pub fn index_csv(&self) -> PathBuf {
+        self.root.join("index.csv")
+    }
+
+    pub fn records(&self) -> PathBuf {
+        self.root.join("records.jsonl")
+    }
+
+    pub fn failures(&self) -> PathBuf {
+        self.root.join("failures.jsonl")
+    }
+
+    pub fn report(&self) -> PathBuf {
+        self.root.join("report.html")
+    }
+
+    /// Removes what a killed run may have left of one video's images and annotations.
+    pub fn clear_video(&self, video_id: &str) -> Result<(), MineError> {
+        for dir in [
+            self.root.join("images").join(video_id),
+            self.root.join("annotations").join(video_id),
+        ] {
+            if dir.exists() {
+                std::fs::remove_dir_all(&dir).map_err(|e| MineError::io(&dir, e))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// All manifests, sorted by video id.
+    pub fn read_manifests(&self) -> Result<Vec<VideoManifest>, MineError> {
+        let dir = self.manifests_dir();
+        if !dir.is_dir() {
+            return Ok(Vec::new());
+        }
+        let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .map_err(|e| MineError::io(&dir, e))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "json"))
+            .collect();
+        paths.sort();
+        paths
+            .iter()
+            .map(|p| {
+                let text = std::fs::read_to_string(p).map_err(|e| MineError::io(p, e))?;
+                serde_json::from_str(&text).map_err(|e| MineError::Format {
+                    path: p.clone(),
+                    message: format!("not a video manifest: {e}"),
+                })
+            })
+            .collect()
+    }
+}
+
+/// The options, model and version a dataset folder was mined with (`run.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunInfo {
+    pub depthmine_version: String,
+    /// SHA-256 of `options` (the miner's options as text).
+    pub options_sha256: String,
+    pub options: String,
+    pub model_sha256: String,
+    pub threshold: Option<f64>,
+}
+
+impl RunInfo {
+    pub fn read(layout: &Layout) -> Result<Option<RunInfo>, MineError> {
+        let path = layout.run_info();
+        if !path.is_file() {
+            return Ok(None);
+        }
+        let text = std::fs::read_to_string(&path).map_err(|e| MineError::io(&path, e))?;
+        serde_json::from_str(&text).map(Some).map_err(|e| MineError::Format {
+            path,
+            message: e.to_string(),
+        })
+    }
+
+    pub fn write(&self, layout: &Layout) -> Result<(), MineError> {
+        let text = serde_json::to_string_pretty(self).map_err(|e| MineError::Options(e.to_string()))?;
+        write_atomically(&layout.run_info(), text.as_bytes())
+    }
+
+    /// Errors when `other` was mined differently (resuming or merging would mix datasets).
+    pub fn check_same(&self, other: &RunInfo, path: &Path) -> Result<(), MineError> {
+        let differ = |what: &str| MineError::OptionsChanged {
+            path: path.into(),
+            message: what.into(),
+        };
+        if self.options_sha256 != other.options_sha256 {
+            return Err(differ("options differ"));
+        }
+        if self.model_sha256 != other.model_sha256 {
+            return Err(differ("QANet model differs"));
+        }
+        Ok(())
+    }
+}
+
+/// Totals of a dataset folder.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct DatasetSummary {
+    pub videos: usize,
+    pub failed: usize,
+    pub images: usize,
+    pub point_pairs: usize,
+}
+
+/// Rewrites `index.csv`, `records.jsonl` and `failures.jsonl` from the manifests (sorted by
+/// video id, then frame: the same files however the work was split or resumed).
+pub fn rebuild_index(layout: &Layout) -> Result<(Vec<VideoManifest>, DatasetSummary), MineError> {
+    let manifests = layout.read_manifests()?;
+    let mut index = String::new();
+    let mut records = String::new();
+    let mut failures = String::new();
+    let mut summary = DatasetSummary::default();
+    for m in &manifests {
+        summary.videos += 1;
+        if m.status == VideoStatus::Failed {
+            summary.failed += 1;
+            let line = serde_json::json!({ "input": m.input, "video_id": m.video_id, "reason": m.reason });
+            failures.push_str(&line.to_string());
+            failures.push('\n');
+        }
+        let mut images = m.images.clone();
+        images.sort_by_key(|r| r.frame);
+        for r in &images {
+            summary.images += 1;
+            summary.point_pairs += r.num_pairs;
+            index.push_str(&format!("{},{}\n", r.image_path, r.annotation_path));
+            records.push_str(&serde_json::to_string(r).map_err(|e| MineError::Options(e.to_string()))?);
+            records.push('\n');
+        }
+    }
+    write_atomically(&layout.index_csv(), index.as_bytes())?;
+    write_atomically(&layout.records(), records.as_bytes())?;
+    write_atomically(&layout.failures(), failures.as_bytes())?;
+    Ok((manifests, summary))
+}
+
+fn copy_file(from: &Path, to: &Path) -> Result<(), MineError> {
+    let bytes = std::fs::read(from).map_err(|e| MineError::io(from, e))?;
+    write_atomically(to, &bytes)
+}
+
+/// Joins dataset folders (the shards of one run) into `out`: every video's files and manifest
+/// are copied, then the index is rebuilt. A video in two inputs must be identical in both.
+pub fn merge_datasets(inputs: &[PathBuf], out: &Path) -> Result<(Vec<VideoManifest>, DatasetSummary), MineError> {
+    let target = Layout::new(out);
+    let mut run: Option<(RunInfo, PathBuf)> = RunInfo::read(&target)?.map(|r| (r, target.run_info()));
+    let mut seen: std::collections::BTreeMap<String, (PathBuf, Vec<(String, String)>)> = Default::default();
+    for m in target.read_manifests()? {
+        let key: Vec<(String, String)> = m
+            .images
+            .iter()
+            .map(|r| (r.image_path.clone(), r.annotation_sha256.clone()))
+            .collect();
+        seen.insert(m.video_id.clone(), (target.manifest(&m.video_id), key));
+    }
+    for dir in inputs {
+        let layout = Layout::new(dir);
+        let info = RunInfo::read(&layout)?.ok_or_else(|| MineError::Format {
+            path: dir.clone(),
+            message: "not a depthmine dataset folder (no run.json)".into(),
+        })?;
+        match &run {
+            Some((first, _)) => first.check_same(&info, dir)?,
+            None => {
+                info.write(&target)?;
+                run = Some((info.clone(), dir.clone()));
+            }
+        }
+        for m in layout.read_manifests()? {
+            let key: Vec<(String, String)> = m
+                .images
+                .iter()
+                .map(|r| (r.image_path.clone(), r.annotation_sha256.clone()))
+                .collect();
+            if let Some((first, k)) = seen.get(&m.video_id) {
+                if *k != key {
+                    return Err(MineError::MergeConflict {
+                        video_id: m.video_id.clone(),
+                        first: first.clone(),
+                        second: layout.manifest(&m.video_id),
+                    });
+                }
+                continue;
+            }
+            if layout.root != target.root {
+                for r in &m.images {
+                    copy_file(&layout.path(&r.image_path), &target.path(&r.image_path))?;
+                    copy_file(&layout.path(&r.annotation_path), &target.path(&r.annotation_path))?;
+                }
+                copy_file(&layout.manifest(&m.video_id), &target.manifest(&m.video_id))?;
+            }
+            seen.insert(m.video_id.clone(), (layout.manifest(&m.video_id), key));
+        }
+    }
+    rebuild_index(&target)
+}

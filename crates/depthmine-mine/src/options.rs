@@ -1,0 +1,140 @@
+//! Options of the miner, every field with its documented default.
+
+use depthmine_features::{Backend, MatchOptions, SiftOptions};
+use depthmine_geometry::TwoViewOptions;
+use depthmine_video::{ShotOptions, VideoOptions};
+
+/// How frame pairs are drawn within a shot (DESIGN.md §8).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairOptions {
+    /// Temporal gap between the two frames, in frames. Default 4..=20 (0.13–0.67 s at 30 fps:
+    /// enough baseline for parallax, little enough for overlap).
+    pub gap_min: usize,
+    pub gap_max: usize,
+    /// One pair per this many frames of a shot. Default 6.
+    pub frames_per_pair: usize,
+    /// At most this many pairs per shot. Default 40.
+    pub max_pairs_per_shot: usize,
+    /// A pair is reconstructed only with at least this many feature matches. Default 30.
+    pub min_matches: usize,
+}
+
+impl Default for PairOptions {
+    fn default() -> Self {
+        Self {
+            gap_min: 4,
+            gap_max: 20,
+            frames_per_pair: 6,
+            max_pairs_per_shot: 40,
+            min_matches: 30,
+        }
+    }
+}
+
+/// Relative-depth pairs per image (DESIGN.md §8).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RelativeDepthOptions {
+    /// At most this many point pairs per image. Default 300.
+    pub max_pairs_per_image: usize,
+    /// Skip point pairs whose depth ratio (farther / closer) is below this. Default 1.02.
+    pub min_depth_ratio: f64,
+    /// An image with fewer pairs than this is not written. Default 10.
+    pub min_pairs_per_image: usize,
+    /// Also skip a pair unless ln(z_far / z_near) exceeds this many standard deviations of the
+    /// two depths' triangulation uncertainty, σ_z / z ≈ σ_px / (f · parallax) per point, so
+    /// points seen with little parallax only form pairs with clearly different depths. Default
+    /// 2; 0 disables it (the margin alone, as in the paper).
+    pub uncertainty_sigmas: f64,
+    /// Image-point noise σ_px of that uncertainty, pixels. Default 0.5.
+    pub point_noise_px: f64,
+}
+
+impl Default for RelativeDepthOptions {
+    fn default() -> Self {
+        Self {
+            max_pairs_per_image: 300,
+            min_depth_ratio: 1.02,
+            min_pairs_per_image: 10,
+            uncertainty_sigmas: 2.0,
+            point_noise_px: 0.5,
+        }
+    }
+}
+
+/// Everything [`crate::mine_video`] needs besides the input and the scorer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MineOptions {
+    pub video: VideoOptions,
+    pub shots: ShotOptions,
+    pub pairs: PairOptions,
+    pub sift: SiftOptions,
+    pub matching: MatchOptions,
+    pub two_view: TwoViewOptions,
+    pub backend: Backend,
+    /// Keep a reconstruction when its QANet score is ≥ this; `None` keeps all (YT_UF).
+    /// Default [`MineOptions::DEFAULT_THRESHOLD`].
+    pub threshold: Option<f64>,
+    pub relative: RelativeDepthOptions,
+    /// JPEG quality of the written frames. Default 92.
+    pub jpeg_quality: u8,
+    /// Seed of the pair sampler, RANSAC and the point-pair sampler. Default 0.
+    pub seed: u64,
+    /// Frames whose features are extracted together (in parallel). Default 8. Output does not
+    /// depend on it beyond QANet's float tolerance to batching.
+    pub block_frames: usize,
+}
+
+impl MineOptions {
+    /// The default τ for the shipped model, chosen for high precision on a validation set of
+    /// synthetic sequences (seeds 3000–3029, used neither to train nor to test the model):
+    /// `depthmine qanet threshold --data VAL.jsonl --min-mean-quality 0.9` gives 2.627 (the
+    /// reconstructions scoring ≥ τ, 23 % of all, have a mean GT quality of 0.90 against 0.66
+    /// overall). Retrained models need their own τ.
+    pub const DEFAULT_THRESHOLD: f64 = 2.63;
+
+    pub fn new(backend: Backend) -> Self {
+        Self {
+            video: VideoOptions::default(),
+            shots: ShotOptions::default(),
+            pairs: PairOptions::default(),
+            sift: SiftOptions::default(),
+            matching: MatchOptions::default(),
+            two_view: TwoViewOptions::default(),
+            backend,
+            threshold: Some(Self::DEFAULT_THRESHOLD),
+            relative: RelativeDepthOptions::default(),
+            jpeg_quality: 92,
+            seed: 0,
+            block_frames: 8,
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        let p = &self.pairs;
+        if p.gap_min == 0 || p.gap_max < p.gap_min {
+            return Err(format!(
+                "pair gap {}..={} must satisfy 1 ≤ min ≤ max",
+                p.gap_min, p.gap_max
+            ));
+        }
+        if p.frames_per_pair == 0 {
+            return Err("frames per pair must be ≥ 1".into());
+        }
+        let r = &self.relative;
+        if r.min_depth_ratio.is_nan() || r.min_depth_ratio < 1.0 {
+            return Err(format!(
+                "depth-ratio margin {} must be ≥ 1",
+                self.relative.min_depth_ratio
+            ));
+        }
+        if self.threshold.is_some_and(|t| !t.is_finite()) {
+            return Err("the threshold must be finite (or no filter)".into());
+        }
+        if self.jpeg_quality == 0 || self.jpeg_quality > 100 {
+            return Err(format!("JPEG quality {} outside 1..=100", self.jpeg_quality));
+        }
+        self.sift.validate().map_err(|e| e.to_string())?;
+        self.matching.validate().map_err(|e| e.to_string())?;
+        Ok(())
+    }
+}

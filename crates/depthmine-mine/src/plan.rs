@@ -1,0 +1,84 @@
+//! Frame pairs to reconstruct: within each shot, seeded, with a temporal gap in range and a
+//! per-shot budget (DESIGN.md §8).
+
+use depthmine_video::Shot;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::options::PairOptions;
+
+/// Two 0-based frame indices of one shot, `first < second`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub struct FramePair {
+    pub first: usize,
+    pub second: usize,
+}
+
+/// The pairs of all `shots`, sorted by (second, first): the order pass 2 can reconstruct them
+/// in as frames arrive. Depends only on the shots, the options and `seed`.
+pub fn plan_pairs(shots: &[Shot], options: &PairOptions, seed: u64) -> Vec<FramePair> {
+    let mut pairs = Vec::new();
+    for shot in shots {
+        if shot.len() <= options.gap_min {
+            continue;
+        }
+        let budget = shot
+            .len()
+            .div_ceil(options.frames_per_pair)
+            .min(options.max_pairs_per_shot);
+        let max_gap = options.gap_max.min(shot.len() - 1);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (shot.start as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        let mut chosen: Vec<FramePair> = Vec::with_capacity(budget);
+        let mut attempts = 0;
+        while chosen.len() < budget && attempts < 20 * budget {
+            attempts += 1;
+            let gap = rng.random_range(options.gap_min..=max_gap);
+            let first = rng.random_range(shot.start..shot.end - gap);
+            let pair = FramePair {
+                first,
+                second: first + gap,
+            };
+            if !chosen.contains(&pair) {
+                chosen.push(pair);
+            }
+        }
+        pairs.extend(chosen);
+    }
+    pairs.sort_by_key(|p| (p.second, p.first));
+    pairs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pairs_stay_in_their_shot_with_gaps_in_range() {
+        let shots = [
+            Shot { start: 0, end: 100 },
+            Shot { start: 100, end: 103 },
+            Shot { start: 103, end: 400 },
+        ];
+        let o = PairOptions::default();
+        let pairs = plan_pairs(&shots, &o, 7);
+        assert!(!pairs.is_empty());
+        for p in &pairs {
+            let gap = p.second - p.first;
+            assert!((o.gap_min..=o.gap_max).contains(&gap), "{p:?}");
+            let shot = shots
+                .iter()
+                .find(|s| (s.start..s.end).contains(&p.first))
+                .expect("in a shot");
+            assert!(p.second < shot.end, "{p:?} crosses the cut at {}", shot.end);
+        }
+        // The 3-frame shot is shorter than the smallest gap; budgets: ⌈100/6⌉ = 17, min(⌈297/6⌉, 40) = 40.
+        assert_eq!(pairs.iter().filter(|p| p.first < 100).count(), 17);
+        assert_eq!(pairs.iter().filter(|p| p.first >= 103).count(), 40);
+        assert!(pairs
+            .windows(2)
+            .all(|w| (w[0].second, w[0].first) < (w[1].second, w[1].first)));
+        assert_eq!(plan_pairs(&shots, &o, 7), pairs, "deterministic per seed");
+        assert_ne!(plan_pairs(&shots, &o, 8), pairs, "the seed matters");
+    }
+}

@@ -1,0 +1,242 @@
+//! `report.html`: counts per stage and per rejection reason, the score histogram with τ, time
+//! per stage, a per-video table, the failures, and a gallery of kept frames with their pairs.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use crate::dataset::Layout;
+use crate::draw::draw_pairs;
+use crate::error::MineError;
+use crate::fsutil::write_atomically;
+use crate::manifest::{StageTimings, VideoManifest, VideoStatus};
+use crate::npy::read_npy_f32;
+
+const GALLERY: usize = 24;
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// An SVG histogram of `scores` (40 bins) with a red line at `tau`.
+fn histogram_svg(scores: &[f64], tau: Option<f64>) -> String {
+    let (w, h, pad) = (640.0, 220.0, 30.0);
+    if scores.is_empty() {
+        return "<p>No reconstruction was scored.</p>".into();
+    }
+    let lo = scores
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
+        .min(tau.unwrap_or(f64::INFINITY));
+    let hi = scores
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max)
+        .max(tau.unwrap_or(f64::NEG_INFINITY));
+    let span = (hi - lo).max(1e-9);
+    let bins = 40usize;
+    let mut counts = vec![0usize; bins];
+    for s in scores {
+        counts[(((s - lo) / span) * bins as f64).floor().clamp(0.0, (bins - 1) as f64) as usize] += 1;
+    }
+    let max = counts.iter().copied().max().unwrap_or(1).max(1) as f64;
+    let bw = (w - 2.0 * pad) / bins as f64;
+    let mut svg = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"11\">");
+    for (k, &c) in counts.iter().enumerate() {
+        let bh = (h - 2.0 * pad) * c as f64 / max;
+        let _ = write!(
+            svg,
+            "<rect x=\"{:.1}\" y=\"{:.1}\" width=\"{:.1}\" height=\"{bh:.1}\" fill=\"#4a7ab7\"><title>{c}</title></rect>",
+            pad + k as f64 * bw,
+            h - pad - bh,
+            bw - 1.0
+        );
+    }
+    let _ = write!(
+        svg,
+        "<line x1=\"{pad}\" y1=\"{0}\" x2=\"{1}\" y2=\"{0}\" stroke=\"black\"/>",
+        h - pad,
+        w - pad
+    );
+    let _ = write!(svg, "<text x=\"{pad}\" y=\"{}\">{lo:.2}</text>", h - 10.0);
+    let _ = write!(
+        svg,
+        "<text x=\"{}\" y=\"{}\" text-anchor=\"end\">{hi:.2}</text>",
+        w - pad,
+        h - 10.0
+    );
+    let _ = write!(
+        svg,
+        "<text x=\"{pad}\" y=\"18\">max {max} per bin; QANet score →</text>"
+    );
+    if let Some(t) = tau {
+        let x = pad + (t - lo) / span * (w - 2.0 * pad);
+        let _ = write!(
+            svg,
+            "<line x1=\"{x:.1}\" y1=\"{pad}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"#d62728\" stroke-width=\"2\"/><text x=\"{:.1}\" y=\"{}\" fill=\"#d62728\">τ = {t:.3}</text>",
+            h - pad,
+            x + 4.0,
+            pad + 10.0
+        );
+    }
+    svg.push_str("</svg>");
+    svg
+}
+
+fn add_timings(total: &mut StageTimings, t: &StageTimings) {
+    total.shots += t.shots;
+    total.decode += t.decode;
+    total.features += t.features;
+    total.matching += t.matching;
+    total.two_view += t.two_view;
+    total.scoring += t.scoring;
+    total.writing += t.writing;
+    total.total += t.total;
+}
+
+/// Writes `report.html` (and its gallery images under `report/`).
+pub fn write_report(layout: &Layout, manifests: &[VideoManifest], tau: Option<f64>) -> Result<(), MineError> {
+    let mut rejections: BTreeMap<String, usize> = BTreeMap::new();
+    let mut t = StageTimings::default();
+    let mut scores = Vec::new();
+    let (mut frames, mut shots, mut planned, mut recon, mut kept, mut images, mut pairs, mut failed) =
+        (0, 0, 0, 0, 0, 0, 0, 0);
+    for m in manifests {
+        let s = &m.stats;
+        frames += s.frames_decoded;
+        shots += s.shots.len();
+        planned += s.pairs_planned;
+        recon += s.reconstructions;
+        kept += s.kept;
+        images += s.images;
+        pairs += s.point_pairs;
+        failed += usize::from(m.status == VideoStatus::Failed);
+        scores.extend_from_slice(&s.scores);
+        for (k, v) in &s.rejections {
+            *rejections.entry(k.clone()).or_insert(0) += v;
+        }
+        add_timings(&mut t, &s.timings_ms);
+    }
+    let mut html = String::from(
+        "<!doctype html><html><head><meta charset=\"utf-8\"><title>depthmine report</title><style>\
+         body{font-family:sans-serif;margin:2em;max-width:1200px}table{border-collapse:collapse;margin:1em 0}\
+         td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}td:first-child,th:first-child{text-align:left}\
+         .g{display:flex;flex-wrap:wrap;gap:8px}.g figure{margin:0;font-size:12px}.g img{max-width:280px}</style></head><body>",
+    );
+    let _ = write!(
+        html,
+        "<h1>depthmine report</h1><p>Filter: {}. Closer point of each pair red, farther blue.</p>",
+        tau.map_or("none (every reconstruction kept)".to_string(), |t| format!(
+            "QANet score ≥ τ = {t}"
+        ))
+    );
+    html.push_str("<h2>Counts per stage</h2><table><tr><th>stage</th><th>count</th></tr>");
+    for (name, v) in [
+        ("inputs", manifests.len()),
+        ("inputs failed", failed),
+        ("frames decoded", frames),
+        ("shots", shots),
+        ("frame pairs planned", planned),
+        ("reconstructions", recon),
+        ("kept by the filter", kept),
+        ("images written", images),
+        ("relative-depth pairs", pairs),
+    ] {
+        let _ = write!(html, "<tr><td>{name}</td><td>{v}</td></tr>");
+    }
+    html.push_str("</table><h2>Rejected pairs per reason</h2><table><tr><th>reason</th><th>pairs</th></tr>");
+    for (k, v) in &rejections {
+        let _ = write!(html, "<tr><td>{}</td><td>{v}</td></tr>", esc(k));
+    }
+    if kept < recon {
+        let _ = write!(html, "<tr><td>below τ (QANet)</td><td>{}</td></tr>", recon - kept);
+    }
+    html.push_str("</table><h2>QANet scores</h2>");
+    html.push_str(&histogram_svg(&scores, tau));
+    html.push_str("<h2>Time per stage</h2><table><tr><th>stage</th><th>seconds</th></tr>");
+    for (name, v) in [
+        ("pass 1: decode + shots (wall)", t.shots),
+        ("pass 2: decode (wall)", t.decode),
+        ("SIFT (CPU, summed over frames)", t.features),
+        ("matching (CPU, summed over pairs)", t.matching),
+        ("two-view geometry (CPU, summed)", t.two_view),
+        ("QANet scoring (wall)", t.scoring),
+        ("writing (wall)", t.writing),
+        ("total (wall, summed over videos)", t.total),
+    ] {
+        let _ = write!(html, "<tr><td>{name}</td><td>{:.2}</td></tr>", v / 1e3);
+    }
+    html.push_str("</table><h2>Inputs</h2><table><tr><th>input</th><th>status</th><th>frames</th><th>shots</th><th>pairs</th><th>reconstructed</th><th>kept</th><th>images</th><th>note</th></tr>");
+    for m in manifests {
+        let s = &m.stats;
+        let _ = write!(
+            html,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td style=\"text-align:left\">{}</td></tr>",
+            esc(&m.input),
+            if m.status == VideoStatus::Done { "done" } else { "failed" },
+            s.frames_decoded,
+            s.shots.len(),
+            s.pairs_planned,
+            s.reconstructions,
+            s.kept,
+            s.images,
+            esc(m.reason.as_deref().unwrap_or(""))
+        );
+    }
+    html.push_str("</table><h2>Kept frames</h2><div class=\"g\">");
+    // The best image of each video first, then the next best, and so on.
+    let mut per_video: Vec<Vec<&crate::manifest::ImageRecord>> = manifests
+        .iter()
+        .map(|m| {
+            let mut v: Vec<_> = m.images.iter().collect();
+            v.sort_by(|a, b| b.score.total_cmp(&a.score).then(a.frame.cmp(&b.frame)));
+            v
+        })
+        .collect();
+    let mut gallery = Vec::new();
+    'outer: for round in 0.. {
+        let mut any = false;
+        for v in &mut per_video {
+            if let Some(r) = v.get(round) {
+                any = true;
+                gallery.push(*r);
+                if gallery.len() == GALLERY {
+                    break 'outer;
+                }
+            }
+        }
+        if !any {
+            break;
+        }
+    }
+    for r in gallery {
+        let rel = format!("report/{}_{:06}.jpg", r.video_id, r.frame);
+        if let (Ok(img), Ok(ann)) = (
+            image::open(layout.path(&r.image_path)),
+            read_npy_f32(&layout.path(&r.annotation_path)),
+        ) {
+            if let Ok(drawn) = draw_pairs(&img.to_rgb8(), &ann, 80) {
+                let mut bytes = Vec::new();
+                let enc = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, 85);
+                if drawn.write_with_encoder(enc).is_ok() {
+                    write_atomically(&layout.path(&rel), &bytes)?;
+                    let _ = write!(
+                        html,
+                        "<figure><img src=\"{}\"><figcaption>{} frame {} (with {}) score {:.3}, {} pairs</figcaption></figure>",
+                        esc(&rel),
+                        esc(&r.video_id),
+                        r.frame,
+                        r.paired_frame,
+                        r.score,
+                        r.num_pairs
+                    );
+                }
+            }
+        }
+    }
+    html.push_str("</div></body></html>\n");
+    write_atomically(&layout.report(), html.as_bytes())
+}
