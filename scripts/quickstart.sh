@@ -6,4 +6,4 @@ cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 cargo build --release --workspace --features depthmine-features/kornia
 target=${CARGO_TARGET_DIR:-target}
-"$target/release/depthmine" two-view
+"$target/release/depthmine" demo

@@ -49,6 +49,8 @@ pub struct VideoStats {
     pub height: u32,
     pub shots: Vec<Shot>,
     pub pairs_planned: usize,
+    /// The planned frame pairs (what a comparison with another pipeline needs to redo).
+    pub pairs: Vec<crate::plan::FramePair>,
     pub frames_with_features: usize,
     /// Pairs rejected before or by the two-view engine, per reason code.
     pub rejections: BTreeMap<String, usize>,

@@ -97,7 +97,12 @@ impl MineOptions {
             video: VideoOptions::default(),
             shots: ShotOptions::default(),
             pairs: PairOptions::default(),
-            sift: SiftOptions::default(),
+            // At the 640-px working size, no 2× upsampling: SIFT is 3.5× faster (19 vs 65 ms a
+            // frame of bikes.mp4, one core) for 15 instead of 18 kept images.
+            sift: SiftOptions {
+                first_octave: 0,
+                ..SiftOptions::default()
+            },
             matching: MatchOptions::default(),
             two_view: TwoViewOptions::default(),
             backend,

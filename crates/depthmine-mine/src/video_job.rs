@@ -148,6 +148,7 @@ pub fn mine_video(
     stats.shots = shots.clone();
     let pairs = plan_pairs(&shots, &options.pairs, video_seed);
     stats.pairs_planned = pairs.len();
+    stats.pairs = pairs.clone();
     if pairs.is_empty() {
         manifest.reason = Some(format!(
             "no shot is longer than the smallest pair gap ({} frames)",

@@ -1,4 +1,5 @@
-//! A folder of images as a video: files with an image extension, in name order.
+//! A folder of images as a video: files with an image extension, in name order. A sequence
+//! folder in the TUM layout (images in `rgb/`, as `depthmine synth` writes) reads its `rgb/`.
 
 use std::path::{Path, PathBuf};
 
@@ -21,24 +22,13 @@ pub struct ImageFolder {
 
 impl ImageFolder {
     pub fn open(path: &Path, options: &VideoOptions) -> Result<Self, VideoError> {
-        let io = |e: std::io::Error| VideoError::Io {
-            path: PathBuf::from(path),
-            message: e.to_string(),
-        };
-        let mut files: Vec<PathBuf> = std::fs::read_dir(path)
-            .map_err(io)?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| {
-                p.is_file()
-                    && p.extension()
-                        .and_then(|e| e.to_str())
-                        .is_some_and(|e| EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
-            })
-            .collect();
-        files.sort();
+        let mut files = image_files(path)?;
+        if files.is_empty() && path.join("rgb").is_dir() {
+            files = image_files(&path.join("rgb"))?;
+        }
         let first = files.first().ok_or_else(|| VideoError::Open {
             path: PathBuf::from(path),
-            message: "the folder holds no images (png, jpg, ppm, pgm, tif)".into(),
+            message: "the folder holds no images (png, jpg, ppm, pgm, tif), nor an rgb/ folder of them".into(),
         })?;
         let (w, h) = image::image_dimensions(first).map_err(|e| VideoError::Image {
             path: first.clone(),
@@ -55,6 +45,25 @@ impl ImageFolder {
             options: *options,
         })
     }
+}
+
+/// The image files directly in `dir`, sorted by name.
+fn image_files(dir: &Path) -> Result<Vec<PathBuf>, VideoError> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| VideoError::Io {
+            path: PathBuf::from(dir),
+            message: e.to_string(),
+        })?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.is_file()
+                && p.extension()
+                    .and_then(|e| e.to_str())
+                    .is_some_and(|e| EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
+        })
+        .collect();
+    files.sort();
+    Ok(files)
 }
 
 impl FrameSource for ImageFolder {

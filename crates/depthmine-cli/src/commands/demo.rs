@@ -54,7 +54,7 @@ pub fn run(args: &DemoArgs) -> Result<ExitStatus> {
             };
             write_sequence(&dir, &options, &[]).map_err(|e| CliError::bad_input(e.into()))?;
         }
-        inputs.push(dir.join("rgb"));
+        inputs.push(dir);
     }
     print_line(&format!(
         "rendered {} synthetic clips ({} frames each) in {}",

@@ -19,9 +19,10 @@ pub struct FeatureArgs {
     /// Keep at most this many keypoints per image (the strongest).
     #[arg(long, default_value_t = SiftOptions::default().max_features)]
     pub max_features: usize,
-    /// −1 upsamples 2× first (OpenCV/COLMAP default); 0 starts at the input resolution.
-    #[arg(long, default_value_t = -1, allow_hyphen_values = true)]
-    pub first_octave: i32,
+    /// −1 upsamples 2× first (OpenCV/COLMAP default; default of match/reconstruct); 0 starts at
+    /// the input resolution (default of mine: 3.5× faster SIFT on 640-px frames).
+    #[arg(long, allow_hyphen_values = true)]
+    pub first_octave: Option<i32>,
     /// SIFT DoG contrast threshold (OpenCV units).
     #[arg(long, default_value_t = SiftOptions::default().contrast_threshold)]
     pub contrast_threshold: f64,
@@ -54,7 +55,7 @@ impl FeatureArgs {
     pub fn sift_options(&self) -> SiftOptions {
         SiftOptions {
             max_features: self.max_features,
-            first_octave: self.first_octave,
+            first_octave: self.first_octave.unwrap_or(SiftOptions::default().first_octave),
             contrast_threshold: self.contrast_threshold,
             edge_threshold: self.edge_threshold,
             root_sift: !self.no_root_sift,

@@ -149,6 +149,10 @@ pub fn shard_of(shard: Option<&str>, shards: Option<usize>) -> Result<Shard> {
 pub fn mine_options(args: &MineArgs) -> Result<MineOptions> {
     let mut o = MineOptions::new(args.features.backend()?);
     o.sift = args.features.sift_options();
+    o.sift.first_octave = args
+        .features
+        .first_octave
+        .unwrap_or(MineOptions::new(o.backend).sift.first_octave);
     o.matching = args.features.match_options();
     o.seed = args.seed;
     o.threshold = (!args.no_filter).then_some(args.threshold);
