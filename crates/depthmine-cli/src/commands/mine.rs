@@ -254,7 +254,12 @@ pub fn print_summary(summary: &MineSummary, out: &Path) -> Result<()> {
         summary.point_pairs
     ))?;
     for (input, reason) in &summary.failed {
-        print_line(&format!("  failed: {input}: {reason}"))?;
+        // Most reasons already name the file.
+        if reason.starts_with(input.as_str()) {
+            print_line(&format!("  failed: {reason}"))?;
+        } else {
+            print_line(&format!("  failed: {input}: {reason}"))?;
+        }
     }
     let d = &summary.dataset;
     print_line(&format!(
