@@ -8,7 +8,6 @@ mod exit;
 mod matches_io;
 mod output;
 mod pair_matching;
-mod quality_plot;
 mod two_view_report;
 mod viz;
 

@@ -212,7 +212,7 @@ fn synth_then_build_set_gives_scored_records() {
         "--report",
         s(&report),
     ]));
-    for f in ["curves.svg", "table.md", "table.json"] {
+    for f in ["curves.svg", "curves.png", "table.md", "table.json"] {
         assert!(report.join(f).is_file(), "report misses {f}");
     }
     let scored = dir.join("scored.jsonl");

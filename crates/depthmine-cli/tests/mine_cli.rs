@@ -327,7 +327,19 @@ fn a_killed_run_resumes_to_the_same_dataset() {
         .expect("spawn");
     // Kill it once the first video is done and before the last.
     let start = Instant::now();
-    let manifests = |d: &Path| std::fs::read_dir(d.join("manifests")).map(|r| r.count()).unwrap_or(0);
+    // Finished manifests only (an atomic write's temporary file starts with a dot).
+    let manifests = |d: &Path| {
+        std::fs::read_dir(d.join("manifests"))
+            .map(|r| {
+                r.filter_map(|e| e.ok())
+                    .filter(|e| {
+                        let name = e.file_name().to_string_lossy().into_owned();
+                        name.ends_with(".json") && !name.starts_with('.')
+                    })
+                    .count()
+            })
+            .unwrap_or(0)
+    };
     while manifests(&resumed) == 0 && start.elapsed() < Duration::from_secs(120) {
         std::thread::sleep(Duration::from_millis(20));
     }

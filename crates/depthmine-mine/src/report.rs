@@ -20,72 +20,6 @@ fn esc(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
-/// An SVG histogram of `scores` (40 bins) with a red line at `tau`.
-fn histogram_svg(scores: &[f64], tau: Option<f64>) -> String {
-    let (w, h, pad) = (640.0, 220.0, 30.0);
-    if scores.is_empty() {
-        return "<p>No reconstruction was scored.</p>".into();
-    }
-    let lo = scores
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min)
-        .min(tau.unwrap_or(f64::INFINITY));
-    let hi = scores
-        .iter()
-        .copied()
-        .fold(f64::NEG_INFINITY, f64::max)
-        .max(tau.unwrap_or(f64::NEG_INFINITY));
-    let span = (hi - lo).max(1e-9);
-    let bins = 40usize;
-    let mut counts = vec![0usize; bins];
-    for s in scores {
-        counts[(((s - lo) / span) * bins as f64).floor().clamp(0.0, (bins - 1) as f64) as usize] += 1;
-    }
-    let max = counts.iter().copied().max().unwrap_or(1).max(1) as f64;
-    let bw = (w - 2.0 * pad) / bins as f64;
-    let mut svg = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"11\">");
-    for (k, &c) in counts.iter().enumerate() {
-        let bh = (h - 2.0 * pad) * c as f64 / max;
-        let _ = write!(
-            svg,
-            "<rect x=\"{:.1}\" y=\"{:.1}\" width=\"{:.1}\" height=\"{bh:.1}\" fill=\"#4a7ab7\"><title>{c}</title></rect>",
-            pad + k as f64 * bw,
-            h - pad - bh,
-            bw - 1.0
-        );
-    }
-    let _ = write!(
-        svg,
-        "<line x1=\"{pad}\" y1=\"{0}\" x2=\"{1}\" y2=\"{0}\" stroke=\"black\"/>",
-        h - pad,
-        w - pad
-    );
-    let _ = write!(svg, "<text x=\"{pad}\" y=\"{}\">{lo:.2}</text>", h - 10.0);
-    let _ = write!(
-        svg,
-        "<text x=\"{}\" y=\"{}\" text-anchor=\"end\">{hi:.2}</text>",
-        w - pad,
-        h - 10.0
-    );
-    let _ = write!(
-        svg,
-        "<text x=\"{pad}\" y=\"18\">max {max} per bin; QANet score →</text>"
-    );
-    if let Some(t) = tau {
-        let x = pad + (t - lo) / span * (w - 2.0 * pad);
-        let _ = write!(
-            svg,
-            "<line x1=\"{x:.1}\" y1=\"{pad}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"#d62728\" stroke-width=\"2\"/><text x=\"{:.1}\" y=\"{}\" fill=\"#d62728\">τ = {t:.3}</text>",
-            h - pad,
-            x + 4.0,
-            pad + 10.0
-        );
-    }
-    svg.push_str("</svg>");
-    svg
-}
-
 fn add_timings(total: &mut StageTimings, t: &StageTimings) {
     total.shots += t.shots;
     total.decode += t.decode;
@@ -155,7 +89,25 @@ pub fn write_report(layout: &Layout, manifests: &[VideoManifest], tau: Option<f6
         let _ = write!(html, "<tr><td>below τ (QANet)</td><td>{}</td></tr>", recon - kept);
     }
     html.push_str("</table><h2>QANet scores</h2>");
-    html.push_str(&histogram_svg(&scores, tau));
+    if scores.is_empty() {
+        html.push_str("<p>No reconstruction was scored.</p>");
+    } else {
+        let label = tau.map(|t| format!("τ = {t:.3}"));
+        let chart = depthmine_plot::histogram_chart(
+            "QANet scores of all reconstructions",
+            "QANet score",
+            &scores,
+            40,
+            None,
+            tau.zip(label.as_deref()),
+        )
+        .map_err(|e| MineError::Format {
+            path: layout.report(),
+            message: e.to_string(),
+        })?;
+        write_atomically(&layout.path("report/scores.png"), &chart.png)?;
+        html.push_str(&chart.svg);
+    }
     html.push_str("<h2>Time per stage</h2><table><tr><th>stage</th><th>seconds</th></tr>");
     for (name, v) in [
         ("pass 1: decode + shots (wall)", t.shots),

@@ -16,7 +16,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use crate::commands::features_args::FeatureArgs;
 use crate::exit::{CliError, ExitStatus};
 use crate::output::print_line;
-use crate::quality_plot::{histogram, histogram_svg};
+use depthmine_plot::{histogram, histogram_chart};
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum Format {
@@ -159,7 +159,7 @@ fn write_outputs(args: &BuildSetArgs, set: &TrainingSet, unreadable: &[(String, 
     }
     crate::atomic::write_atomically(&args.out, text.as_bytes())?;
     let qualities: Vec<f64> = set.records().filter_map(|r| r.gt_quality.map(|q| q.mean)).collect();
-    let bins = histogram(&qualities, 20);
+    let bins = histogram(&qualities, 20, 0.0, 1.0);
     let mut per_scenario: BTreeMap<String, (usize, f64)> = BTreeMap::new();
     for r in set.records() {
         if let (Some(s), Some(q)) = (&r.scenario, r.gt_quality) {
@@ -195,10 +195,16 @@ fn write_outputs(args: &BuildSetArgs, set: &TrainingSet, unreadable: &[(String, 
     let summary_path = PathBuf::from(format!("{}.summary.json", stem.display()));
     crate::atomic::write_atomically(&summary_path, serde_json::to_string_pretty(&summary)?.as_bytes())?;
     let svg_path = PathBuf::from(format!("{}.quality.svg", stem.display()));
-    crate::atomic::write_atomically(
-        &svg_path,
-        histogram_svg(&bins, "GT quality of the reconstructions").as_bytes(),
+    let chart = histogram_chart(
+        "GT quality of the reconstructions",
+        "GT quality (mean of both views)",
+        &qualities,
+        20,
+        Some((0.0, 1.0)),
+        None,
     )?;
+    crate::atomic::write_atomically(&svg_path, chart.svg.as_bytes())?;
+    crate::atomic::write_atomically(&svg_path.with_extension("png"), &chart.png)?;
     let max = bins.iter().map(|b| b.2).max().unwrap_or(1).max(1);
     let mut out = format!(
         "{} reconstructions from {attempted} pairs of {} sequences in {seconds:.1} s -> {}\nrejected: {:?}\nGT quality: {:.1} % below 0.8, {:.1} % above 0.95\n",

@@ -75,7 +75,7 @@ pub fn run(args: &EvalArgs) -> Result<ExitStatus> {
     Ok(ExitStatus::Success)
 }
 
-/// curves.svg, table.md and table.json in `dir`.
+/// curves.svg, curves.png, table.md and table.json in `dir`.
 fn write_report(
     dir: &std::path::Path,
     qanet: &depthmine_qanet::RankingReport,
@@ -83,24 +83,44 @@ fn write_report(
     table: &serde_json::Value,
 ) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
+    let curve = |name: String, values: &[f64], rgb: (u8, u8, u8), bold: bool| depthmine_plot::Series {
+        name,
+        points: values
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| ((i + 1) as f64, 100.0 * v))
+            .collect(),
+        rgb,
+        bold,
+    };
     let random = vec![qanet.auc_random / 100.0; 100];
-    let mut series: Vec<(String, &[f64], &str)> = vec![
-        (format!("QANet ({:.2})", qanet.auc), &qanet.curve, "#d62728"),
-        (
+    let mut series = vec![
+        curve(format!("QANet ({:.2})", qanet.auc), &qanet.curve, (214, 39, 40), true),
+        curve(
             format!("Upperbound ({:.2})", qanet.auc_upper),
             &qanet.curve_upper,
-            "#000000",
+            (0, 0, 0),
+            false,
         ),
-        (format!("Random ({:.2})", qanet.auc_random), &random, "#7f7f7f"),
+        curve(
+            format!("Random ({:.2})", qanet.auc_random),
+            &random,
+            (127, 127, 127),
+            false,
+        ),
     ];
-    let colours = ["#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e"];
+    let colours = [(31, 119, 180), (44, 160, 44), (148, 103, 189), (255, 127, 14)];
     for ((b, r), c) in baselines.iter().zip(colours) {
-        series.push((format!("{} ({:.2})", b.name(), r.auc), &r.curve, c));
+        series.push(curve(format!("{} ({:.2})", b.name(), r.auc), &r.curve, c, false));
     }
-    crate::atomic::write_atomically(
-        &dir.join("curves.svg"),
-        crate::quality_plot::curves_svg(&series, "Quality-ranking curves").as_bytes(),
+    let chart = depthmine_plot::line_chart(
+        "Quality-ranking curves",
+        "top n % of reconstructions by score",
+        "mean GT quality (%)",
+        &series,
     )?;
+    crate::atomic::write_atomically(&dir.join("curves.svg"), chart.svg.as_bytes())?;
+    crate::atomic::write_atomically(&dir.join("curves.png"), &chart.png)?;
     let mut md = format!(
         "| ranking | AUC % |\n|---|---|\n| QANet | {:.2} |\n| Upperbound | {:.2} |\n| Random | {:.2} |\n",
         qanet.auc, qanet.auc_upper, qanet.auc_random
