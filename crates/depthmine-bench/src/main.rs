@@ -4,6 +4,7 @@
 //! PoseLib and pycolmap on the very same correspondences.
 
 mod features;
+mod qanet_score;
 mod scenes;
 
 use std::path::PathBuf;
@@ -14,7 +15,8 @@ fn usage() -> ! {
     eprintln!(
         "usage:\n  depthmine-bench make-example OUT.json\n  depthmine-bench make-scenes OUT.jsonl SEEDS_PER_CONFIG\n  \
          depthmine-bench run-depthmine SCENES.jsonl OUT.jsonl REPS\n  depthmine-bench run-focal SCENES.jsonl FUNDAMENTALS.jsonl OUT.jsonl REPS\n  \
-         depthmine-bench features BACKEND THREADS REPS IMAGE...\n  depthmine-bench matching THREADS REPS IMAGE1 IMAGE2"
+         depthmine-bench features BACKEND THREADS REPS IMAGE...\n  depthmine-bench matching THREADS REPS IMAGE1 IMAGE2\n  \
+         depthmine-bench qanet-score SET.jsonl REPS CAP..."
     );
     std::process::exit(2)
 }
@@ -39,6 +41,7 @@ fn main() -> Result<()> {
             number(3)?,
             &args[4..],
         ),
+        Some("qanet-score") => qanet_score::run(&path(1), number(2)?, &args[3..]),
         Some("matching") => features::time_matching(number(1)?, number(2)?, &path(3), &path(4)),
         Some(other) => bail!("unknown command {other}"),
         None => usage(),

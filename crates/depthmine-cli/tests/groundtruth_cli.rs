@@ -215,6 +215,40 @@ fn synth_then_build_set_gives_scored_records() {
     for f in ["curves.svg", "curves.png", "table.md", "table.json"] {
         assert!(report.join(f).is_file(), "report misses {f}");
     }
+    // Table 3: six retrained variants, one column per test set.
+    let ablate = dir.join("ablate");
+    let table = ok(&depthmine(&[
+        "qanet",
+        "ablate",
+        "--train",
+        s(&set),
+        "--test",
+        s(&set),
+        "--report",
+        s(&ablate),
+        "--epochs",
+        "1",
+        "--no-progress",
+    ]));
+    for row in [
+        "-2D",
+        "-Sam",
+        "-Ang",
+        "-Focal",
+        "-RepErr",
+        "**Full**",
+        "Upperbound",
+        "Random Ranking",
+    ] {
+        assert!(table.contains(&format!("| {row} |")), "{row} missing in\n{table}");
+    }
+    let t: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ablate.join("table.json")).expect("table.json")).expect("json");
+    assert_eq!(t["variants"].as_array().map(Vec::len), Some(6));
+    let no_focal: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ablate.join("qanet-nofocal.json")).expect("model"))
+            .expect("json");
+    assert_eq!(no_focal["ablation"]["no_focal"], true);
     let scored = dir.join("scored.jsonl");
     ok(&depthmine(&["qanet", "score", "--data", s(&set), "--out", s(&scored)]));
     let lines: Vec<serde_json::Value> = std::fs::read_to_string(&scored)

@@ -33,7 +33,7 @@ impl Scorer {
     }
 
     pub fn score(&self, records: &[ReconstructionRecord]) -> Vec<f64> {
-        self.model.score_records(records, &self.device)
+        self.model.score_records(records)
     }
 }
 

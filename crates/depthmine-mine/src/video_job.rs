@@ -130,7 +130,10 @@ pub fn mine_video(
     let mut manifest = VideoManifest::new(input_text.clone(), video_id.clone());
     // Seeded by the file name, not the folder: the same clip samples the same pairs wherever
     // it is stored (the video id, which must be unique, also hashes the folder).
-    let file_name = input.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let file_name = input
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let video_seed = options.seed ^ salt(&file_name);
 
     let t = Instant::now();

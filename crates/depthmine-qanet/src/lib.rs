@@ -11,6 +11,7 @@
 //! rankings a learned one must beat.
 
 pub mod baselines;
+pub mod cpu_score;
 pub mod cues;
 pub mod model;
 pub mod model_file;

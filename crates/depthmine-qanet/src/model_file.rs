@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use depthmine_geometry::ReconstructionRecord;
 use sha2::{Digest, Sha256};
 
+use crate::cpu_score::{CpuQaNet, DenseLayer};
 use crate::cues::{Ablation, RecordCues, Standardization, MAX_POINTS};
 use crate::model::{QaNet, HEAD_WIDTHS, POINT_WIDTHS, RECON_WIDTHS};
 use crate::train::score;
@@ -60,11 +61,26 @@ pub struct LoadedModel {
     pub training: serde_json::Value,
     /// SHA-256 of the model file's bytes (hex): provenance of everything scored with it.
     pub sha256: String,
+    /// The same weights for fast inference without burn.
+    pub cpu: CpuQaNet,
 }
 
 impl LoadedModel {
-    /// Scores of `records` in one batched call (the miner's and `qanet score`'s entry point).
-    pub fn score_records(&self, records: &[ReconstructionRecord], device: &Device) -> Vec<f64> {
+    /// Scores of `records` in one batched call (the miner's and `qanet score`'s entry point), on
+    /// the CPU path ([`CpuQaNet`]).
+    pub fn score_records(&self, records: &[ReconstructionRecord]) -> Vec<f64> {
+        self.score_records_capped(records, MAX_POINTS)
+    }
+
+    /// As [`LoadedModel::score_records`], with at most `max_points` points per record (an
+    /// evenly spaced subset in canonical order): fewer points, faster scoring.
+    pub fn score_records_capped(&self, records: &[ReconstructionRecord], max_points: usize) -> Vec<f64> {
+        let cues: Vec<RecordCues> = records.iter().map(|r| RecordCues::from_record(r, max_points)).collect();
+        self.cpu.score(&cues, &self.standardization, &self.ablation)
+    }
+
+    /// The same scores through the burn network on `device` (the GPU backends; a check of the CPU path).
+    pub fn score_records_burn(&self, records: &[ReconstructionRecord], device: &Device) -> Vec<f64> {
         let cues: Vec<RecordCues> = records.iter().map(|r| RecordCues::from_record(r, MAX_POINTS)).collect();
         score(&self.model, &cues, &self.standardization, &self.ablation, device)
     }
@@ -106,6 +122,13 @@ pub fn to_json(
         training,
     };
     serde_json::to_string(&file).unwrap_or_default()
+}
+
+fn dense_layers(layers: &[LayerFile]) -> Vec<DenseLayer> {
+    layers
+        .iter()
+        .map(|l| DenseLayer::from_row_major(l.d_input, l.d_output, &l.weight, &l.bias))
+        .collect()
 }
 
 fn load_layers(
@@ -172,8 +195,14 @@ pub fn from_json(text: &str, origin: &str, device: &Device) -> Result<LoadedMode
         recon: load_layers(origin, &file.recon, &RECON_WIDTHS, device)?,
         head: load_layers(origin, &file.head, &HEAD_WIDTHS, device)?,
     };
+    let cpu = CpuQaNet {
+        point: dense_layers(&file.point),
+        recon: dense_layers(&file.recon),
+        head: dense_layers(&file.head),
+    };
     Ok(LoadedModel {
         model,
+        cpu,
         standardization: file.standardization,
         ablation: file.ablation,
         training: file.training,

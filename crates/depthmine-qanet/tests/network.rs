@@ -139,3 +139,29 @@ fn training_learns_to_rank() {
         .to_string();
     assert!(err.contains("old.json") && err.contains("version 99"), "{err}");
 }
+
+#[test]
+fn cpu_scoring_equals_the_burn_network() {
+    let device = default_device(false);
+    let model = depthmine_qanet::shipped_model(&device).expect("shipped model");
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut records: Vec<ReconstructionRecord> = (0..150)
+        .map(|i| toy_record(&mut rng, f64::from(i % 10) / 10.0))
+        .collect();
+    // Varying point counts across one chunk, and a record without points.
+    records[3].points.clear();
+    records[70].points.truncate(1);
+    let cpu = model.score_records(&records);
+    let burn = model.score_records_burn(&records, &device);
+    assert_eq!(cpu.len(), records.len());
+    for (i, (a, b)) in cpu.iter().zip(&burn).enumerate() {
+        assert!(
+            (a - b).abs() < 1e-4 * (1.0 + b.abs()),
+            "record {i}: cpu {a} vs burn {b}"
+        );
+    }
+    assert!(
+        cpu.iter().any(|&s| (s - cpu[0]).abs() > 1e-3),
+        "scores differ between records"
+    );
+}

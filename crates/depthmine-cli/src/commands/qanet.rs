@@ -2,6 +2,7 @@
 
 use clap::Subcommand;
 
+pub mod ablate;
 pub mod baselines;
 pub mod build_set;
 pub mod eval;
@@ -21,6 +22,8 @@ pub enum QanetCommand {
     Eval(eval::EvalArgs),
     /// Add QANet's score to every record of a set.
     Score(score::ScoreArgs),
+    /// Retrain without each cue (−2D, −Sam, −Ang, −Focal, −RepErr) and print the paper's Table 3 with our numbers.
+    Ablate(ablate::AblateArgs),
     /// The mining threshold τ for a model: the lowest score whose kept reconstructions reach a mean GT quality on validation data.
     Threshold(threshold::ThresholdArgs),
 }
@@ -33,5 +36,6 @@ pub fn run(command: &QanetCommand) -> anyhow::Result<crate::exit::ExitStatus> {
         QanetCommand::Eval(args) => eval::run(args),
         QanetCommand::Score(args) => score::run(args),
         QanetCommand::Threshold(args) => threshold::run(args),
+        QanetCommand::Ablate(args) => ablate::run(args),
     }
 }

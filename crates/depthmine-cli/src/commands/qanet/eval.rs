@@ -43,7 +43,7 @@ pub fn run(args: &EvalArgs) -> Result<ExitStatus> {
         .filter(|r| r.gt_quality.is_some())
         .collect();
     let quality: Vec<f64> = records.iter().filter_map(|r| r.gt_quality.map(|q| q.mean)).collect();
-    let r = evaluate_ranking(&model.score_records(&records, &device), &quality);
+    let r = evaluate_ranking(&model.score_records(&records), &quality);
     let baseline_reports = depthmine_qanet::evaluate_baselines(&records, &quality);
     let baselines: Vec<(Baseline, f64)> = baseline_reports.iter().map(|(b, r)| (*b, r.auc)).collect();
     let table = serde_json::json!({

@@ -21,6 +21,10 @@ pub struct ScoreArgs {
     /// Output JSON-lines file (written atomically).
     #[arg(long)]
     pub out: PathBuf,
+    /// Score each record on at most this many of its points (evenly spaced in canonical
+    /// order): 32 is 10× faster than 512 for −0.6 AUC (README).
+    #[arg(long, default_value_t = depthmine_qanet::MAX_POINTS)]
+    pub max_points: usize,
 }
 
 pub fn run(args: &ScoreArgs) -> Result<ExitStatus> {
@@ -28,7 +32,7 @@ pub fn run(args: &ScoreArgs) -> Result<ExitStatus> {
     let model = load_model(args.model.as_ref(), &device)?;
     let records = read_set(&args.data).map_err(CliError::bad_input)?;
     let t = std::time::Instant::now();
-    let scores = model.score_records(&records, &device);
+    let scores = model.score_records_capped(&records, args.max_points.max(1));
     let secs = t.elapsed().as_secs_f64();
     let mut text = String::new();
     for (r, s) in records.iter().zip(&scores) {

@@ -33,7 +33,7 @@ pub fn run(args: &ThresholdArgs) -> Result<ExitStatus> {
         .filter(|r| r.gt_quality.is_some())
         .collect();
     let quality: Vec<f64> = records.iter().filter_map(|r| r.gt_quality.map(|q| q.mean)).collect();
-    let scores = model.score_records(&records, &device);
+    let scores = model.score_records(&records);
     let choice = choose_threshold(&scores, &quality, args.min_mean_quality).ok_or_else(|| {
         CliError::bad_input(anyhow::anyhow!(
             "{}: no threshold reaches a mean GT quality of {} ({} records)",

@@ -55,12 +55,19 @@ pub fn to_examples(records: &[ReconstructionRecord]) -> Vec<(RecordCues, f32)> {
         .collect()
 }
 
-pub fn run(args: &TrainArgs) -> Result<ExitStatus> {
-    let records = read_set(&args.train).map_err(CliError::bad_input)?;
-    let (train_records, val_records): (Vec<ReconstructionRecord>, Vec<ReconstructionRecord>) = match &args.val {
+/// Cues with their GT quality.
+pub type Examples = Vec<(RecordCues, f32)>;
+
+/// (train, validation) examples: the validation set if given, else every tenth sequence (by
+/// name) of the training set, split by sequence, never by pair, so no scene is in both.
+pub fn split_examples(
+    train_path: &std::path::Path,
+    val_path: Option<&std::path::Path>,
+) -> Result<(Examples, Examples)> {
+    let records = read_set(train_path).map_err(CliError::bad_input)?;
+    let (train_records, val_records): (Vec<ReconstructionRecord>, Vec<ReconstructionRecord>) = match val_path {
         Some(v) => (records, read_set(v).map_err(CliError::bad_input)?),
         None => {
-            // Split by sequence, never by pair: no scene is in both.
             let names: BTreeSet<&str> = records.iter().map(|r| r.sequence.as_str()).collect();
             let held: BTreeSet<String> = names
                 .iter()
@@ -74,26 +81,34 @@ pub fn run(args: &TrainArgs) -> Result<ExitStatus> {
     let (tr, va) = (to_examples(&train_records), to_examples(&val_records));
     if tr.is_empty() {
         return Err(
-            CliError::bad_input(anyhow::anyhow!("{}: no records with gt_quality", args.train.display())).into(),
+            CliError::bad_input(anyhow::anyhow!("{}: no records with gt_quality", train_path.display())).into(),
         );
     }
-    let ablation = Ablation {
-        no_2d: args.ablate.contains(&AblateArg::TwoD),
-        no_sampson: args.ablate.contains(&AblateArg::Sampson),
-        no_angle: args.ablate.contains(&AblateArg::Angle),
-        no_focal: args.ablate.contains(&AblateArg::Focal),
-        no_reproj: args.ablate.contains(&AblateArg::Reproj),
-    };
-    let options = TrainOptions {
-        epochs: args.epochs,
-        seed: args.seed,
-        ablation,
-        ..Default::default()
-    };
-    let bar = if args.no_progress {
-        ProgressBar::hidden()
+    Ok((tr, va))
+}
+
+pub fn ablation_of(flags: &[AblateArg]) -> Ablation {
+    Ablation {
+        no_2d: flags.contains(&AblateArg::TwoD),
+        no_sampson: flags.contains(&AblateArg::Sampson),
+        no_angle: flags.contains(&AblateArg::Angle),
+        no_focal: flags.contains(&AblateArg::Focal),
+        no_reproj: flags.contains(&AblateArg::Reproj),
+    }
+}
+
+/// Trains with a progress bar (hidden when `progress` is false) and returns the model file's JSON.
+pub fn train_to_json(
+    tr: &[(RecordCues, f32)],
+    va: &[(RecordCues, f32)],
+    options: &TrainOptions,
+    train_path: &std::path::Path,
+    progress: bool,
+) -> (String, depthmine_qanet::Trained, f64) {
+    let bar = if progress {
+        ProgressBar::new(options.epochs as u64)
     } else {
-        ProgressBar::new(args.epochs as u64)
+        ProgressBar::hidden()
     };
     bar.set_style(
         ProgressStyle::with_template("{elapsed_precise} [{bar:30}] epoch {pos}/{len} {msg}")
@@ -101,7 +116,7 @@ pub fn run(args: &TrainArgs) -> Result<ExitStatus> {
     );
     let t = Instant::now();
     let device = default_device(true);
-    let trained = train(&tr, (!va.is_empty()).then_some(&va[..]), &options, &device, |e| {
+    let trained = train(tr, (!va.is_empty()).then_some(va), options, &device, |e| {
         bar.set_message(format!(
             "loss {:.4} val AUC {}",
             e.mean_loss,
@@ -110,18 +125,31 @@ pub fn run(args: &TrainArgs) -> Result<ExitStatus> {
         bar.inc(1);
     });
     bar.finish_and_clear();
+    let seconds = t.elapsed().as_secs_f64();
     let training = serde_json::json!({
         "command": std::env::args().collect::<Vec<_>>().join(" "),
-        "train": args.train.display().to_string(),
+        "train": train_path.display().to_string(),
         "train_records": tr.len(),
         "validation_records": va.len(),
         "options": options,
         "history": trained.history,
-        "seconds": t.elapsed().as_secs_f64(),
+        "seconds": seconds,
         "depthmine": env!("CARGO_PKG_VERSION"),
     });
     let json =
         depthmine_qanet::model_file::to_json(&trained.model, &trained.standardization, &trained.ablation, training);
+    (json, trained, seconds)
+}
+
+pub fn run(args: &TrainArgs) -> Result<ExitStatus> {
+    let (tr, va) = split_examples(&args.train, args.val.as_deref())?;
+    let options = TrainOptions {
+        epochs: args.epochs,
+        seed: args.seed,
+        ablation: ablation_of(&args.ablate),
+        ..Default::default()
+    };
+    let (json, trained, seconds) = train_to_json(&tr, &va, &options, &args.train, !args.no_progress);
     crate::atomic::write_atomically(&args.out, json.as_bytes())?;
     let best = trained
         .history
@@ -132,7 +160,7 @@ pub fn run(args: &TrainArgs) -> Result<ExitStatus> {
         "trained on {} reconstructions ({} validation) in {:.1} s; best validation AUC {best:.2} % -> {}",
         tr.len(),
         va.len(),
-        t.elapsed().as_secs_f64(),
+        seconds,
         args.out.display()
     ))?;
     Ok(ExitStatus::Success)
