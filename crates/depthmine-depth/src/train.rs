@@ -1,0 +1,286 @@
+//! Training the hourglass on relative-depth samples: seeded shuffles and augmentation, Adam,
+//! validation WHDR after every epoch, the best epoch kept, an epoch or a time budget.
+
+use std::time::Instant;
+
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::tensor::{Device, Tensor, TensorData};
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::augment::{augment_sample, AugmentOptions, PreparedSample};
+use crate::data::Sample;
+use crate::error::DepthError;
+use crate::loss::{pixel, ranking_loss, PairIndices};
+use crate::model::{Hourglass, HourglassConfig};
+use crate::model_file::DepthModel;
+use crate::whdr::{whdr, WhdrReport};
+
+/// Options of [`train`].
+#[derive(Debug, Clone, Serialize)]
+pub struct DepthTrainOptions {
+    /// Training size (height, width), multiples of 2^depth. Default 96 × 128.
+    pub size: (usize, usize),
+    pub network: HourglassConfig,
+    /// Default 10.
+    pub epochs: usize,
+    /// Stop after this many seconds even if epochs remain. Default none.
+    pub time_budget_s: Option<f64>,
+    /// Images per step. Default 8.
+    pub batch_size: usize,
+    /// Pairs per image per step (a seeded subset). Default 200.
+    pub pairs_per_image: usize,
+    /// Adam learning rate. Default 1e-3.
+    pub learning_rate: f64,
+    pub seed: u64,
+    #[serde(skip)]
+    pub augment: AugmentOptions,
+}
+
+impl Default for DepthTrainOptions {
+    fn default() -> Self {
+        Self {
+            size: (96, 128),
+            network: HourglassConfig::default(),
+            epochs: 10,
+            time_budget_s: None,
+            batch_size: 8,
+            pairs_per_image: 200,
+            learning_rate: 1e-3,
+            seed: 0,
+            augment: AugmentOptions::default(),
+        }
+    }
+}
+
+impl DepthTrainOptions {
+    pub fn validate(&self) -> Result<(), DepthError> {
+        self.network.validate().map_err(DepthError::Options)?;
+        let m = 1 << self.network.depth;
+        if self.size.0 % m != 0 || self.size.1 % m != 0 || self.size.0 == 0 || self.size.1 == 0 {
+            return Err(DepthError::Options(format!(
+                "size {}×{} must be multiples of {m} (2^depth)",
+                self.size.0, self.size.1
+            )));
+        }
+        if self.batch_size == 0 || self.epochs == 0 {
+            return Err(DepthError::Options("batch size and epochs must be ≥ 1".into()));
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EpochReport {
+    pub epoch: usize,
+    pub mean_loss: f64,
+    pub steps: usize,
+    pub val_whdr: Option<f64>,
+    pub seconds: f64,
+}
+
+pub struct TrainedDepth {
+    pub model: DepthModel,
+    pub history: Vec<EpochReport>,
+}
+
+fn open_image(sample: &Sample) -> Result<image::RgbImage, DepthError> {
+    image::open(&sample.image)
+        .map(|i| i.to_rgb8())
+        .map_err(|e| DepthError::Image {
+            path: sample.image.clone(),
+            message: e.to_string(),
+        })
+}
+
+fn to_tensor(batch: &[PreparedSample], device: &Device) -> Tensor<4> {
+    let (h, w) = (batch[0].height, batch[0].width);
+    let mut data = Vec::with_capacity(batch.len() * 3 * h * w);
+    for s in batch {
+        data.extend_from_slice(&s.rgb);
+    }
+    Tensor::from_data(TensorData::new(data, [batch.len(), 3, h, w]), device)
+}
+
+fn pair_indices(batch: &[PreparedSample]) -> PairIndices {
+    let mut p = PairIndices::default();
+    for (b, s) in batch.iter().enumerate() {
+        let base = (b * s.height * s.width) as i64;
+        let at = |y: f32, x: f32| base + (pixel(y, s.height) * s.width + pixel(x, s.width)) as i64;
+        for q in &s.pairs {
+            p.a.push(at(q.y_a, q.x_a));
+            p.b.push(at(q.y_b, q.x_b));
+            p.relation.push(f32::from(q.relation));
+        }
+    }
+    p
+}
+
+/// The network's output for one image at the model's size: (depth row-major, width, height).
+pub fn predict(model: &DepthModel, image: &image::RgbImage, device: &Device) -> (Vec<f32>, usize, usize) {
+    let (h, w) = model.size;
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let prepared = augment_sample(image, &[], (w, h), &AugmentOptions::none(), &mut rng);
+    let out = model.net.forward(to_tensor(&[prepared], device));
+    (out.into_data().try_to_vec::<f32>().unwrap_or_default(), w, h)
+}
+
+/// WHDR of `net` on `samples` (no augmentation).
+pub fn evaluate(
+    net: &Hourglass,
+    size: (usize, usize),
+    samples: &[Sample],
+    device: &Device,
+) -> Result<WhdrReport, DepthError> {
+    let (h, w) = size;
+    let mut reports = Vec::new();
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    for chunk in samples.chunks(8) {
+        let prepared: Vec<PreparedSample> = chunk
+            .iter()
+            .map(|s| {
+                Ok(augment_sample(
+                    &open_image(s)?,
+                    &s.pairs,
+                    (w, h),
+                    &AugmentOptions::none(),
+                    &mut rng,
+                ))
+            })
+            .collect::<Result<_, DepthError>>()?;
+        let out = net
+            .forward(to_tensor(&prepared, device))
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap_or_default();
+        for (k, p) in prepared.iter().enumerate() {
+            reports.push(whdr(&out[k * h * w..(k + 1) * h * w], w, h, &p.pairs));
+        }
+    }
+    Ok(WhdrReport::merge(&reports))
+}
+
+/// Trains on `train` (validating on `validation` after each epoch and keeping the best epoch),
+/// starting from `start` when given (resume). Deterministic per seed.
+pub fn train(
+    train_set: &[Sample],
+    validation: &[Sample],
+    options: &DepthTrainOptions,
+    start: Option<DepthModel>,
+    device: &Device,
+    mut on_step: impl FnMut(usize, f64),
+    mut on_epoch: impl FnMut(&EpochReport, &DepthModel),
+) -> Result<TrainedDepth, DepthError> {
+    options.validate()?;
+    if train_set.is_empty() {
+        return Err(DepthError::Options("no training samples".into()));
+    }
+    device.seed(options.seed);
+    let mut net = match start {
+        Some(m) => m.net,
+        None => Hourglass::new(&options.network, device),
+    };
+    let mut optim = AdamConfig::new().init();
+    let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
+    let (h, w) = options.size;
+    let start_time = Instant::now();
+    let mut history = Vec::new();
+    let mut best: Option<(f64, Hourglass)> = None;
+    let mut order: Vec<usize> = (0..train_set.len()).collect();
+    let mut step = 0;
+    let wrap = |net: Hourglass, history: &[EpochReport]| DepthModel {
+        net,
+        config: options.network,
+        size: options.size,
+        training: serde_json::json!({ "options": options, "history": history }),
+    };
+    'epochs: for epoch in 0..options.epochs {
+        order.shuffle(&mut rng);
+        let (mut loss_sum, mut steps) = (0.0, 0);
+        for chunk in order.chunks(options.batch_size) {
+            let mut batch = Vec::with_capacity(chunk.len());
+            for &i in chunk {
+                let s = &train_set[i];
+                let mut pairs = s.pairs.clone();
+                pairs.shuffle(&mut rng);
+                pairs.truncate(options.pairs_per_image);
+                batch.push(augment_sample(
+                    &open_image(s)?,
+                    &pairs,
+                    (w, h),
+                    &options.augment,
+                    &mut rng,
+                ));
+            }
+            let idx = pair_indices(&batch);
+            if idx.is_empty() {
+                continue;
+            }
+            let loss = ranking_loss(net.forward(to_tensor(&batch, device)), &idx);
+            let value = f64::from(loss.clone().into_scalar::<f32>());
+            let grads = GradientsParams::from_grads(loss.backward(), &net);
+            net = optim.step(options.learning_rate, net, grads);
+            loss_sum += value;
+            steps += 1;
+            step += 1;
+            on_step(step, value);
+            if options
+                .time_budget_s
+                .is_some_and(|b| start_time.elapsed().as_secs_f64() > b)
+            {
+                history.push(epoch_report(
+                    epoch, loss_sum, steps, &net, validation, options, device, start_time,
+                )?);
+                keep_best(&mut best, &history, &net);
+                on_epoch(&history[history.len() - 1], &wrap(net.clone(), &history));
+                break 'epochs;
+            }
+        }
+        history.push(epoch_report(
+            epoch, loss_sum, steps, &net, validation, options, device, start_time,
+        )?);
+        keep_best(&mut best, &history, &net);
+        on_epoch(&history[history.len() - 1], &wrap(net.clone(), &history));
+    }
+    let net = best.map_or(net, |(_, n)| n);
+    Ok(TrainedDepth {
+        model: wrap(net, &history),
+        history,
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn epoch_report(
+    epoch: usize,
+    loss_sum: f64,
+    steps: usize,
+    net: &Hourglass,
+    validation: &[Sample],
+    options: &DepthTrainOptions,
+    device: &Device,
+    start: Instant,
+) -> Result<EpochReport, DepthError> {
+    let val_whdr = if validation.is_empty() {
+        None
+    } else {
+        Some(evaluate(net, options.size, validation, device)?.whdr)
+    };
+    Ok(EpochReport {
+        epoch,
+        mean_loss: loss_sum / steps.max(1) as f64,
+        steps,
+        val_whdr,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Keeps the epoch with the lowest validation WHDR (the last one without validation).
+fn keep_best(best: &mut Option<(f64, Hourglass)>, history: &[EpochReport], net: &Hourglass) {
+    let Some(last) = history.last() else { return };
+    let key = last.val_whdr.unwrap_or(-(last.epoch as f64));
+    if best.as_ref().is_none_or(|(b, _)| key <= *b) {
+        *best = Some((key, net.clone()));
+    }
+}
