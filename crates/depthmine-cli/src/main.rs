@@ -52,6 +52,9 @@ enum Command {
     Merge(commands::merge::MergeArgs),
     /// Draw one mined image's relative-depth pairs (closer red, farther blue).
     View(commands::view::ViewArgs),
+    /// Single-image depth network: train, evaluate (WHDR), predict.
+    #[command(subcommand)]
+    Depth(commands::depth::DepthCommand),
     /// Mine a bundled synthetic clip into ./depthmine-demo and print where the report is.
     Demo(commands::demo::DemoArgs),
 }
@@ -86,6 +89,7 @@ fn main() -> ExitCode {
         Command::Merge(args) => commands::merge::run(args),
         Command::View(args) => commands::view::run(args),
         Command::Demo(args) => commands::demo::run(args),
+        Command::Depth(command) => commands::depth::run(command),
     };
     match result {
         Ok(ExitStatus::Success) => ExitCode::SUCCESS,

@@ -25,8 +25,38 @@ pub use error::DepthError;
 pub use loss::{ranking_loss, ranking_loss_reference};
 pub use model::{Hourglass, HourglassConfig};
 pub use model_file::{load_model, save_model, DepthModel};
-pub use train::{predict, train, DepthTrainOptions, EpochReport, TrainedDepth};
+pub use train::{evaluate, predict, train, DepthTrainOptions, EpochReport, TrainedDepth};
 pub use whdr::{whdr, WhdrReport};
+
+/// A device by name: `cpu` (burn's flex backend, always there), `cuda` (cargo feature `cuda`),
+/// `tch` / `tch-cuda` (cargo feature `tch`, libtorch on the CPU or the first GPU).
+pub fn device_named(name: &str, autodiff: bool) -> Result<burn::tensor::Device, DepthError> {
+    let device = match name {
+        "cpu" | "flex" => burn::tensor::Device::flex(),
+        #[cfg(feature = "cuda")]
+        "cuda" => burn::tensor::Device::cuda(0),
+        #[cfg(feature = "tch")]
+        "tch" => burn::tensor::Device::libtorch(),
+        #[cfg(feature = "tch")]
+        "tch-cuda" => burn::tensor::Device::libtorch_cuda(0),
+        "cuda" => {
+            return Err(DepthError::Options(
+                "this build has no CUDA backend: build with --features cuda".into(),
+            ))
+        }
+        "tch" | "tch-cuda" => {
+            return Err(DepthError::Options(
+                "this build has no libtorch backend: build with --features tch".into(),
+            ))
+        }
+        other => {
+            return Err(DepthError::Options(format!(
+                "unknown device {other:?} (cpu, cuda, tch, tch-cuda)"
+            )))
+        }
+    };
+    Ok(if autodiff { device.autodiff() } else { device })
+}
 
 /// The device a run uses: burn's `flex` CPU backend by default.
 pub fn cpu_device(autodiff: bool) -> burn::tensor::Device {

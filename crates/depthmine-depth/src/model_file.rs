@@ -78,7 +78,15 @@ impl ModuleMapper for Fill<'_> {
         self.offset += n;
         let device = self.device.clone();
         let values = values.to_vec();
-        param.map(move |_| Tensor::<D>::from_data(TensorData::new(values, dims), &device))
+        param.map(move |old| {
+            let new = Tensor::<D>::from_data(TensorData::new(values, dims), &device);
+            // Keep the parameter trainable on an autodiff device (resume).
+            if old.is_require_grad() {
+                new.require_grad()
+            } else {
+                new
+            }
+        })
     }
 }
 

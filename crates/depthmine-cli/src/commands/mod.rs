@@ -1,6 +1,7 @@
 //! One module per subcommand, each with a `run()`.
 
 pub mod demo;
+pub mod depth;
 pub mod features_args;
 pub mod match_pair;
 pub mod merge;
