@@ -67,9 +67,7 @@ fn parse_npy_f32(bytes: &[u8]) -> Result<NpyArray, String> {
     if !header.contains("'descr': '<f4'") {
         return Err(format!("not little-endian float32: {}", header.trim()));
     }
-    if header.contains("'fortran_order': True") {
-        return Err("Fortran order is not supported".into());
-    }
+    let fortran = header.contains("'fortran_order': True");
     let shape_text = header
         .split("'shape':")
         .nth(1)
@@ -92,10 +90,17 @@ fn parse_npy_f32(bytes: &[u8]) -> Result<NpyArray, String> {
             4 * count
         ));
     }
-    let data = body
+    let mut data: Vec<f32> = body
         .chunks_exact(4)
         .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
         .collect();
+    if fortran && shape.len() == 2 {
+        // Column-major (numpy saves a transposed array so): reorder to row-major.
+        let (rows, cols) = (shape[0], shape[1]);
+        data = (0..rows * cols).map(|k| data[(k % cols) * rows + k / cols]).collect();
+    } else if fortran && shape.len() > 2 {
+        return Err("Fortran order is supported for 1-D and 2-D arrays only".into());
+    }
     Ok(NpyArray { shape, data })
 }
 
@@ -118,6 +123,21 @@ mod tests {
         );
         let empty = write_npy_f32(&[5, 0], &[]);
         assert_eq!(parse_npy_f32(&empty).map(|a| a.shape), Ok(vec![5, 0]));
+    }
+
+    #[test]
+    fn reads_fortran_order() {
+        // A 2×3 array [[1, 2, 3], [4, 5, 6]] stored column-major.
+        let mut bytes = write_npy_f32(&[2, 3], &[1.0, 4.0, 2.0, 5.0, 3.0, 6.0]);
+        let len = usize::from(u16::from_le_bytes([bytes[8], bytes[9]]));
+        let header = std::str::from_utf8(&bytes[10..10 + len])
+            .expect("ascii header")
+            .replace("'fortran_order': False", "'fortran_order': True ");
+        bytes[10..10 + len].copy_from_slice(header.as_bytes());
+        assert_eq!(
+            parse_npy_f32(&bytes).map(|a| a.data),
+            Ok(vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+        );
     }
 
     #[test]
