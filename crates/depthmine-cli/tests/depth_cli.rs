@@ -1,33 +1,12 @@
 //! `depthmine depth train | eval | predict` on small datasets written in the YouTube3D and DIW
 //! formats, resume, and bad input.
 
+mod common;
+use common::{depthmine, ok, s, tmp_dir};
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use image::{Rgb, RgbImage};
-
-fn depthmine(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_depthmine"))
-        .args(args)
-        .output()
-        .expect("run depthmine")
-}
-
-fn tmp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("depthmine-depth-cli-{name}-{}", std::process::id()));
-    std::fs::remove_dir_all(&dir).ok();
-    std::fs::create_dir_all(&dir).expect("tmp dir");
-    dir
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
-
-fn ok(out: &Output) -> String {
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
 
 /// Images whose bottom half is near and top half far (a floor and a wall): a YouTube3D
 /// dataset (index.csv + 5×N .npy) and the same pairs as a DIW CSV (1-indexed pixels).

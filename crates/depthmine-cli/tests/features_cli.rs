@@ -1,15 +1,10 @@
 //! `depthmine match` and `depthmine reconstruct` on real images (skipped without shared/data)
 //! and on bad input.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::{depthmine, json, s, tmp_dir};
 
-fn depthmine(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_depthmine"))
-        .args(args)
-        .output()
-        .expect("run depthmine")
-}
+use std::path::{Path, PathBuf};
 
 fn data_dir() -> Option<PathBuf> {
     let dir = depthmine_groundtruth::locate_shared_data(Path::new(env!("CARGO_MANIFEST_DIR")));
@@ -17,21 +12,6 @@ fn data_dir() -> Option<PathBuf> {
         eprintln!("skipping: shared/data not found (set DEPTHMINE_SHARED_DATA)");
     }
     dir
-}
-
-fn tmp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("depthmine-features-cli-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("tmp dir");
-    dir
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
-
-fn json(out: &Output) -> serde_json::Value {
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    serde_json::from_slice(&out.stdout).expect("JSON")
 }
 
 fn angle_deg(a: [f64; 3], b: [f64; 3]) -> f64 {

@@ -1,30 +1,9 @@
 //! `depthmine synth` and `depthmine qanet build-set` end to end.
 
+mod common;
+use common::{depthmine, ok, s, tmp_dir};
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn depthmine(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_depthmine"))
-        .args(args)
-        .output()
-        .expect("run depthmine")
-}
-
-fn tmp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("depthmine-gt-cli-{name}-{}", std::process::id()));
-    std::fs::remove_dir_all(&dir).ok();
-    std::fs::create_dir_all(&dir).expect("tmp dir");
-    dir
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
-
-fn ok(out: &Output) -> String {
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
 
 #[test]
 fn synth_then_build_set_gives_scored_records() {

@@ -1,39 +1,14 @@
 //! `depthmine mine`, `merge`, `view` end to end: synthetic videos with known depth, the real
 //! clips of shared/data, resume after SIGKILL, shards + merge, bad inputs, the numpy format.
 
+mod common;
+use common::{depthmine, ok, s, tmp_dir};
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use depthmine_groundtruth::{RgbdSequence, TumSequence};
-
-fn depthmine(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_depthmine"))
-        .args(args)
-        .output()
-        .expect("run depthmine")
-}
-
-fn tmp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("depthmine-mine-cli-{name}-{}", std::process::id()));
-    std::fs::remove_dir_all(&dir).ok();
-    std::fs::create_dir_all(&dir).expect("tmp dir");
-    dir
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
-
-fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
 
 fn have_ffmpeg() -> bool {
     let found = Command::new("ffmpeg")

@@ -1,25 +1,7 @@
 //! Runs the real `depthmine` binary on matches files.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn depthmine(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_depthmine"))
-        .args(args)
-        .output()
-        .expect("run depthmine")
-}
-
-fn tmp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("depthmine-cli-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("tmp dir");
-    dir
-}
-
-fn json(out: &Output) -> serde_json::Value {
-    serde_json::from_slice(&out.stdout)
-        .unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {}", String::from_utf8_lossy(&out.stdout)))
-}
+mod common;
+use common::{depthmine, json, tmp_dir};
 
 #[test]
 fn bundled_example_reconstructs_with_the_documented_fields() {

@@ -212,6 +212,14 @@ pub fn rebuild_index(layout: &Layout) -> Result<(Vec<VideoManifest>, DatasetSumm
     Ok((manifests, summary))
 }
 
+/// What identifies a video's output in a merge: its images and their annotation hashes.
+fn merge_key(m: &VideoManifest) -> Vec<(String, String)> {
+    m.images
+        .iter()
+        .map(|r| (r.image_path.clone(), r.annotation_sha256.clone()))
+        .collect()
+}
+
 fn copy_file(from: &Path, to: &Path) -> Result<(), MineError> {
     let bytes = std::fs::read(from).map_err(|e| MineError::io(from, e))?;
     write_atomically(to, &bytes)
@@ -224,11 +232,7 @@ pub fn merge_datasets(inputs: &[PathBuf], out: &Path) -> Result<(Vec<VideoManife
     let mut run: Option<(RunInfo, PathBuf)> = RunInfo::read(&target)?.map(|r| (r, target.run_info()));
     let mut seen: std::collections::BTreeMap<String, (PathBuf, Vec<(String, String)>)> = Default::default();
     for m in target.read_manifests()? {
-        let key: Vec<(String, String)> = m
-            .images
-            .iter()
-            .map(|r| (r.image_path.clone(), r.annotation_sha256.clone()))
-            .collect();
+        let key = merge_key(&m);
         seen.insert(m.video_id.clone(), (target.manifest(&m.video_id), key));
     }
     for dir in inputs {
@@ -245,11 +249,7 @@ pub fn merge_datasets(inputs: &[PathBuf], out: &Path) -> Result<(Vec<VideoManife
             }
         }
         for m in layout.read_manifests()? {
-            let key: Vec<(String, String)> = m
-                .images
-                .iter()
-                .map(|r| (r.image_path.clone(), r.annotation_sha256.clone()))
-                .collect();
+            let key = merge_key(&m);
             if let Some((first, k)) = seen.get(&m.video_id) {
                 if *k != key {
                     return Err(MineError::MergeConflict {

@@ -8,9 +8,9 @@ use anyhow::Result;
 use clap::Args;
 use depthmine_qanet::{default_device, evaluate_ranking, model_file, TrainOptions};
 
-use crate::commands::qanet::baselines::read_set;
+use crate::commands::qanet::eval::read_set_with_quality;
 use crate::commands::qanet::train::{ablation_of, split_examples, train_to_json, AblateArg};
-use crate::exit::{CliError, ExitStatus};
+use crate::exit::ExitStatus;
 use crate::output::print_line;
 
 #[derive(Debug, Args)]
@@ -50,14 +50,8 @@ pub fn run(args: &AblateArgs) -> Result<ExitStatus> {
         .test
         .iter()
         .map(|p| {
-            let records: Vec<_> = read_set(p)
-                .map_err(CliError::bad_input)?
-                .into_iter()
-                .filter(|r| r.gt_quality.is_some())
-                .collect();
-            let quality = records.iter().filter_map(|r| r.gt_quality.map(|q| q.mean)).collect();
-            let name = p.display().to_string();
-            Ok((name, records, quality))
+            let (records, quality) = read_set_with_quality(p)?;
+            Ok((p.display().to_string(), records, quality))
         })
         .collect::<Result<_>>()?;
     std::fs::create_dir_all(&args.report)

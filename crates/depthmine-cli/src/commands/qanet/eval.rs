@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
+use depthmine_geometry::ReconstructionRecord;
 use depthmine_qanet::{default_device, evaluate_ranking, Baseline};
 
 use crate::commands::qanet::baselines::read_set;
@@ -34,15 +35,21 @@ pub fn load_model(path: Option<&PathBuf>, device: &depthmine_qanet::Device) -> R
     })
 }
 
-pub fn run(args: &EvalArgs) -> Result<ExitStatus> {
-    let device = default_device(false);
-    let model = load_model(args.model.as_ref(), &device)?;
-    let records: Vec<_> = read_set(&args.data)
+/// The records of a set that have a GT quality, and those qualities.
+pub fn read_set_with_quality(path: &std::path::Path) -> Result<(Vec<ReconstructionRecord>, Vec<f64>)> {
+    let records: Vec<ReconstructionRecord> = read_set(path)
         .map_err(CliError::bad_input)?
         .into_iter()
         .filter(|r| r.gt_quality.is_some())
         .collect();
-    let quality: Vec<f64> = records.iter().filter_map(|r| r.gt_quality.map(|q| q.mean)).collect();
+    let quality = records.iter().filter_map(|r| r.gt_quality.map(|q| q.mean)).collect();
+    Ok((records, quality))
+}
+
+pub fn run(args: &EvalArgs) -> Result<ExitStatus> {
+    let device = default_device(false);
+    let model = load_model(args.model.as_ref(), &device)?;
+    let (records, quality) = read_set_with_quality(&args.data)?;
     let r = evaluate_ranking(&model.score_records(&records), &quality);
     let baseline_reports = depthmine_qanet::evaluate_baselines(&records, &quality);
     let baselines: Vec<(Baseline, f64)> = baseline_reports.iter().map(|(b, r)| (*b, r.auc)).collect();

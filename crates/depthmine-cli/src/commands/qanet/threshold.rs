@@ -6,8 +6,7 @@ use anyhow::Result;
 use clap::Args;
 use depthmine_qanet::{choose_threshold, default_device};
 
-use crate::commands::qanet::baselines::read_set;
-use crate::commands::qanet::eval::load_model;
+use crate::commands::qanet::eval::{load_model, read_set_with_quality};
 use crate::exit::{CliError, ExitStatus};
 use crate::output::print_line;
 
@@ -27,12 +26,7 @@ pub struct ThresholdArgs {
 pub fn run(args: &ThresholdArgs) -> Result<ExitStatus> {
     let device = default_device(false);
     let model = load_model(args.model.as_ref(), &device)?;
-    let records: Vec<_> = read_set(&args.data)
-        .map_err(CliError::bad_input)?
-        .into_iter()
-        .filter(|r| r.gt_quality.is_some())
-        .collect();
-    let quality: Vec<f64> = records.iter().filter_map(|r| r.gt_quality.map(|q| q.mean)).collect();
+    let (records, quality) = read_set_with_quality(&args.data)?;
     let scores = model.score_records(&records);
     let choice = choose_threshold(&scores, &quality, args.min_mean_quality).ok_or_else(|| {
         CliError::bad_input(anyhow::anyhow!(
