@@ -37,9 +37,10 @@ pub struct MineArgs {
     /// Number of shards, the index read from SLURM_ARRAY_TASK_ID (minus SLURM_ARRAY_TASK_MIN) or JOB_COMPLETION_INDEX.
     #[arg(long)]
     pub shards: Option<usize>,
-    /// Keep reconstructions whose QANet score is at least this.
-    #[arg(long, default_value_t = MineOptions::DEFAULT_THRESHOLD, conflicts_with = "no_filter")]
-    pub threshold: f64,
+    /// Keep reconstructions whose QANet score is at least this [default: 2.63, the shipped
+    /// model's τ; another model needs its own, from `qanet threshold`].
+    #[arg(long, conflicts_with = "no_filter")]
+    pub threshold: Option<f64>,
     /// Keep every reconstruction (the unfiltered YT_UF baseline); scores are still recorded.
     #[arg(long)]
     pub no_filter: bool,
@@ -155,7 +156,13 @@ pub fn mine_options(args: &MineArgs) -> Result<MineOptions> {
         .unwrap_or(MineOptions::new(o.backend).sift.first_octave);
     o.matching = args.features.match_options();
     o.seed = args.seed;
-    o.threshold = (!args.no_filter).then_some(args.threshold);
+    if args.model.is_some() && args.threshold.is_none() && !args.no_filter {
+        tracing::warn!(
+            "--model without --threshold: τ = {} is calibrated for the shipped model; `depthmine qanet threshold` gives yours",
+            MineOptions::DEFAULT_THRESHOLD
+        );
+    }
+    o.threshold = (!args.no_filter).then_some(args.threshold.unwrap_or(MineOptions::DEFAULT_THRESHOLD));
     o.video.max_long_side = (args.max_long_side > 0).then_some(args.max_long_side);
     let (lo, hi) = args
         .gap
