@@ -59,6 +59,41 @@ pub fn histogram(values: &[f64], bins: usize, lo: f64, hi: f64) -> Vec<(f64, f64
         .collect()
 }
 
+/// White background, title, axes with labels and a light grid: the frame both charts share.
+macro_rules! chart_frame {
+    ($root:expr, $title:expr, $x:expr, $y:expr, $x_label:expr, $y_label:expr) => {{
+        $root.fill(&WHITE).map_err(draw_err)?;
+        let mut chart = ChartBuilder::on($root)
+            .caption($title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(56)
+            .build_cartesian_2d($x, $y)
+            .map_err(draw_err)?;
+        chart
+            .configure_mesh()
+            .x_desc($x_label)
+            .y_desc($y_label)
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(draw_err)?;
+        chart
+    }};
+}
+
+/// The legend box of a chart's labelled series.
+macro_rules! chart_legend {
+    ($chart:expr, $position:expr) => {
+        $chart
+            .configure_series_labels()
+            .position($position)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(draw_err)?
+    };
+}
+
 /// Lines over a shared x/y range (y padded by 2 %).
 pub fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<Chart, PlotError> {
     let xs = series
@@ -82,22 +117,7 @@ pub fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) 
     let pad = 0.02 * (y1 - y0);
     macro_rules! body {
         ($root:expr) => {{
-            let root = $root;
-            root.fill(&WHITE).map_err(draw_err)?;
-            let mut chart = ChartBuilder::on(root)
-                .caption(title, ("sans-serif", 20))
-                .margin(12)
-                .x_label_area_size(40)
-                .y_label_area_size(56)
-                .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
-                .map_err(draw_err)?;
-            chart
-                .configure_mesh()
-                .x_desc(x_label)
-                .y_desc(y_label)
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()
-                .map_err(draw_err)?;
+            let mut chart = chart_frame!($root, title, x0..x1, (y0 - pad)..(y1 + pad), x_label, y_label);
             for s in series {
                 let colour = RGBColor(s.rgb.0, s.rgb.1, s.rgb.2);
                 let style = colour.stroke_width(if s.bold { 3 } else { 1 });
@@ -110,13 +130,7 @@ pub fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) 
                     .label(s.name.as_str())
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(draw_err)?;
+            chart_legend!(chart, SeriesLabelPosition::UpperRight);
             Ok(())
         }};
     }
@@ -146,22 +160,7 @@ pub fn histogram_chart(
     let max = counts.iter().map(|c| c.2).max().unwrap_or(1).max(1);
     macro_rules! body {
         ($root:expr) => {{
-            let root = $root;
-            root.fill(&WHITE).map_err(draw_err)?;
-            let mut chart = ChartBuilder::on(root)
-                .caption(title, ("sans-serif", 20))
-                .margin(12)
-                .x_label_area_size(40)
-                .y_label_area_size(56)
-                .build_cartesian_2d(lo..hi, 0.0..(max as f64 * 1.08))
-                .map_err(draw_err)?;
-            chart
-                .configure_mesh()
-                .x_desc(x_label)
-                .y_desc("count")
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()
-                .map_err(draw_err)?;
+            let mut chart = chart_frame!($root, title, lo..hi, 0.0..(max as f64 * 1.08), x_label, "count");
             chart
                 .draw_series(
                     counts
@@ -179,13 +178,7 @@ pub fn histogram_chart(
                     .map_err(draw_err)?
                     .label(label)
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], red.stroke_width(2)));
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::UpperLeft)
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK)
-                    .draw()
-                    .map_err(draw_err)?;
+                chart_legend!(chart, SeriesLabelPosition::UpperLeft);
             }
             Ok(())
         }};
