@@ -17,6 +17,9 @@ pub struct PairOptions {
     pub max_pairs_per_shot: usize,
     /// A pair is reconstructed only with at least this many feature matches. Default 30.
     pub min_matches: usize,
+    /// Pair frames lie on a grid of this stride (and gaps are multiples of it), so pairs share
+    /// frames and SIFT runs on fewer of them. Default 4; 1 allows any frame.
+    pub frame_stride: usize,
 }
 
 impl Default for PairOptions {
@@ -27,6 +30,7 @@ impl Default for PairOptions {
             frames_per_pair: 6,
             max_pairs_per_shot: 40,
             min_matches: 30,
+            frame_stride: 4,
         }
     }
 }
@@ -120,6 +124,12 @@ impl MineOptions {
             return Err(format!(
                 "pair gap {}..={} must satisfy 1 ≤ min ≤ max",
                 p.gap_min, p.gap_max
+            ));
+        }
+        if p.frame_stride == 0 || p.frame_stride > p.gap_max {
+            return Err(format!(
+                "frame stride {} must be 1..=gap max ({})",
+                p.frame_stride, p.gap_max
             ));
         }
         if p.frames_per_pair == 0 {

@@ -27,14 +27,22 @@ pub fn plan_pairs(shots: &[Shot], options: &PairOptions, seed: u64) -> Vec<Frame
             .len()
             .div_ceil(options.frames_per_pair)
             .min(options.max_pairs_per_shot);
-        let max_gap = options.gap_max.min(shot.len() - 1);
+        let stride = options.frame_stride.max(1);
+        // Gaps are multiples of the stride within [gap_min, min(gap_max, shot length − 1)].
+        let (min_mult, max_mult) = (
+            options.gap_min.div_ceil(stride),
+            options.gap_max.min(shot.len() - 1) / stride,
+        );
+        if max_mult < min_mult {
+            continue;
+        }
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (shot.start as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
         let mut chosen: Vec<FramePair> = Vec::with_capacity(budget);
         let mut attempts = 0;
         while chosen.len() < budget && attempts < 20 * budget {
             attempts += 1;
-            let gap = rng.random_range(options.gap_min..=max_gap);
-            let first = rng.random_range(shot.start..shot.end - gap);
+            let gap = stride * rng.random_range(min_mult..=max_mult);
+            let first = shot.start + stride * rng.random_range(0..=(shot.len() - 1 - gap) / stride);
             let pair = FramePair {
                 first,
                 second: first + gap,
@@ -78,6 +86,22 @@ mod tests {
         assert!(pairs
             .windows(2)
             .all(|w| (w[0].second, w[0].first) < (w[1].second, w[1].first)));
+        // Frames on the stride grid of their shot, so pairs share frames.
+        for p in &pairs {
+            let start = shots
+                .iter()
+                .find(|s| (s.start..s.end).contains(&p.first))
+                .map_or(0, |s| s.start);
+            assert_eq!((p.first - start) % o.frame_stride, 0, "{p:?}");
+            assert_eq!((p.second - p.first) % o.frame_stride, 0, "{p:?}");
+        }
+        let frames: std::collections::BTreeSet<usize> = pairs.iter().flat_map(|p| [p.first, p.second]).collect();
+        assert!(
+            frames.len() < 2 * pairs.len() * 3 / 4,
+            "{} frames for {} pairs",
+            frames.len(),
+            pairs.len()
+        );
         assert_eq!(plan_pairs(&shots, &o, 7), pairs, "deterministic per seed");
         assert_ne!(plan_pairs(&shots, &o, 8), pairs, "the seed matters");
     }

@@ -56,6 +56,9 @@ pub struct MineArgs {
     /// One pair per this many frames of a shot.
     #[arg(long, default_value_t = 6)]
     pub frames_per_pair: usize,
+    /// Pair frames on a grid of this stride (pairs share frames: fewer SIFT runs); 1 = any frame.
+    #[arg(long, default_value_t = 4)]
+    pub frame_stride: usize,
     /// At most this many pairs per shot.
     #[arg(long, default_value_t = 40)]
     pub max_pairs_per_shot: usize,
@@ -179,6 +182,7 @@ pub fn mine_options(args: &MineArgs) -> Result<MineOptions> {
         .map_err(|_| CliError::bad_input(anyhow::anyhow!("bad --gap {hi:?}")))?;
     o.pairs.frames_per_pair = args.frames_per_pair;
     o.pairs.max_pairs_per_shot = args.max_pairs_per_shot;
+    o.pairs.frame_stride = args.frame_stride;
     o.relative.max_pairs_per_image = args.pairs_per_image;
     o.relative.min_depth_ratio = args.depth_ratio;
     o.validate().map_err(|e| CliError::bad_input(anyhow::anyhow!(e)))?;
