@@ -18,7 +18,8 @@ pub struct PairOptions {
     /// A pair is reconstructed only with at least this many feature matches. Default 30.
     pub min_matches: usize,
     /// Pair frames lie on a grid of this stride (and gaps are multiples of it), so pairs share
-    /// frames and SIFT runs on fewer of them. Default 4; 1 allows any frame.
+    /// frames and SIFT runs on fewer of them. Default 1 (any frame): 4 makes bikes.mp4 mine at
+    /// 5.9× instead of 4.5× real time but yields 30 % fewer images (README).
     pub frame_stride: usize,
 }
 
@@ -30,7 +31,7 @@ impl Default for PairOptions {
             frames_per_pair: 6,
             max_pairs_per_shot: 40,
             min_matches: 30,
-            frame_stride: 4,
+            frame_stride: 1,
         }
     }
 }

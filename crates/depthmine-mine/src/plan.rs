@@ -68,7 +68,10 @@ mod tests {
             Shot { start: 100, end: 103 },
             Shot { start: 103, end: 400 },
         ];
-        let o = PairOptions::default();
+        let o = PairOptions {
+            frame_stride: 4,
+            ..PairOptions::default()
+        };
         let pairs = plan_pairs(&shots, &o, 7);
         assert!(!pairs.is_empty());
         for p in &pairs {

@@ -56,8 +56,8 @@ pub struct MineArgs {
     /// One pair per this many frames of a shot.
     #[arg(long, default_value_t = 6)]
     pub frames_per_pair: usize,
-    /// Pair frames on a grid of this stride (pairs share frames: fewer SIFT runs); 1 = any frame.
-    #[arg(long, default_value_t = 4)]
+    /// Pair frames on a grid of this stride (pairs share frames: fewer SIFT runs, fewer images); 1 = any frame.
+    #[arg(long, default_value_t = 1)]
     pub frame_stride: usize,
     /// At most this many pairs per shot.
     #[arg(long, default_value_t = 40)]
