@@ -7,9 +7,9 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
-use depthmine_features::{extract_features, match_features, Features, GrayImage};
-use depthmine_geometry::{reconstruct_two_view, ImageSize, ReconstructionRecord, TwoViewError};
-use depthmine_pipeline::matches_between;
+use depthmine_features::{extract_features, Features, GrayImage};
+use depthmine_geometry::{ReconstructionRecord, TwoViewError};
+use depthmine_pipeline::reconstruct_features;
 use depthmine_video::{open_input, Frame, FrameSource, ShotDetector};
 use rayon::prelude::*;
 
@@ -60,37 +60,30 @@ fn reconstruct_pair(
     let (Some(fa), Some(fb)) = (&a.features, &b.features) else {
         return PairOutcome::Rejected("features_failed".into());
     };
-    let t = Instant::now();
-    let Ok(found) = match_features(fa, fb, &options.matching) else {
-        return PairOutcome::Rejected("matching_failed".into());
-    };
-    let matching = ms(t);
-    if found.len() < options.pairs.min_matches {
-        return PairOutcome::Rejected("too_few_matches".into());
-    }
-    let matches = matches_between(fa, fb, &found);
     let seed = video_seed ^ (pair.first as u64).wrapping_mul(0x2545_f491_4f6c_dd1d) ^ pair.second as u64;
-    let two_view = options.two_view.with_seed(seed);
-    match reconstruct_two_view(&matches, ImageSize::new(fa.width, fa.height), &two_view) {
-        Ok(recon) => {
-            let mut record = ReconstructionRecord::new(
-                video_id.to_string(),
-                [pair.first as u32, pair.second as u32],
-                &matches,
-                &recon,
-            );
+    let outcome = reconstruct_features(
+        fa,
+        fb,
+        video_id.to_string(),
+        [pair.first as u32, pair.second as u32],
+        &options.matching,
+        &options.two_view.with_seed(seed),
+        options.pairs.min_matches,
+    );
+    match outcome {
+        Err(_) => PairOutcome::Rejected("matching_failed".into()),
+        Ok(Ok(mut record)) => {
             record.timings_ms.features = a.features_ms + b.features_ms;
-            record.timings_ms.matching = matching;
             let timings = PairTimings {
-                features: a.features_ms + b.features_ms,
-                matching,
-                two_view: recon.timings.total_ms,
+                features: record.timings_ms.features,
+                matching: record.timings_ms.matching,
+                two_view: record.timings_ms.two_view.total_ms,
                 scoring: 0.0,
             };
             PairOutcome::Reconstructed(Box::new(record), timings)
         }
-        Err(TwoViewError::Rejected(why)) => PairOutcome::Rejected(why.code().into()),
-        Err(TwoViewError::Input(_)) => PairOutcome::Rejected("invalid_input".into()),
+        Ok(Err(TwoViewError::Rejected(why))) => PairOutcome::Rejected(why.code().into()),
+        Ok(Err(TwoViewError::Input(_))) => PairOutcome::Rejected("invalid_input".into()),
     }
 }
 

@@ -9,4 +9,6 @@
 
 pub mod training_set;
 
-pub use training_set::{build_training_set, matches_between, BuildSetOptions, SequenceReport, TrainingSet};
+pub use training_set::{
+    build_training_set, matches_between, reconstruct_features, BuildSetOptions, SequenceReport, TrainingSet,
+};

@@ -5,10 +5,12 @@ use std::collections::{BTreeMap, HashMap};
 use std::time::Instant;
 
 use depthmine_features::{
-    extract_features, match_features, Backend, FeatureMatch, Features, GrayImage, MatchOptions, SiftOptions,
+    extract_features, match_features, Backend, FeatureError, FeatureMatch, Features, GrayImage, MatchOptions,
+    SiftOptions,
 };
 use depthmine_geometry::{
-    reconstruct_two_view, GtQualityRecord, ImageSize, Match, ReconstructionRecord, TwoViewError, TwoViewOptions,
+    reconstruct_two_view, GtQualityRecord, ImageSize, Match, ReconstructionRecord, Rejection, TwoViewError,
+    TwoViewOptions,
 };
 use depthmine_groundtruth::{gt_quality, RgbdFrame, RgbdSequence};
 use rand::{Rng, SeedableRng};
@@ -161,6 +163,38 @@ pub fn matches_between(a: &Features, b: &Features, found: &[FeatureMatch]) -> Ve
         .collect()
 }
 
+/// Matches two frames' features and reconstructs them: the one path from features to a
+/// [`ReconstructionRecord`] that training sets and the miner share. Fewer than `min_matches`
+/// matches is a `too_few_matches` rejection before the engine runs. The record has its matching
+/// and two-view times; the caller adds the feature times. A matching failure is the outer error.
+pub fn reconstruct_features(
+    a: &Features,
+    b: &Features,
+    sequence: String,
+    frames: [u32; 2],
+    matching: &MatchOptions,
+    two_view: &TwoViewOptions,
+    min_matches: usize,
+) -> Result<Result<ReconstructionRecord, TwoViewError>, FeatureError> {
+    let t = Instant::now();
+    let found = match_features(a, b, matching)?;
+    let matching_ms = t.elapsed().as_secs_f64() * 1e3;
+    if found.len() < min_matches {
+        return Ok(Err(TwoViewError::Rejected(Rejection::TooFewMatches {
+            found: found.len(),
+            required: min_matches,
+        })));
+    }
+    let matches = matches_between(a, b, &found);
+    Ok(
+        reconstruct_two_view(&matches, ImageSize::new(a.width, a.height), two_view).map(|recon| {
+            let mut record = ReconstructionRecord::new(sequence, frames, &matches, &recon);
+            record.timings_ms.matching = matching_ms;
+            record
+        }),
+    )
+}
+
 fn process_sequence(seq: &dyn RgbdSequence, options: &BuildSetOptions, on_pair: &(dyn Fn() + Sync)) -> SequenceReport {
     let name = seq.name();
     let mut report = SequenceReport {
@@ -187,24 +221,26 @@ fn process_sequence(seq: &dyn RgbdSequence, options: &BuildSetOptions, on_pair: 
             }
         }
         let (a, b) = (&cache[&i], &cache[&j]);
-        let t = Instant::now();
-        let found = match match_features(&a.features, &b.features, &options.matching) {
-            Ok(m) => m,
+        let mut two_view = options.two_view;
+        two_view.fundamental.ransac.seed = options.seed;
+        let outcome = match reconstruct_features(
+            &a.features,
+            &b.features,
+            name.clone(),
+            [ids[i], ids[j]],
+            &options.matching,
+            &two_view,
+            0,
+        ) {
+            Ok(o) => o,
             Err(e) => {
                 report.error = Some(e.to_string());
                 return report;
             }
         };
-        let matching_ms = t.elapsed().as_secs_f64() * 1e3;
-        let matches = matches_between(&a.features, &b.features, &found);
-        let size = ImageSize::new(a.features.width, a.features.height);
-        let mut two_view = options.two_view;
-        two_view.fundamental.ransac.seed = options.seed;
-        match reconstruct_two_view(&matches, size, &two_view) {
-            Ok(recon) => {
-                let mut record = ReconstructionRecord::new(name.clone(), [ids[i], ids[j]], &matches, &recon);
+        match outcome {
+            Ok(mut record) => {
                 record.timings_ms.features = a.features_ms + b.features_ms;
-                record.timings_ms.matching = matching_ms;
                 record.scenario = scenario.clone();
                 match gt_quality_of(&record, &a.frame, &b.frame) {
                     Some(q) => {
