@@ -2,18 +2,21 @@
 """The paper's Table 1 in miniature: does QANet filtering train a better depth network?
 
 1. Renders training clips with `depthmine synth` (seeds 7000…, every scenario) and mines them
-   twice: YT (QANet-filtered, the default) and YT_UF (`--no-filter`). YT_UF-random is a seeded
-   random subset of YT_UF with YT's image count.
+   twice: YT (QANet-filtered, the default) and YT_UF (`--no-filter`: every reconstruction, a
+   frame takes the one with most points). YT_UF-random is a random subset of YT_UF with YT's
+   image count (one subset per training seed). YT_Col: the pairs planned in YT_UF reconstructed
+   by off-the-shelf COLMAP through pycolmap (colmap_pairs.py: its SIFT, matching, two-view
+   geometry, triangulation and bundle adjustment), then `depthmine mine --reconstructions
+   --no-filter`, so its point pairs are sampled exactly as YT_UF's.
 2. Held-out test data with GT pairs: other synthetic clips (seeds 9000…) and the real RGB-D
    frames in ../shared/data/rgbd, 300 pairs per frame sampled from GT depth (ratio ≥ 1.02),
    written in the YouTube3D layout.
-3. Trains the same small hourglass on each training set for the same time budget, and prints
-   WHDR on each test set in the paper's layout. Results go to bench/out/table1.{md,json}.
+3. Trains the same small hourglass on each training set for the same time budget, once per
+   training seed, and prints WHDR on each test set (mean and range over the seeds) in the
+   paper's layout. Results go to bench/out/table1.{md,json}. Nothing else should run on the
+   machine meanwhile: the budget is wall-clock time.
 
-YT_Col (the same frame pairs through off-the-shelf COLMAP via pycolmap with bundle adjustment)
-is not built yet: its row is reported as missing.
-
-Usage: python3 bench/table1/run.py [--clips 24] [--test-clips 6] [--minutes 8] [--frames 60]
+Usage: python3 bench/table1/run.py [--clips 40] [--test-clips 8] [--frames 60] [--minutes 5] [--seeds 0,1]
 """
 import argparse
 import csv
@@ -21,12 +24,14 @@ import json
 import os
 import random
 import shutil
+import statistics
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import OUT, ROOT, build, ensure_venv  # noqa: E402
 
 SCENARIOS = ["general", "forward", "sideways", "pure_rotation", "tiny_baseline", "moving_objects",
@@ -116,24 +121,61 @@ def real_test_frames(data):
     return frames
 
 
-def random_subset(uf_dir, count, seed, out_name="index_random.csv"):
+def random_subset(uf_dir, count, seed):
     rows = [l for l in (uf_dir / "index.csv").read_text().splitlines() if l.strip()]
     rng = random.Random(seed)
     pick = sorted(rng.sample(rows, min(count, len(rows))))
-    path = uf_dir / out_name
+    path = uf_dir / f"index_random_seed{seed}.csv"
     path.write_text("\n".join(pick) + "\n")
     return path
 
 
+def count_lines(path):
+    return sum(1 for l in Path(path).read_text().splitlines() if l.strip())
+
+
+def mine(binary, inputs, out, seed, *extra):
+    shutil.rmtree(out, ignore_errors=True)
+    subprocess.check_call([str(binary), "-q", "mine", *map(str, inputs), "--out", str(out), "--no-progress",
+                           "--seed", str(seed), *map(str, extra)], stdout=subprocess.DEVNULL)
+    return out / "index.csv"
+
+
+# The paper's Table 1 (WHDR on DIW, %), for the layout.
+PAPER = {"YT": ("YouTube3D", 19.01), "YT_UF": ("YT_UF", 25.11), "YT_Col": ("YT_Col", 34.47), "YT_UF-random": (None, None)}
+
+
+def table(rows, names, args, seconds):
+    md = ["| Training set | paper: WHDR on DIW | images | " + " | ".join(f"WHDR {n}" for n in names) + " |",
+          "|---|---|---|" + "---|" * len(names)]
+    for r in rows:
+        label, paper = PAPER[r["training_set"]]
+        cells = []
+        for n in names:
+            v = r["whdr"][n]
+            cells.append(f"{statistics.mean(v):.2f} % ({min(v):.2f}–{max(v):.2f})" if len(v) > 1 else f"{v[0]:.2f} %")
+        md.append(f"| {r['training_set']} | {f'{paper:.2f} % ({label})' if paper else '—'} | {r['images']} | "
+                  + " | ".join(cells) + " |")
+    md.append("")
+    md.append(f"Mean (min–max) over training seeds {args.seeds}; {args.clips} training clips, {args.test_clips} "
+              f"test clips, {args.frames} frames each; {args.minutes} min of training per model on this machine; "
+              f"{seconds:.0f} s in all.")
+    return "\n".join(md)
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--clips", type=int, default=24)
-    ap.add_argument("--test-clips", type=int, default=6)
+    ap.add_argument("--clips", type=int, default=40)
+    ap.add_argument("--test-clips", type=int, default=8)
     ap.add_argument("--frames", type=int, default=60)
-    ap.add_argument("--minutes", type=float, default=8.0)
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--minutes", type=float, default=5.0)
+    ap.add_argument("--seeds", default="0,1", help="training seeds (and YT_UF-random subsets)")
+    ap.add_argument("--mine-seed", type=int, default=0)
     args = ap.parse_args()
+    seeds = [int(x) for x in args.seeds.split(",")]
     ensure_venv()
+    from colmap_pairs import reconstruct_planned_pairs
+
     binary = build("-p", "depthmine") / "depthmine"
     work = OUT / "table1"
     work.mkdir(parents=True, exist_ok=True)
@@ -145,46 +187,50 @@ def main():
         synth(binary, seq, 7000 + i, SCENARIOS[i % len(SCENARIOS)], args.frames)
     for i, seq in enumerate(test_seqs):
         synth(binary, seq, 9000 + i, SCENARIOS[i % len(SCENARIOS)], args.frames)
+    timings = {"render_s": time.time() - t0}
     print(f"clips rendered ({time.time() - t0:.0f} s)", flush=True)
-    sets = {}
-    for name, extra in [("YT", []), ("YT_UF", ["--no-filter"])]:
-        out = work / name
-        subprocess.check_call([str(binary), "-q", "mine", *map(str, train_seqs), "--out", str(out), "--no-progress",
-                               "--seed", str(args.seed), *extra], stdout=subprocess.DEVNULL)
-        sets[name] = out / "index.csv"
-    yt_images = sum(1 for l in sets["YT"].read_text().splitlines() if l.strip())
-    sets["YT_UF-random"] = random_subset(work / "YT_UF", yt_images, args.seed)
-    counts = {k: sum(1 for l in v.read_text().splitlines() if l.strip()) for k, v in sets.items()}
-    print(f"mined ({time.time() - t0:.0f} s): {counts}", flush=True)
+    t = time.time()
+    sets = {"YT": mine(binary, train_seqs, work / "YT", args.mine_seed),
+            "YT_UF": mine(binary, train_seqs, work / "YT_UF", args.mine_seed, "--no-filter")}
+    timings["mine_s"] = time.time() - t
+    t = time.time()
+    col_records = work / "YT_Col_records.jsonl"
+    col_counts = reconstruct_planned_pairs(work / "YT_UF", col_records)
+    sets["YT_Col"] = mine(binary, train_seqs, work / "YT_Col", args.mine_seed, "--no-filter", "--reconstructions",
+                          col_records)
+    timings["colmap_s"] = time.time() - t
+    yt_images = count_lines(sets["YT"])
+    counts = {k: count_lines(v) for k, v in sets.items()}
+    counts["YT_UF-random"] = min(yt_images, counts["YT_UF"])
+    print(f"mined ({time.time() - t0:.0f} s): {counts}; pycolmap: {col_counts}", flush=True)
     shutil.rmtree(work / "test_synthetic", ignore_errors=True)
     shutil.rmtree(work / "test_real", ignore_errors=True)
     tests = {"synthetic (held-out scenes)": make_test_set("synthetic", synthetic_test_frames(test_seqs), work / "test_synthetic", 1),
              "real RGB-D (NYU, ICL, TUM)": make_test_set("real", real_test_frames(data), work / "test_real", 2)}
-    rows = []
-    for name, index in sets.items():
-        model = work / f"model_{name}.dmd"
-        subprocess.check_call([str(binary), "depth", "train", "--train", str(index), "--out", str(model), "--minutes",
-                               str(args.minutes), "--seed", str(args.seed), "--no-progress"])
-        row = {"training_set": name, "images": counts[name]}
-        for tname, (tindex, n) in tests.items():
-            r = json.loads(subprocess.check_output([str(binary), "depth", "eval", "--model", str(model), "--test", str(tindex), "--json"]))
-            row[tname] = r["whdr"]
-            row[tname + " pairs"] = r["pairs"]
-        rows.append(row)
-        print(json.dumps(row), flush=True)
-    rows.append({"training_set": "YT_Col", "images": None, "note": "not built yet (pycolmap two-view + BA)"})
     names = list(tests)
-    md = ["| Training set | images | " + " | ".join(f"WHDR {n}" for n in names) + " |", "|---|---|" + "---|" * len(names)]
-    for r in rows:
-        cells = [f"{r[n]:.2f} %" if r.get(n) is not None else "—" for n in names]
-        md.append(f"| {r['training_set']} | {r['images'] if r['images'] is not None else '—'} | " + " | ".join(cells) + " |")
-    md.append("")
-    md.append(f"{args.clips} training clips, {args.test_clips} test clips, {args.frames} frames each; "
-              f"{args.minutes} min of training per set on this machine; {time.time() - t0:.0f} s in all.")
-    text = "\n".join(md)
+    rows = []
+    t = time.time()
+    for name in ["YT", "YT_UF", "YT_UF-random", "YT_Col"]:
+        row = {"training_set": name, "images": counts[name], "whdr": {n: [] for n in names}, "runs": []}
+        for seed in seeds:
+            index = random_subset(work / "YT_UF", yt_images, seed) if name == "YT_UF-random" else sets[name]
+            model = work / f"model_{name}_seed{seed}.dmd"
+            subprocess.check_call([str(binary), "depth", "train", "--train", str(index), "--out", str(model), "--minutes",
+                                   str(args.minutes), "--seed", str(seed), "--no-progress"])
+            run = {"seed": seed}
+            for tname, (tindex, n) in tests.items():
+                r = json.loads(subprocess.check_output([str(binary), "depth", "eval", "--model", str(model), "--test", str(tindex), "--json"]))
+                row["whdr"][tname].append(r["whdr"])
+                run[tname] = r
+            row["runs"].append(run)
+            print(json.dumps({"training_set": name, **run}), flush=True)
+        rows.append(row)
+    timings["train_eval_s"] = time.time() - t
+    text = table(rows, names, args, time.time() - t0)
     print(text)
     (OUT / "table1.md").write_text(text + "\n")
-    (OUT / "table1.json").write_text(json.dumps(rows, indent=1))
+    (OUT / "table1.json").write_text(json.dumps({"args": vars(args), "timings": timings, "pycolmap": col_counts,
+                                                 "test_sets": {k: v[1] for k, v in tests.items()}, "rows": rows}, indent=1))
 
 
 if __name__ == "__main__":

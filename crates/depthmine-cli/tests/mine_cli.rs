@@ -478,3 +478,155 @@ fn bad_inputs_are_reported_and_the_batch_goes_on() {
     assert!(manifest(&good)["stats"]["images"].as_u64().expect("images") > 0);
     check_dataset_with_numpy(&out);
 }
+
+/// A record of `pair` whose depths are the GT depth at a pixel grid (x2 = x1: the cue values are
+/// meaningless, the depth order is exact), to check that external records pass through the
+/// same sampler untouched.
+fn gt_record(seq: &TumSequence, sequence: &str, pair: [u32; 2], size: (u32, u32)) -> serde_json::Value {
+    let ids = seq.frame_ids();
+    let (a, b) = (
+        seq.load(ids[pair[0] as usize]).expect("frame"),
+        seq.load(ids[pair[1] as usize]).expect("frame"),
+    );
+    let mut points = Vec::new();
+    for y in (4..a.depth.height).step_by(9) {
+        for x in (4..a.depth.width).step_by(9) {
+            let (za, zb) = (
+                a.depth.at_nearest(x as f64, y as f64),
+                b.depth.at_nearest(x as f64, y as f64),
+            );
+            if za > 0.0 && zb > 0.0 {
+                points.push(depthmine_geometry::PointRecord {
+                    x1: x as f64,
+                    y1: y as f64,
+                    x2: x as f64,
+                    y2: y as f64,
+                    depth1: Some(f64::from(za)),
+                    depth2: Some(f64::from(zb)),
+                    sampson_px: 0.1,
+                    tri_angle_deg: 10.0,
+                });
+            }
+        }
+    }
+    serde_json::to_value(depthmine_geometry::ReconstructionRecord {
+        sequence: sequence.into(),
+        frames: pair,
+        width: size.0,
+        height: size.1,
+        focal_px: 500.0,
+        focal_observable: true,
+        mean_reproj_error_px: 0.1,
+        num_matches: points.len(),
+        points,
+        gt_quality: None,
+        scenario: None,
+        timings_ms: Default::default(),
+    })
+    .expect("record json")
+}
+
+#[test]
+fn external_reconstructions_go_through_the_same_sampler() {
+    let dir = tmp_dir("external");
+    let seq_dir = dir.join("walk");
+    ok(&depthmine(&[
+        "synth",
+        "--out",
+        s(&seq_dir),
+        "--seed",
+        "61",
+        "--frames",
+        "40",
+        "--scenario",
+        "general",
+    ]));
+    // The plan does not depend on the reconstructions: an own run shows which pairs it has.
+    let own = dir.join("own");
+    ok(&depthmine(&[
+        "mine",
+        s(&seq_dir),
+        "--out",
+        s(&own),
+        "--no-progress",
+        "--no-filter",
+    ]));
+    let manifest_of = |out: &Path| -> serde_json::Value {
+        let id = depthmine_mine::Layout::video_id(&seq_dir);
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifests").join(format!("{id}.json"))).expect("m"))
+            .expect("json")
+    };
+    let m = manifest_of(&own);
+    let size = (
+        m["stats"]["width"].as_u64().expect("w") as u32,
+        m["stats"]["height"].as_u64().expect("h") as u32,
+    );
+    let pairs: Vec<[u32; 2]> = m["stats"]["pairs"]
+        .as_array()
+        .expect("pairs")
+        .iter()
+        .map(|p| {
+            [
+                p["first"].as_u64().expect("f") as u32,
+                p["second"].as_u64().expect("s") as u32,
+            ]
+        })
+        .collect();
+    assert!(pairs.len() >= 4, "{pairs:?}");
+    let seq = TumSequence::open(&seq_dir, None).expect("sequence");
+    // The first pair is left out, the second has the wrong size, the rest are GT.
+    let mut lines = Vec::new();
+    lines.push(gt_record(&seq, "walk", pairs[1], (size.0 + 1, size.1)).to_string());
+    for &p in &pairs[2..] {
+        lines.push(gt_record(&seq, "walk", p, size).to_string());
+    }
+    let file = dir.join("colmap.jsonl");
+    std::fs::write(&file, lines.join("\n") + "\n").expect("write");
+    let ext = dir.join("ext");
+    ok(&depthmine(&[
+        "mine",
+        s(&seq_dir),
+        "--out",
+        s(&ext),
+        "--no-progress",
+        "--no-filter",
+        "--reconstructions",
+        s(&file),
+    ]));
+    let m = manifest_of(&ext);
+    let st = &m["stats"];
+    assert_eq!(st["frames_with_features"], 0, "no SIFT with external records");
+    assert_eq!(st["rejections"]["not_in_records"], 1, "{st}");
+    assert_eq!(st["rejections"]["records_size_mismatch"], 1, "{st}");
+    assert_eq!(st["reconstructions"].as_u64(), Some(pairs.len() as u64 - 2));
+    let (agree, total) = gt_agreement(&ext, &[("walk", seq_dir.as_path())]);
+    assert!(total >= 300, "{total} pairs");
+    assert_eq!(agree, total, "GT records must give GT-consistent pairs");
+
+    // A folder mined from these records refuses other records; a bad file is named.
+    std::fs::write(&file, lines[1..].join("\n") + "\n").expect("write");
+    let o = depthmine(&[
+        "mine",
+        s(&seq_dir),
+        "--out",
+        s(&ext),
+        "--no-progress",
+        "--no-filter",
+        "--reconstructions",
+        s(&file),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::write(&file, "{\"sequence\": \"walk\"}\n").expect("write");
+    let o = depthmine(&[
+        "mine",
+        s(&seq_dir),
+        "--out",
+        s(&dir.join("x")),
+        "--no-progress",
+        "--reconstructions",
+        s(&file),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("colmap.jsonl") && err.contains("line 1"), "{err}");
+}

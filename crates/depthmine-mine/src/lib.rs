@@ -10,6 +10,10 @@
 //! manifests ─► index.csv, records.jsonl, failures.jsonl, report.html (rebuilt after every run/merge)
 //! ```
 //!
+//! `--reconstructions FILE` replaces the SIFT → two-view steps by records made elsewhere
+//! ([`external`]), so another SfM tool's reconstructions of the same pairs go through the same
+//! filter and sampler.
+//!
 //! A video is the unit of work: its manifest is written last (atomically), so a finished video
 //! is never redone and a killed run resumes where it stopped; pass 2 holds only the frames
 //! within the largest pair gap, so memory does not grow with the video.
@@ -17,6 +21,7 @@
 pub mod dataset;
 pub mod draw;
 pub mod error;
+pub mod external;
 pub mod fsutil;
 pub mod manifest;
 pub mod npy;
@@ -30,9 +35,10 @@ pub mod video_job;
 pub use dataset::{merge_datasets, rebuild_index, DatasetSummary, Layout, RunInfo};
 pub use draw::draw_pairs;
 pub use error::MineError;
+pub use external::{ExternalRecords, Reconstructor};
 pub use manifest::{ImageRecord, VideoManifest, VideoStats, VideoStatus};
 pub use npy::{read_npy_f32, write_npy_f32, NpyArray};
-pub use options::{MineOptions, PairOptions, RelativeDepthOptions};
+pub use options::{FrameChoice, MineOptions, PairOptions, RelativeDepthOptions};
 pub use plan::{plan_pairs, FramePair};
 pub use relative_depth::{sample_relative_pairs, RelativePair};
 pub use run::{mine, select_shard, MineEvent, MineSummary, Scorer, Shard};

@@ -66,6 +66,17 @@ impl Default for RelativeDepthOptions {
     }
 }
 
+/// Which of a frame's kept reconstructions gives its relative-depth pairs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FrameChoice {
+    /// The highest QANet score (the default, with the filter).
+    #[default]
+    BestScore,
+    /// The most reconstructed points, ties to the earlier pair: QANet plays no part, as for the
+    /// unfiltered baselines (YT_UF, YT_Col); `--no-filter` uses it.
+    MostPoints,
+}
+
 /// Everything [`crate::mine_video`] needs besides the input and the scorer.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MineOptions {
@@ -79,6 +90,8 @@ pub struct MineOptions {
     /// Keep a reconstruction when its QANet score is ≥ this; `None` keeps all (YT_UF).
     /// Default [`MineOptions::DEFAULT_THRESHOLD`].
     pub threshold: Option<f64>,
+    /// Default [`FrameChoice::BestScore`].
+    pub frame_choice: FrameChoice,
     pub relative: RelativeDepthOptions,
     /// JPEG quality of the written frames. Default 92.
     pub jpeg_quality: u8,
@@ -112,6 +125,7 @@ impl MineOptions {
             two_view: TwoViewOptions::default(),
             backend,
             threshold: Some(Self::DEFAULT_THRESHOLD),
+            frame_choice: FrameChoice::BestScore,
             relative: RelativeDepthOptions::default(),
             jpeg_quality: 92,
             seed: 0,

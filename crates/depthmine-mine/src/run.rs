@@ -9,6 +9,7 @@ use rayon::prelude::*;
 
 use crate::dataset::{rebuild_index, DatasetSummary, Layout, RunInfo};
 use crate::error::MineError;
+use crate::external::Reconstructor;
 use crate::fsutil::{sha256_hex, write_atomically};
 use crate::manifest::{VideoManifest, VideoStatus};
 use crate::options::MineOptions;
@@ -114,8 +115,8 @@ pub struct MineSummary {
     pub dataset: DatasetSummary,
 }
 
-fn run_info(options: &MineOptions, scorer: &Scorer) -> RunInfo {
-    let text = format!("{options:?}");
+fn run_info(options: &MineOptions, scorer: &Scorer, reconstructor: &Reconstructor) -> RunInfo {
+    let text = format!("{options:?} reconstructions: {}", reconstructor.fingerprint());
     RunInfo {
         depthmine_version: env!("CARGO_PKG_VERSION").to_string(),
         options_sha256: sha256_hex(text.as_bytes()),
@@ -132,12 +133,13 @@ pub fn mine(
     out: &Path,
     options: &MineOptions,
     scorer: &Scorer,
+    reconstructor: &Reconstructor,
     on_event: &(dyn Fn(MineEvent) + Sync),
 ) -> Result<MineSummary, MineError> {
     options.validate().map_err(MineError::Options)?;
     let layout = Layout::new(out);
     std::fs::create_dir_all(out).map_err(|e| MineError::io(out, e))?;
-    let info = run_info(options, scorer);
+    let info = run_info(options, scorer, reconstructor);
     match RunInfo::read(&layout)? {
         Some(existing) => existing.check_same(&info, &layout.run_info())?,
         None => info.write(&layout)?,
@@ -155,7 +157,7 @@ pub fn mine(
         .par_iter()
         .map(|input| {
             on_event(MineEvent::VideoStarted { input });
-            let manifest = mine_video(input, &layout, options, scorer, &on_pair)?;
+            let manifest = mine_video(input, &layout, options, scorer, reconstructor, &on_pair)?;
             let text = serde_json::to_string_pretty(&manifest).map_err(|e| MineError::Options(e.to_string()))?;
             // Last: the manifest marks the video as done.
             write_atomically(&layout.manifest(&manifest.video_id), text.as_bytes())?;

@@ -15,13 +15,24 @@ use rayon::prelude::*;
 
 use crate::dataset::Layout;
 use crate::error::MineError;
+use crate::external::{ExternalRecords, Reconstructor};
 use crate::fsutil::{salt, sha256_hex, write_atomically};
 use crate::manifest::{ImageRecord, PairTimings, VideoManifest};
 use crate::npy::write_npy_f32;
-use crate::options::MineOptions;
+use crate::options::{FrameChoice, MineOptions};
 use crate::plan::{plan_pairs, FramePair};
 use crate::relative_depth::sample_relative_pairs;
 use crate::run::Scorer;
+
+/// What every pair of one video shares.
+#[derive(Clone, Copy)]
+struct PairContext<'a> {
+    input: &'a Path,
+    video_id: &'a str,
+    video_seed: u64,
+    options: &'a MineOptions,
+    reconstructor: &'a Reconstructor,
+}
 
 fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
@@ -36,6 +47,8 @@ struct Held {
 /// The best kept reconstruction a frame is in so far.
 struct Candidate {
     score: f64,
+    /// What [`FrameChoice`] ranks by: the score or the number of points.
+    rank: f64,
     record: Arc<ReconstructionRecord>,
     view: usize,
     paired_frame: usize,
@@ -47,16 +60,43 @@ enum PairOutcome {
     Reconstructed(Box<ReconstructionRecord>, PairTimings),
 }
 
-fn reconstruct_pair(
+/// A pair's record from an external file, checked against the frames it must describe.
+fn external_pair(
     pair: FramePair,
     held: &BTreeMap<usize, Held>,
-    video_id: &str,
-    video_seed: u64,
-    options: &MineOptions,
+    input: &Path,
+    records: &ExternalRecords,
 ) -> PairOutcome {
+    let Some(record) = records.get(input, pair.first, pair.second) else {
+        return PairOutcome::Rejected("not_in_records".into());
+    };
+    let size = held.get(&pair.first).map(|h| h.frame.size);
+    if size.is_none_or(|s| (s.width, s.height) != (record.width, record.height)) {
+        return PairOutcome::Rejected("records_size_mismatch".into());
+    }
+    let timings = PairTimings {
+        features: record.timings_ms.features,
+        matching: record.timings_ms.matching,
+        two_view: record.timings_ms.two_view.total_ms,
+        scoring: 0.0,
+    };
+    PairOutcome::Reconstructed(Box::new((*record).clone()), timings)
+}
+
+fn reconstruct_pair(pair: FramePair, held: &BTreeMap<usize, Held>, context: &PairContext) -> PairOutcome {
     let (Some(a), Some(b)) = (held.get(&pair.first), held.get(&pair.second)) else {
         return PairOutcome::Rejected("frame_unavailable".into());
     };
+    let PairContext {
+        input,
+        video_id,
+        video_seed,
+        options,
+        reconstructor,
+    } = *context;
+    if let Reconstructor::Records(records) = reconstructor {
+        return external_pair(pair, held, input, records);
+    }
     let (Some(fa), Some(fb)) = (&a.features, &b.features) else {
         return PairOutcome::Rejected("features_failed".into());
     };
@@ -115,6 +155,7 @@ pub fn mine_video(
     layout: &Layout,
     options: &MineOptions,
     scorer: &Scorer,
+    reconstructor: &Reconstructor,
     on_pair: &(dyn Fn(bool) + Sync),
 ) -> Result<VideoManifest, MineError> {
     let start = Instant::now();
@@ -170,6 +211,15 @@ pub fn mine_video(
         Ok(s) => s,
         Err(e) => return Ok(manifest.failed(e.to_string())),
     };
+    let context = PairContext {
+        input,
+        video_id: &video_id,
+        video_seed,
+        options,
+        reconstructor,
+    };
+    // External records need the frames (to write them), not their features.
+    let need_features = matches!(reconstructor, Reconstructor::TwoView);
     let mut held: BTreeMap<usize, Held> = BTreeMap::new();
     let mut pending: Vec<Frame> = Vec::new();
     let mut best: HashMap<usize, Candidate> = HashMap::new();
@@ -192,6 +242,9 @@ pub fn mine_video(
             .into_par_iter()
             .map(|frame| {
                 let t = Instant::now();
+                if !need_features {
+                    return (frame, None, 0.0);
+                }
                 let features = GrayImage::from_rgb8_strided(
                     frame.size.width,
                     frame.size.height,
@@ -227,7 +280,7 @@ pub fn mine_video(
         next_pair = ready_end;
         let outcomes: Vec<PairOutcome> = ready
             .par_iter()
-            .map(|&p| reconstruct_pair(p, &held, &video_id, video_seed, options))
+            .map(|&p| reconstruct_pair(p, &held, &context))
             .collect();
         let mut records = Vec::new();
         let mut record_pairs = Vec::new();
@@ -263,13 +316,18 @@ pub fn mine_video(
                     continue;
                 }
                 s.kept += 1;
+                let rank = match options.frame_choice {
+                    FrameChoice::BestScore => score,
+                    FrameChoice::MostPoints => record.points.len() as f64,
+                };
                 let record = Arc::new(record);
                 for (view, frame, other) in [(0, p.first, p.second), (1, p.second, p.first)] {
-                    if best.get(&frame).is_none_or(|c| score > c.score) {
+                    if best.get(&frame).is_none_or(|c| rank > c.rank) {
                         best.insert(
                             frame,
                             Candidate {
                                 score,
+                                rank,
                                 record: Arc::clone(&record),
                                 view,
                                 paired_frame: other,

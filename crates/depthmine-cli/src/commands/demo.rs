@@ -65,7 +65,15 @@ pub fn run(args: &DemoArgs) -> Result<ExitStatus> {
     let backend = depthmine_features::Backend::default_available()
         .ok_or_else(|| anyhow::anyhow!("this build has no SIFT backend"))?;
     let options = MineOptions::new(backend);
-    let summary = run_miner(&inputs, &args.out, &options, None, args.jobs, !args.no_progress)?;
+    let summary = run_miner(
+        &inputs,
+        &args.out,
+        &options,
+        &depthmine_mine::Reconstructor::TwoView,
+        None,
+        args.jobs,
+        !args.no_progress,
+    )?;
     print_summary(&summary, &args.out)?;
     print_line(&format!(
         "demo done in {:.0} s; open {}",

@@ -6,7 +6,9 @@ use std::sync::Mutex;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use depthmine_mine::{mine, select_shard, MineEvent, MineOptions, MineSummary, Scorer, Shard};
+use depthmine_mine::{
+    mine, select_shard, ExternalRecords, FrameChoice, MineEvent, MineOptions, MineSummary, Reconstructor, Scorer, Shard,
+};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::commands::features_args::FeatureArgs;
@@ -41,9 +43,15 @@ pub struct MineArgs {
     /// model's τ; another model needs its own, from `qanet threshold`].
     #[arg(long, conflicts_with = "no_filter")]
     pub threshold: Option<f64>,
-    /// Keep every reconstruction (the unfiltered YT_UF baseline); scores are still recorded.
+    /// Keep every reconstruction (the unfiltered YT_UF baseline): a frame takes the
+    /// reconstruction with the most points, QANet plays no part (scores are still recorded).
     #[arg(long)]
     pub no_filter: bool,
+    /// Use these reconstructions (JSON lines of depthmine records, e.g. from another SfM tool)
+    /// instead of depthmine's own SIFT and two-view steps; a record's "sequence" is the input's
+    /// path, file name or video id, its "frames" a planned pair. Unlisted pairs are rejected.
+    #[arg(long)]
+    pub reconstructions: Option<PathBuf>,
     /// QANet model file; the shipped model if omitted.
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -166,6 +174,9 @@ pub fn mine_options(args: &MineArgs) -> Result<MineOptions> {
         );
     }
     o.threshold = (!args.no_filter).then_some(args.threshold.unwrap_or(MineOptions::DEFAULT_THRESHOLD));
+    if args.no_filter {
+        o.frame_choice = FrameChoice::MostPoints;
+    }
     o.video.max_long_side = (args.max_long_side > 0).then_some(args.max_long_side);
     let (lo, hi) = args
         .gap
@@ -194,6 +205,7 @@ pub fn run_miner(
     inputs: &[PathBuf],
     out: &Path,
     options: &MineOptions,
+    reconstructor: &Reconstructor,
     model: Option<&PathBuf>,
     jobs: Option<usize>,
     progress: bool,
@@ -242,7 +254,7 @@ pub fn run_miner(
         }
     };
     let summary = pool
-        .install(|| mine(inputs, out, options, &scorer, &on_event))
+        .install(|| mine(inputs, out, options, &scorer, reconstructor, &on_event))
         .map_err(|e| match e {
             // A folder mined with other options, or invalid options: the user's to fix.
             depthmine_mine::MineError::OptionsChanged { .. } | depthmine_mine::MineError::Options(_) => {
@@ -299,10 +311,19 @@ pub fn run(args: &MineArgs) -> Result<ExitStatus> {
             all.len()
         );
     }
+    let reconstructor = match &args.reconstructions {
+        None => Reconstructor::TwoView,
+        Some(path) => {
+            let records = ExternalRecords::read(path).map_err(|e| CliError::bad_input(e.into()))?;
+            tracing::info!("{} reconstructions from {}", records.len(), path.display());
+            Reconstructor::Records(records)
+        }
+    };
     let summary = run_miner(
         &inputs,
         &args.out,
         &options,
+        &reconstructor,
         args.model.as_ref(),
         args.jobs,
         !args.no_progress,

@@ -1,0 +1,174 @@
+//! Reconstructions made elsewhere (another SfM tool, an earlier run) fed to the miner in place
+//! of its own two-view step: a JSON-lines file of [`ReconstructionRecord`]s, one per frame pair.
+//! The miner then decodes, scores, filters, picks and samples relative depth exactly as for its
+//! own reconstructions, so two sources can be compared on the same frame pairs (YT_Col).
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use depthmine_geometry::ReconstructionRecord;
+
+use crate::dataset::Layout;
+use crate::error::MineError;
+use crate::fsutil::sha256_hex;
+
+/// Where the miner's reconstructions come from.
+#[derive(Debug, Clone, Default)]
+pub enum Reconstructor {
+    /// depthmine's own SIFT → matches → two-view pipeline (the default).
+    #[default]
+    TwoView,
+    /// Records read from a file; a planned pair without one is rejected as `not_in_records`.
+    Records(ExternalRecords),
+}
+
+impl Reconstructor {
+    /// What goes into the run's options fingerprint: a folder mined from other records is
+    /// refused like one mined with other options.
+    pub fn fingerprint(&self) -> String {
+        match self {
+            Reconstructor::TwoView => "two-view".into(),
+            Reconstructor::Records(r) => format!("records sha256={}", r.sha256),
+        }
+    }
+}
+
+/// Records keyed by (sequence, first frame, second frame).
+#[derive(Debug, Clone)]
+pub struct ExternalRecords {
+    by_pair: HashMap<(String, u32, u32), Arc<ReconstructionRecord>>,
+    pub path: PathBuf,
+    pub sha256: String,
+}
+
+impl ExternalRecords {
+    /// Reads a JSON-lines file (blank lines skipped). A record's `sequence` names its input:
+    /// the path as given to the miner, the input's file name, or its video id.
+    pub fn read(path: &Path) -> Result<Self, MineError> {
+        let bytes = std::fs::read(path).map_err(|e| MineError::io(path, e))?;
+        let text = std::str::from_utf8(&bytes).map_err(|_| MineError::Format {
+            path: path.into(),
+            message: "not UTF-8 text".into(),
+        })?;
+        let mut by_pair = HashMap::new();
+        for (k, line) in text.lines().enumerate() {
+            if line.trim().is_empty() {
+                continue;
+            }
+            let record: ReconstructionRecord = serde_json::from_str(line).map_err(|e| MineError::Format {
+                path: path.into(),
+                message: format!("line {}: not a reconstruction record: {e}", k + 1),
+            })?;
+            let key = (record.sequence.clone(), record.frames[0], record.frames[1]);
+            if by_pair.insert(key, Arc::new(record)).is_some() {
+                return Err(MineError::Format {
+                    path: path.into(),
+                    message: format!("line {}: a second record of the same sequence and frames", k + 1),
+                });
+            }
+        }
+        Ok(Self {
+            by_pair,
+            path: path.into(),
+            sha256: sha256_hex(&bytes),
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.by_pair.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.by_pair.is_empty()
+    }
+
+    /// The record of frames (first, second) of `input`, if the file has one.
+    pub fn get(&self, input: &Path, first: usize, second: usize) -> Option<Arc<ReconstructionRecord>> {
+        let (Ok(a), Ok(b)) = (u32::try_from(first), u32::try_from(second)) else {
+            return None;
+        };
+        let names = [
+            Some(input.to_string_lossy().into_owned()),
+            input.file_name().map(|n| n.to_string_lossy().into_owned()),
+            Some(Layout::video_id(input)),
+        ];
+        names
+            .into_iter()
+            .flatten()
+            .find_map(|name| self.by_pair.get(&(name, a, b)).cloned())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use depthmine_geometry::TimingsRecord;
+
+    fn record(sequence: &str, frames: [u32; 2]) -> ReconstructionRecord {
+        ReconstructionRecord {
+            sequence: sequence.into(),
+            frames,
+            width: 64,
+            height: 48,
+            focal_px: 60.0,
+            focal_observable: true,
+            mean_reproj_error_px: 0.2,
+            num_matches: 0,
+            points: Vec::new(),
+            gt_quality: None,
+            scenario: None,
+            timings_ms: TimingsRecord::default(),
+        }
+    }
+
+    fn scratch(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("depthmine-external-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn write(dir: &Path, lines: &[String]) -> PathBuf {
+        let path = dir.join("records.jsonl");
+        std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+        path
+    }
+
+    #[test]
+    fn records_are_found_by_path_file_name_or_video_id() {
+        let dir = scratch("found");
+        let input = Path::new("/data/clips/walk.mp4");
+        let lines = [
+            serde_json::to_string(&record("walk.mp4", [3, 9])).unwrap(),
+            serde_json::to_string(&record("/data/clips/walk.mp4", [10, 20])).unwrap(),
+            serde_json::to_string(&record(&Layout::video_id(input), [21, 30])).unwrap(),
+            String::new(),
+        ];
+        let r = ExternalRecords::read(&write(dir.as_path(), &lines)).unwrap();
+        assert_eq!(r.len(), 3);
+        assert_eq!(r.get(input, 3, 9).unwrap().frames, [3, 9]);
+        assert_eq!(r.get(input, 10, 20).unwrap().frames, [10, 20]);
+        assert_eq!(r.get(input, 21, 30).unwrap().frames, [21, 30]);
+        assert!(r.get(input, 9, 3).is_none());
+        assert!(r.get(Path::new("/data/clips/run.mp4"), 3, 9).is_none());
+        assert_eq!(r.sha256.len(), 64);
+    }
+
+    #[test]
+    fn bad_lines_and_duplicates_are_named() {
+        let dir = scratch("bad");
+        let good = serde_json::to_string(&record("a", [0, 5])).unwrap();
+        let e = ExternalRecords::read(&write(dir.as_path(), &[good.clone(), "{\"sequence\": 3}".into()]))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("records.jsonl") && e.contains("line 2"), "{e}");
+        let e = ExternalRecords::read(&write(dir.as_path(), &[good.clone(), good]))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 2") && e.contains("second record"), "{e}");
+        let e = ExternalRecords::read(&dir.as_path().join("missing.jsonl"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("missing.jsonl"), "{e}");
+    }
+}
