@@ -155,10 +155,15 @@ def record_of(rec, p, num_matches, size):
         (ka, za, ea), (kb, zb, eb) = by_image[1], by_image[2]
         xa = rec.image(1).points2D[ka].xy
         xb = rec.image(2).points2D[kb].xy
-        errors += [ea, eb]
-        points.append({"x1": float(xa[0]) - 0.5, "y1": float(xa[1]) - 0.5, "x2": float(xb[0]) - 0.5,
-                       "y2": float(xb[1]) - 0.5, "depth1": za, "depth2": zb,
-                       "sampson_px": sampson_px(rec, xa, xb), "tri_angle_deg": angle})
+        point = {"x1": float(xa[0]) - 0.5, "y1": float(xa[1]) - 0.5, "x2": float(xb[0]) - 0.5,
+                 "y2": float(xb[1]) - 0.5, "depth1": za, "depth2": zb,
+                 "sampson_px": sampson_px(rec, xa, xb), "tri_angle_deg": angle}
+        # A degenerate refined pose can leave a cue undefined; JSON has no NaN.
+        if all(math.isfinite(v) for v in point.values()):
+            errors += [ea, eb]
+            points.append(point)
+    if len(points) < 8:
+        return "too_few_points"
     zero = {"fundamental_ms": 0.0, "focal_search_ms": 0.0, "triangulation_ms": 0.0, "total_ms": 0.0}
     return {"width": size[0], "height": size[1], "focal_px": float(rec.camera(1).mean_focal_length()),
             "focal_observable": True, "mean_reproj_error_px": sum(errors) / len(errors),
@@ -187,6 +192,6 @@ def reconstruct_planned_pairs(dataset, out_jsonl):
                 counts[r] = counts.get(r, 0) + 1
                 continue
             counts["reconstructed"] = counts.get("reconstructed", 0) + 1
-            lines.append(json.dumps({"sequence": m["input"], "frames": [a, b], **r}))
+            lines.append(json.dumps({"sequence": m["input"], "frames": [a, b], **r}, allow_nan=False))
     Path(out_jsonl).write_text("\n".join(lines) + ("\n" if lines else ""))
     return counts

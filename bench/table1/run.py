@@ -130,6 +130,34 @@ def random_subset(uf_dir, count, seed):
     return path
 
 
+def training_gt_agreement(index):
+    """% of a training set's pairs whose relation agrees with the synthetic GT depth of its frame
+    (pairs on equal or missing GT depth are not counted): how clean each set's labels are."""
+    import cv2
+    import numpy as np
+
+    root = Path(index).parent
+    records = {}
+    for line in (root / "records.jsonl").read_text().splitlines():
+        r = json.loads(line)
+        records[r["annotation_path"]] = r
+    agree = total = 0
+    for line in Path(index).read_text().splitlines():
+        if not line.strip():
+            continue
+        r = records[line.split(",")[1]]
+        seq = Path(r["video"])
+        depth = cv2.imread(str(sorted((seq / "depth").glob("*.png"))[r["frame"]]), cv2.IMREAD_UNCHANGED).astype("float64")
+        a = np.load(root / r["annotation_path"])
+        h, w = depth.shape
+        za = depth[(a[0] * h).astype(int).clip(0, h - 1), (a[1] * w).astype(int).clip(0, w - 1)]
+        zb = depth[(a[2] * h).astype(int).clip(0, h - 1), (a[3] * w).astype(int).clip(0, w - 1)]
+        ok = (za > 0) & (zb > 0) & (za != zb)
+        agree += int(((za > zb) == (a[4] > 0))[ok].sum())
+        total += int(ok.sum())
+    return 100.0 * agree / max(total, 1), total
+
+
 def count_lines(path):
     return sum(1 for l in Path(path).read_text().splitlines() if l.strip())
 
@@ -146,21 +174,31 @@ PAPER = {"YT": ("YouTube3D", 19.01), "YT_UF": ("YT_UF", 25.11), "YT_Col": ("YT_C
 
 
 def table(rows, names, args, seconds):
-    md = ["| Training set | paper: WHDR on DIW | images | " + " | ".join(f"WHDR {n}" for n in names) + " |",
-          "|---|---|---|" + "---|" * len(names)]
+    md = ["| Training set | paper: WHDR on DIW | images | pairs agreeing with GT | "
+          + " | ".join(f"WHDR {n}" for n in names) + " |",
+          "|---|---|---|---|" + "---|" * len(names)]
     for r in rows:
         label, paper = PAPER[r["training_set"]]
         cells = []
         for n in names:
             v = r["whdr"][n]
             cells.append(f"{statistics.mean(v):.2f} % ({min(v):.2f}–{max(v):.2f})" if len(v) > 1 else f"{v[0]:.2f} %")
+        agreement = r.get("gt_agreement")
+        agreement = f"{agreement[0]:.2f} % of {agreement[1]}" if agreement else "—"
         md.append(f"| {r['training_set']} | {f'{paper:.2f} % ({label})' if paper else '—'} | {r['images']} | "
-                  + " | ".join(cells) + " |")
+                  f"{agreement} | " + " | ".join(cells) + " |")
     md.append("")
     md.append(f"Mean (min–max) over training seeds {args.seeds}; {args.clips} training clips, {args.test_clips} "
               f"test clips, {args.frames} frames each; {args.minutes} min of training per model on this machine; "
               f"{seconds:.0f} s in all.")
     return "\n".join(md)
+
+
+def add_agreement(rows, work, seeds):
+    for r in rows:
+        name = r["training_set"]
+        index = work / "YT_UF" / f"index_random_seed{seeds[0]}.csv" if name == "YT_UF-random" else work / name / "index.csv"
+        r["gt_agreement"] = training_gt_agreement(index)
 
 
 def main():
@@ -171,13 +209,22 @@ def main():
     ap.add_argument("--minutes", type=float, default=5.0)
     ap.add_argument("--seeds", default="0,1", help="training seeds (and YT_UF-random subsets)")
     ap.add_argument("--mine-seed", type=int, default=0)
+    ap.add_argument("--retable", action="store_true", help="only recompute the GT agreement and the table of the last run")
     args = ap.parse_args()
     seeds = [int(x) for x in args.seeds.split(",")]
     ensure_venv()
     from colmap_pairs import reconstruct_planned_pairs
 
-    binary = build("-p", "depthmine") / "depthmine"
     work = OUT / "table1"
+    if args.retable:
+        saved = json.loads((OUT / "table1.json").read_text())
+        add_agreement(saved["rows"], work, saved["args"]["seeds"].split(","))
+        text = table(saved["rows"], list(saved["test_sets"]), argparse.Namespace(**saved["args"]), saved.get("seconds") or sum(saved["timings"].values()))
+        print(text)
+        (OUT / "table1.md").write_text(text + "\n")
+        (OUT / "table1.json").write_text(json.dumps(saved, indent=1))
+        return
+    binary = build("-p", "depthmine") / "depthmine"
     work.mkdir(parents=True, exist_ok=True)
     data = Path(os.environ.get("DEPTHMINE_SHARED_DATA", ROOT.parent / "shared" / "data"))
     t0 = time.time()
@@ -226,10 +273,12 @@ def main():
             print(json.dumps({"training_set": name, **run}), flush=True)
         rows.append(row)
     timings["train_eval_s"] = time.time() - t
-    text = table(rows, names, args, time.time() - t0)
+    add_agreement(rows, work, seeds)
+    seconds = time.time() - t0
+    text = table(rows, names, args, seconds)
     print(text)
     (OUT / "table1.md").write_text(text + "\n")
-    (OUT / "table1.json").write_text(json.dumps({"args": vars(args), "timings": timings, "pycolmap": col_counts,
+    (OUT / "table1.json").write_text(json.dumps({"args": vars(args), "seconds": seconds, "timings": timings, "pycolmap": col_counts,
                                                  "test_sets": {k: v[1] for k, v in tests.items()}, "rows": rows}, indent=1))
 
 
