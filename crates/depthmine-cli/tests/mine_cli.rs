@@ -482,15 +482,15 @@ fn bad_inputs_are_reported_and_the_batch_goes_on() {
 /// A record of `pair` whose depths are the GT depth at a pixel grid (x2 = x1: the cue values are
 /// meaningless, the depth order is exact), to check that external records pass through the
 /// same sampler untouched.
-fn gt_record(seq: &TumSequence, sequence: &str, pair: [u32; 2], size: (u32, u32)) -> serde_json::Value {
+fn gt_record(seq: &TumSequence, sequence: &str, pair: [u32; 2], size: (u32, u32), step: usize) -> serde_json::Value {
     let ids = seq.frame_ids();
     let (a, b) = (
         seq.load(ids[pair[0] as usize]).expect("frame"),
         seq.load(ids[pair[1] as usize]).expect("frame"),
     );
     let mut points = Vec::new();
-    for y in (4..a.depth.height).step_by(9) {
-        for x in (4..a.depth.width).step_by(9) {
+    for y in (4..a.depth.height).step_by(step) {
+        for x in (4..a.depth.width).step_by(step) {
             let (za, zb) = (
                 a.depth.at_nearest(x as f64, y as f64),
                 b.depth.at_nearest(x as f64, y as f64),
@@ -542,15 +542,22 @@ fn external_reconstructions_go_through_the_same_sampler() {
         "general",
     ]));
     // The plan does not depend on the reconstructions: an own run shows which pairs it has.
+    // Stride 4: pairs share frames, so a frame has several records to choose from.
+    let run = |out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "mine",
+            s(&seq_dir),
+            "--out",
+            s(out),
+            "--no-progress",
+            "--frame-stride",
+            "4",
+        ];
+        args.extend(extra);
+        depthmine(&args)
+    };
     let own = dir.join("own");
-    ok(&depthmine(&[
-        "mine",
-        s(&seq_dir),
-        "--out",
-        s(&own),
-        "--no-progress",
-        "--no-filter",
-    ]));
+    ok(&run(&own, &["--no-filter"]));
     let manifest_of = |out: &Path| -> serde_json::Value {
         let id = depthmine_mine::Layout::video_id(&seq_dir);
         serde_json::from_str(&std::fs::read_to_string(out.join("manifests").join(format!("{id}.json"))).expect("m"))
@@ -574,25 +581,21 @@ fn external_reconstructions_go_through_the_same_sampler() {
         .collect();
     assert!(pairs.len() >= 4, "{pairs:?}");
     let seq = TumSequence::open(&seq_dir, None).expect("sequence");
-    // The first pair is left out, the second has the wrong size, the rest are GT.
+    // The first pair is left out, the second has the wrong size, the rest are GT with point
+    // grids of different densities (so --no-filter's choice by most points is visible).
     let mut lines = Vec::new();
-    lines.push(gt_record(&seq, "walk", pairs[1], (size.0 + 1, size.1)).to_string());
-    for &p in &pairs[2..] {
-        lines.push(gt_record(&seq, "walk", p, size).to_string());
+    lines.push(gt_record(&seq, "walk", pairs[1], (size.0 + 1, size.1), 9).to_string());
+    let mut points_of = std::collections::HashMap::new();
+    for (k, &p) in pairs[2..].iter().enumerate() {
+        let record = gt_record(&seq, "walk", p, size, 7 + 3 * (k % 3));
+        points_of.insert(p, record["points"].as_array().expect("points").len());
+        lines.push(record.to_string());
     }
     let file = dir.join("colmap.jsonl");
     std::fs::write(&file, lines.join("\n") + "\n").expect("write");
     let ext = dir.join("ext");
-    ok(&depthmine(&[
-        "mine",
-        s(&seq_dir),
-        "--out",
-        s(&ext),
-        "--no-progress",
-        "--no-filter",
-        "--reconstructions",
-        s(&file),
-    ]));
+    let from_file = ["--no-filter", "--reconstructions", s(&file)];
+    ok(&run(&ext, &from_file));
     let m = manifest_of(&ext);
     let st = &m["stats"];
     assert_eq!(st["frames_with_features"], 0, "no SIFT with external records");
@@ -602,30 +605,27 @@ fn external_reconstructions_go_through_the_same_sampler() {
     let (agree, total) = gt_agreement(&ext, &[("walk", seq_dir.as_path())]);
     assert!(total >= 300, "{total} pairs");
     assert_eq!(agree, total, "GT records must give GT-consistent pairs");
+    // Each image comes from the record with the most points among those containing its frame.
+    let mut contested = 0;
+    for r in records(&ext) {
+        let frame = r["frame"].as_u64().expect("frame") as u32;
+        let counts: Vec<usize> = points_of
+            .iter()
+            .filter(|(p, _)| p.contains(&frame))
+            .map(|(_, &n)| n)
+            .collect();
+        let most = counts.iter().copied().max().expect("a record has this frame");
+        contested += usize::from(counts.iter().any(|&n| n != most));
+        assert_eq!(r["num_inliers"].as_u64(), Some(most as u64), "frame {frame}: {r}");
+    }
+    assert!(contested >= 2, "too few frames with a choice to make ({contested})");
 
     // A folder mined from these records refuses other records; a bad file is named.
     std::fs::write(&file, lines[1..].join("\n") + "\n").expect("write");
-    let o = depthmine(&[
-        "mine",
-        s(&seq_dir),
-        "--out",
-        s(&ext),
-        "--no-progress",
-        "--no-filter",
-        "--reconstructions",
-        s(&file),
-    ]);
+    let o = run(&ext, &from_file);
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
     std::fs::write(&file, "{\"sequence\": \"walk\"}\n").expect("write");
-    let o = depthmine(&[
-        "mine",
-        s(&seq_dir),
-        "--out",
-        s(&dir.join("x")),
-        "--no-progress",
-        "--reconstructions",
-        s(&file),
-    ]);
+    let o = run(&dir.join("x"), &["--reconstructions", s(&file)]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("colmap.jsonl") && err.contains("line 1"), "{err}");
