@@ -30,20 +30,34 @@ pub use whdr::{whdr, WhdrReport};
 
 /// A device by name: `cpu` (burn's flex backend, always there), `cuda` (cargo feature `cuda`),
 /// `tch` / `tch-cuda` (cargo feature `tch`, libtorch on the CPU or the first GPU).
+// burn 0.22 marks its libtorch backend deprecated; it stays because it builds offline given a
+// libtorch, where `cuda` needs cubecl's LLVM download at build time (README).
+#[allow(deprecated)]
 pub fn device_named(name: &str, autodiff: bool) -> Result<burn::tensor::Device, DepthError> {
     let device = match name {
         "cpu" | "flex" => burn::tensor::Device::flex(),
         #[cfg(feature = "cuda")]
         "cuda" => burn::tensor::Device::cuda(0),
-        #[cfg(feature = "tch")]
-        "tch" => burn::tensor::Device::libtorch(),
-        #[cfg(feature = "tch")]
-        "tch-cuda" => burn::tensor::Device::libtorch_cuda(0),
+        #[cfg(not(feature = "cuda"))]
         "cuda" => {
             return Err(DepthError::Options(
                 "this build has no CUDA backend: build with --features cuda".into(),
             ))
         }
+        #[cfg(feature = "tch")]
+        "tch" => burn::tensor::Device::libtorch(),
+        #[cfg(feature = "tch")]
+        "tch-cuda" => {
+            // libtorch would abort deep in the first tensor op; say it up front.
+            if !tch::Cuda::is_available() {
+                return Err(DepthError::Options(
+                    "tch-cuda: libtorch finds no CUDA device (no NVIDIA GPU or driver here); use --device tch or cpu"
+                        .into(),
+                ));
+            }
+            burn::tensor::Device::libtorch_cuda(0)
+        }
+        #[cfg(not(feature = "tch"))]
         "tch" | "tch-cuda" => {
             return Err(DepthError::Options(
                 "this build has no libtorch backend: build with --features tch".into(),
