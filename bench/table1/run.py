@@ -17,6 +17,8 @@
    machine meanwhile: the budget is wall-clock time.
 
 Usage: python3 bench/table1/run.py [--clips 40] [--test-clips 8] [--frames 60] [--minutes 5] [--seeds 0,1]
+       python3 bench/table1/run.py --seeds 2 --append   # more seeds into the last table (same options)
+       python3 bench/table1/run.py --retable            # the table again from bench/out/table1.json
 """
 import argparse
 import csv
@@ -173,7 +175,7 @@ def mine(binary, inputs, out, seed, *extra):
 PAPER = {"YT": ("YouTube3D", 19.01), "YT_UF": ("YT_UF", 25.11), "YT_Col": ("YT_Col", 34.47), "YT_UF-random": (None, None)}
 
 
-def table(rows, names, args, seconds):
+def table(rows, names, args, sessions):
     md = ["| Training set | paper: WHDR on DIW | images | pairs agreeing with GT | "
           + " | ".join(f"WHDR {n}" for n in names) + " |",
           "|---|---|---|---|" + "---|" * len(names)]
@@ -188,16 +190,48 @@ def table(rows, names, args, seconds):
         md.append(f"| {r['training_set']} | {f'{paper:.2f} % ({label})' if paper else '—'} | {r['images']} | "
                   f"{agreement} | " + " | ".join(cells) + " |")
     md.append("")
+    done = "; ".join(f"seeds {r['seeds']} in a run of {r['seconds']:.0f} s" for r in sessions)
     md.append(f"Mean (min–max) over training seeds {args.seeds}; {args.clips} training clips, {args.test_clips} "
               f"test clips, {args.frames} frames each; {args.minutes} min of training per model on this machine; "
-              f"{seconds:.0f} s in all.")
+              f"{done}.")
     return "\n".join(md)
+
+
+def sessions_of(saved):
+    """The runs a saved table was made in (older files kept one duration)."""
+    if "sessions" in saved:
+        return saved["sessions"]
+    return [{"seeds": saved["args"]["seeds"], "seconds": saved.get("seconds") or sum(saved["timings"].values())}]
+
+
+def appended(saved, new):
+    """`new`'s seeds added to `saved`'s rows: the same clips, options and mined sets, or an error."""
+    keys = ["clips", "test_clips", "frames", "minutes", "mine_seed"]
+    if any(saved["args"][k] != new["args"][k] for k in keys):
+        sys.exit(f"--append: the saved table used other options ({ {k: saved['args'][k] for k in keys} })")
+    old_seeds = saved["args"]["seeds"].split(",")
+    saved["sessions"] = sessions_of(saved) + new["sessions"]
+    for old, row in zip(saved["rows"], new["rows"]):
+        if (old["training_set"], old["images"]) != (row["training_set"], row["images"]):
+            sys.exit(f"--append: {row['training_set']} mined into {row['images']} images, the saved table has {old['images']}")
+        for run in row["runs"]:
+            if str(run["seed"]) in old_seeds:
+                continue
+            old["runs"].append(run)
+            for n in old["whdr"]:
+                old["whdr"][n].append(run[n]["whdr"])
+    seeds = old_seeds + [s for s in new["args"]["seeds"].split(",") if s not in old_seeds]
+    saved["args"]["seeds"] = ",".join(seeds)
+    saved.pop("seconds", None)
+    return saved
 
 
 def add_agreement(rows, work, seeds):
     for r in rows:
         name = r["training_set"]
-        index = work / "YT_UF" / f"index_random_seed{seeds[0]}.csv" if name == "YT_UF-random" else work / name / "index.csv"
+        # The first seed's subset, drawn again (the same rows for the same seed and set).
+        index = (random_subset(work / "YT_UF", r["images"], int(seeds[0])) if name == "YT_UF-random"
+                 else work / name / "index.csv")
         r["gt_agreement"] = training_gt_agreement(index)
 
 
@@ -210,6 +244,8 @@ def main():
     ap.add_argument("--seeds", default="0,1", help="training seeds (and YT_UF-random subsets)")
     ap.add_argument("--mine-seed", type=int, default=0)
     ap.add_argument("--retable", action="store_true", help="only recompute the GT agreement and the table of the last run")
+    ap.add_argument("--append", action="store_true",
+                    help="add these seeds' models to the last run's table (same clips and options; mining is redone and must give the same sets)")
     args = ap.parse_args()
     seeds = [int(x) for x in args.seeds.split(",")]
     ensure_venv()
@@ -219,7 +255,7 @@ def main():
     if args.retable:
         saved = json.loads((OUT / "table1.json").read_text())
         add_agreement(saved["rows"], work, saved["args"]["seeds"].split(","))
-        text = table(saved["rows"], list(saved["test_sets"]), argparse.Namespace(**saved["args"]), saved.get("seconds") or sum(saved["timings"].values()))
+        text = table(saved["rows"], list(saved["test_sets"]), argparse.Namespace(**saved["args"]), sessions_of(saved))
         print(text)
         (OUT / "table1.md").write_text(text + "\n")
         (OUT / "table1.json").write_text(json.dumps(saved, indent=1))
@@ -274,12 +310,14 @@ def main():
         rows.append(row)
     timings["train_eval_s"] = time.time() - t
     add_agreement(rows, work, seeds)
-    seconds = time.time() - t0
-    text = table(rows, names, args, seconds)
+    result = {"args": vars(args), "sessions": [{"seeds": args.seeds, "seconds": time.time() - t0, "timings": timings}],
+              "pycolmap": col_counts, "test_sets": {k: v[1] for k, v in tests.items()}, "rows": rows}
+    if args.append:
+        result = appended(json.loads((OUT / "table1.json").read_text()), result)
+    text = table(result["rows"], names, argparse.Namespace(**result["args"]), result["sessions"])
     print(text)
     (OUT / "table1.md").write_text(text + "\n")
-    (OUT / "table1.json").write_text(json.dumps({"args": vars(args), "seconds": seconds, "timings": timings, "pycolmap": col_counts,
-                                                 "test_sets": {k: v[1] for k, v in tests.items()}, "rows": rows}, indent=1))
+    (OUT / "table1.json").write_text(json.dumps(result, indent=1))
 
 
 if __name__ == "__main__":
