@@ -5,7 +5,6 @@
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 use depthmine_geometry::ReconstructionRecord;
 
@@ -37,7 +36,7 @@ impl Reconstructor {
 /// Records keyed by (sequence, first frame, second frame).
 #[derive(Debug, Clone)]
 pub struct ExternalRecords {
-    by_pair: HashMap<(String, u32, u32), Arc<ReconstructionRecord>>,
+    by_pair: HashMap<(String, u32, u32), ReconstructionRecord>,
     pub path: PathBuf,
     pub sha256: String,
 }
@@ -61,7 +60,7 @@ impl ExternalRecords {
                 message: format!("line {}: not a reconstruction record: {e}", k + 1),
             })?;
             let key = (record.sequence.clone(), record.frames[0], record.frames[1]);
-            if by_pair.insert(key, Arc::new(record)).is_some() {
+            if by_pair.insert(key, record).is_some() {
                 return Err(MineError::Format {
                     path: path.into(),
                     message: format!("line {}: a second record of the same sequence and frames", k + 1),
@@ -84,7 +83,7 @@ impl ExternalRecords {
     }
 
     /// The record of frames (first, second) of `input`, if the file has one.
-    pub fn get(&self, input: &Path, first: usize, second: usize) -> Option<Arc<ReconstructionRecord>> {
+    pub fn get(&self, input: &Path, first: usize, second: usize) -> Option<&ReconstructionRecord> {
         let (Ok(a), Ok(b)) = (u32::try_from(first), u32::try_from(second)) else {
             return None;
         };
@@ -96,7 +95,7 @@ impl ExternalRecords {
         names
             .into_iter()
             .flatten()
-            .find_map(|name| self.by_pair.get(&(name, a, b)).cloned())
+            .find_map(|name| self.by_pair.get(&(name, a, b)))
     }
 }
 

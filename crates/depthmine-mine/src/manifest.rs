@@ -3,6 +3,7 @@
 
 use std::collections::BTreeMap;
 
+use depthmine_geometry::ReconstructionRecord;
 use depthmine_video::Shot;
 use serde::{Deserialize, Serialize};
 
@@ -22,6 +23,18 @@ pub struct PairTimings {
     pub matching: f64,
     pub two_view: f64,
     pub scoring: f64,
+}
+
+impl PairTimings {
+    /// The stages a reconstruction record carries (scoring is timed later, per batch).
+    pub fn of_record(record: &ReconstructionRecord) -> Self {
+        Self {
+            features: record.timings_ms.features,
+            matching: record.timings_ms.matching,
+            two_view: record.timings_ms.two_view.total_ms,
+            scoring: 0.0,
+        }
+    }
 }
 
 /// Wall-clock milliseconds per stage of one video (summed over parallel work where noted).

@@ -74,13 +74,7 @@ fn external_pair(
     if size.is_none_or(|s| (s.width, s.height) != (record.width, record.height)) {
         return PairOutcome::Rejected("records_size_mismatch".into());
     }
-    let timings = PairTimings {
-        features: record.timings_ms.features,
-        matching: record.timings_ms.matching,
-        two_view: record.timings_ms.two_view.total_ms,
-        scoring: 0.0,
-    };
-    PairOutcome::Reconstructed(Box::new((*record).clone()), timings)
+    PairOutcome::Reconstructed(Box::new(record.clone()), PairTimings::of_record(record))
 }
 
 fn reconstruct_pair(pair: FramePair, held: &BTreeMap<usize, Held>, context: &PairContext) -> PairOutcome {
@@ -114,12 +108,7 @@ fn reconstruct_pair(pair: FramePair, held: &BTreeMap<usize, Held>, context: &Pai
         Err(_) => PairOutcome::Rejected("matching_failed".into()),
         Ok(Ok(mut record)) => {
             record.timings_ms.features = a.features_ms + b.features_ms;
-            let timings = PairTimings {
-                features: record.timings_ms.features,
-                matching: record.timings_ms.matching,
-                two_view: record.timings_ms.two_view.total_ms,
-                scoring: 0.0,
-            };
+            let timings = PairTimings::of_record(&record);
             PairOutcome::Reconstructed(Box::new(record), timings)
         }
         Ok(Err(TwoViewError::Rejected(why))) => PairOutcome::Rejected(why.code().into()),

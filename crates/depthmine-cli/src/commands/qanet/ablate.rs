@@ -89,31 +89,16 @@ pub fn run(args: &AblateArgs) -> Result<ExitStatus> {
         tests.iter().map(|t| t.0.as_str()).collect::<Vec<_>>().join(" | "),
         "---|".repeat(tests.len())
     );
+    let row = |label: &str, values: &mut dyn Iterator<Item = f64>| {
+        let cells: Vec<String> = values.map(|a| format!("{a:.2} %")).collect();
+        format!("| {label} | {} |\n", cells.join(" | "))
+    };
     for (label, aucs) in &rows {
-        let cells: Vec<String> = aucs.iter().map(|a| format!("{a:.2} %")).collect();
-        let label = if *label == "Full" {
-            "**Full**".to_string()
-        } else {
-            label.to_string()
-        };
-        md.push_str(&format!("| {label} | {} |\n", cells.join(" | ")));
+        let label = if *label == "Full" { "**Full**" } else { label };
+        md.push_str(&row(label, &mut aucs.iter().copied()));
     }
-    md.push_str(&format!(
-        "| Upperbound | {} |\n",
-        bounds
-            .iter()
-            .map(|b| format!("{:.2} %", b.0))
-            .collect::<Vec<_>>()
-            .join(" | ")
-    ));
-    md.push_str(&format!(
-        "| Random Ranking | {} |\n",
-        bounds
-            .iter()
-            .map(|b| format!("{:.2} %", b.1))
-            .collect::<Vec<_>>()
-            .join(" | ")
-    ));
+    md.push_str(&row("Upperbound", &mut bounds.iter().map(|b| b.0)));
+    md.push_str(&row("Random Ranking", &mut bounds.iter().map(|b| b.1)));
     md.push_str(&format!(
         "\nTrained on {} ({} reconstructions, {} validation), {} epochs, seed {}; {:.0} s in all.\n",
         args.train.display(),
