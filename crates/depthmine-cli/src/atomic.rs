@@ -5,5 +5,5 @@ use std::path::Path;
 use anyhow::Result;
 
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    Ok(depthmine_mine::fsutil::write_atomically(path, bytes)?)
+    Ok(depthmine_dataset::write_atomically(path, bytes)?)
 }

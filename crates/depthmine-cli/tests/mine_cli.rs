@@ -630,3 +630,58 @@ fn external_reconstructions_go_through_the_same_sampler() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("colmap.jsonl") && err.contains("line 1"), "{err}");
 }
+
+/// Issue #12, finding 4: a second `mine` into a folder another `mine` is writing used to delete
+/// that run's images in progress. Now it exits 2 at once, and the first run's dataset is whole.
+#[test]
+fn a_concurrent_second_run_is_refused_and_the_first_stays_whole() {
+    if !have_ffmpeg() {
+        return;
+    }
+    let dir = tmp_dir("concurrent");
+    let clips = small_clips(&dir);
+    let out = dir.join("ds");
+    let mut args = vec!["mine", "--out", s(&out), "--no-progress", "--jobs", "1"];
+    args.extend(clips.iter().map(|p| s(p)));
+    let mut first = Command::new(env!("CARGO_BIN_EXE_depthmine"))
+        .args(&args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn");
+    let start = Instant::now();
+    while !out.join("run.json").is_file() && start.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let t = Instant::now();
+    let second = depthmine(&args);
+    let waited = t.elapsed();
+    let still_running = first.try_wait().expect("poll").is_none();
+    assert_eq!(
+        second.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&second.stderr)
+    );
+    assert!(
+        String::from_utf8_lossy(&second.stderr).contains("another depthmine process"),
+        "{}",
+        String::from_utf8_lossy(&second.stderr)
+    );
+    assert!(
+        still_running,
+        "the first run must still be going for this test to mean anything"
+    );
+    assert!(
+        waited < Duration::from_secs(10),
+        "refused at once, not after waiting ({waited:?})"
+    );
+    assert!(first.wait().expect("wait").success());
+    let index = std::fs::read_to_string(out.join("index.csv")).expect("index");
+    assert!(!index.is_empty());
+    for line in index.lines() {
+        for rel in line.split(',') {
+            assert!(out.join(rel).is_file(), "{rel} listed but missing");
+        }
+    }
+}

@@ -42,7 +42,9 @@ fn resolve(base: &Path, p: &str) -> PathBuf {
     }
 }
 
-/// Reads a YouTube3D index (paths relative to the index's folder) and every annotation.
+/// Reads a YouTube3D index (paths relative to the index's folder) and every annotation. Every
+/// path must stay inside that folder (relative, no `..`, no symbolic link out of it): an index
+/// is data from elsewhere, not a licence to read any file.
 pub fn read_youtube3d_index(index: &Path) -> Result<Vec<Sample>, DepthError> {
     let text = std::fs::read_to_string(index).map_err(io(index))?;
     let base = index.parent().unwrap_or(Path::new("."));
@@ -60,11 +62,15 @@ pub fn read_youtube3d_index(index: &Path) -> Result<Vec<Sample>, DepthError> {
         let (image, annotation) = line
             .split_once(',')
             .ok_or_else(|| parse("expected image_path,annotation_path".into()))?;
-        let (image, annotation) = (resolve(base, image), resolve(base, annotation));
+        let inside = |p: &str| {
+            depthmine_dataset::join_inside(base, p.trim())
+                .map_err(|e| parse(format!("{e} (paths must stay inside {})", base.display())))
+        };
+        let (image, annotation) = (inside(image)?, inside(annotation)?);
         if !image.is_file() {
             return Err(parse(format!("image {} does not exist", image.display())));
         }
-        let a = depthmine_mine::read_npy_f32(&annotation).map_err(|e| parse(e.to_string()))?;
+        let a = depthmine_dataset::read_npy_f32(&annotation).map_err(|e| parse(e.to_string()))?;
         if a.shape.len() != 2 || a.shape[0] != 5 {
             return Err(parse(format!(
                 "{}: shape {:?} is not 5×N",
@@ -111,7 +117,7 @@ pub fn read_diw_csv(csv: &Path) -> Result<Vec<Sample>, DepthError> {
         .map(|(k, l)| (k + 1, l.trim()))
         .filter(|(_, l)| !l.is_empty())
         .collect();
-    if lines.len() % 2 != 0 {
+    if !lines.len().is_multiple_of(2) {
         return Err(DepthError::Parse {
             path: csv.into(),
             line: lines.last().map_or(0, |l| l.0),
@@ -222,7 +228,7 @@ mod tests {
             0.1f32, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.0, 0.9, 1.0, 0.0, 1.0, 1.0, -1.0, 1.0,
         ];
         // 5 rows × 3 pairs.
-        std::fs::write(d.join("a.npy"), depthmine_mine::write_npy_f32(&[5, 3], &data)).expect("write");
+        std::fs::write(d.join("a.npy"), depthmine_dataset::write_npy_f32(&[5, 3], &data)).expect("write");
         std::fs::write(d.join("index.csv"), "images/0.jpg,a.npy\n").expect("write");
         let s = read_youtube3d_index(&d.join("index.csv")).expect("reads");
         assert_eq!(s[0].pairs.len(), 3);
@@ -248,11 +254,38 @@ mod tests {
         assert!(e.contains("index.csv:2") && e.contains("missing.npy"), "{e}");
         let mut out_of_range = data;
         out_of_range[0] = 1.5;
-        std::fs::write(d.join("a.npy"), depthmine_mine::write_npy_f32(&[5, 3], &out_of_range)).expect("write");
+        std::fs::write(
+            d.join("a.npy"),
+            depthmine_dataset::write_npy_f32(&[5, 3], &out_of_range),
+        )
+        .expect("write");
         std::fs::write(d.join("index.csv"), "images/0.jpg,a.npy\n").expect("write");
         assert!(read_youtube3d_index(&d.join("index.csv"))
             .expect_err("range")
             .to_string()
             .contains("outside"));
+    }
+
+    /// Issue #12, finding 1: `depth train` followed absolute and `../` paths of any index.csv.
+    #[test]
+    fn index_paths_that_leave_the_folder_are_refused() {
+        let root = std::env::temp_dir().join(format!("depthmine-index-escape-{}", std::process::id()));
+        let d = root.join("ds");
+        std::fs::create_dir_all(&d).expect("dir");
+        image::RgbImage::new(4, 4).save(root.join("outside.png")).expect("png");
+        std::fs::write(root.join("outside.npy"), depthmine_dataset::write_npy_f32(&[5, 0], &[])).expect("npy");
+        for line in [
+            "../outside.png,../outside.npy".to_string(),
+            format!(
+                "{},{}",
+                root.join("outside.png").display(),
+                root.join("outside.npy").display()
+            ),
+        ] {
+            std::fs::write(d.join("index.csv"), format!("{line}\n")).expect("index");
+            let e = read_youtube3d_index(&d.join("index.csv")).expect_err(&line).to_string();
+            assert!(e.contains("index.csv:1") && e.contains("unsafe path"), "{e}");
+        }
+        std::fs::remove_dir_all(&root).ok();
     }
 }

@@ -35,7 +35,7 @@ impl HourglassConfig {
     }
 
     pub fn validate(&self) -> Result<(), String> {
-        if self.width == 0 || self.width % 4 != 0 || self.width > 256 {
+        if self.width == 0 || !self.width.is_multiple_of(4) || self.width > 256 {
             return Err(format!(
                 "width {} must be a positive multiple of 4 up to 256",
                 self.width

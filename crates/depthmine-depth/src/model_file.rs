@@ -13,6 +13,8 @@ use crate::model::{Hourglass, HourglassConfig};
 
 const MAGIC: &str = "depthmine-depth-model";
 pub const VERSION: u32 = 1;
+/// Largest training side a model file may declare (predict resizes every photo to it).
+pub const MAX_SIDE: usize = 4096;
 
 /// A network with what it needs to run.
 #[derive(Debug, Clone)]
@@ -115,10 +117,24 @@ pub fn save_model(model: &DepthModel, path: &Path) -> Result<(), DepthError> {
     for v in &c.data {
         bytes.extend_from_slice(&v.to_le_bytes());
     }
-    depthmine_mine::fsutil::write_atomically(path, &bytes).map_err(|e| DepthError::Model {
+    depthmine_dataset::write_atomically(path, &bytes).map_err(|e| DepthError::Model {
         path: path.into(),
         message: e.to_string(),
     })
+}
+
+/// The training size must be one the network can run at: a multiple of 2^depth, at most
+/// [`MAX_SIDE`] (a 0×0 size made `predict` panic, a huge one abort in allocation).
+fn check_size(header: &Header) -> Result<(), String> {
+    let m = 1usize << header.config.depth;
+    for (name, side) in [("height", header.height), ("width", header.width)] {
+        if side < m || side > MAX_SIDE || !side.is_multiple_of(m) {
+            return Err(format!(
+                "training {name} {side} must be a multiple of {m} between {m} and {MAX_SIDE}"
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Reads a model file onto `device`.
@@ -144,9 +160,23 @@ pub fn load_model(path: &Path, device: &Device) -> Result<DepthModel, DepthError
         )));
     }
     header.config.validate().map_err(bad)?;
+    check_size(&header).map_err(bad)?;
     let body = lines.next().unwrap_or_default();
-    if body.len() % 4 != 0 {
-        return Err(bad("truncated parameter data".into()));
+    let expected = header
+        .shapes
+        .iter()
+        .try_fold(0usize, |sum, s| {
+            s.iter()
+                .try_fold(1usize, |n, &d| n.checked_mul(d))
+                .and_then(|n| sum.checked_add(n))
+        })
+        .and_then(|n| n.checked_mul(4))
+        .ok_or_else(|| bad("parameter shapes overflow".into()))?;
+    if body.len() != expected {
+        return Err(bad(format!(
+            "{} bytes of parameters, the header's shapes need {expected}",
+            body.len()
+        )));
     }
     let data: Vec<f32> = body
         .chunks_exact(4)
@@ -176,4 +206,63 @@ pub fn load_model(path: &Path, device: &Device) -> Result<DepthModel, DepthError
         size: (header.height, header.width),
         training: header.training,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn saved_model(dir: &Path) -> (std::path::PathBuf, Vec<u8>) {
+        let device = crate::cpu_device(false);
+        let config = HourglassConfig { width: 4, depth: 1 };
+        let model = DepthModel {
+            net: Hourglass::new(&config, &device),
+            config,
+            size: (16, 16),
+            training: serde_json::Value::Null,
+        };
+        let path = dir.join("m.dmd");
+        save_model(&model, &path).expect("save");
+        let bytes = std::fs::read(&path).expect("read");
+        (path, bytes)
+    }
+
+    /// The header line rewritten by `edit`, the parameters kept.
+    fn with_header(bytes: &[u8], edit: impl Fn(&mut serde_json::Value)) -> Vec<u8> {
+        let mut parts = bytes.splitn(3, |&b| b == b'\n');
+        let (magic, header, body) = (parts.next().unwrap(), parts.next().unwrap(), parts.next().unwrap());
+        let mut h: serde_json::Value = serde_json::from_slice(header).unwrap();
+        edit(&mut h);
+        [magic, b"\n", h.to_string().as_bytes(), b"\n", body].concat()
+    }
+
+    /// Issue #12, finding 7: a 0×0 size panicked in `predict`, a huge one aborted in allocation.
+    #[test]
+    fn a_header_that_lies_is_an_error_not_a_panic() {
+        let dir = std::env::temp_dir().join(format!("depthmine-model-file-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (path, bytes) = saved_model(&dir);
+        let device = crate::cpu_device(false);
+        assert!(load_model(&path, &device).is_ok());
+        type Edit = Box<dyn Fn(&mut serde_json::Value)>;
+        let cases: [(&str, Edit); 4] = [
+            ("zero size", Box::new(|h| h["height"] = 0.into())),
+            ("huge size", Box::new(|h| h["width"] = 1_000_000_000usize.into())),
+            (
+                "overflowing shape",
+                Box::new(|h| h["shapes"][0] = serde_json::json!([u64::MAX, 4])),
+            ),
+            (
+                "extra shape",
+                Box::new(|h| h["shapes"].as_array_mut().unwrap().push(serde_json::json!([3]))),
+            ),
+        ];
+        for (what, edit) in cases {
+            let bad = dir.join("bad.dmd");
+            std::fs::write(&bad, with_header(&bytes, edit)).unwrap();
+            let e = load_model(&bad, &device).expect_err(what).to_string();
+            assert!(e.contains("bad.dmd"), "{what}: {e}");
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -59,7 +59,7 @@ impl DepthTrainOptions {
     pub fn validate(&self) -> Result<(), DepthError> {
         self.network.validate().map_err(DepthError::Options)?;
         let m = 1 << self.network.depth;
-        if self.size.0 % m != 0 || self.size.1 % m != 0 || self.size.0 == 0 || self.size.1 == 0 {
+        if !self.size.0.is_multiple_of(m) || !self.size.1.is_multiple_of(m) || self.size.0 == 0 || self.size.1 == 0 {
             return Err(DepthError::Options(format!(
                 "size {}×{} must be multiples of {m} (2^depth)",
                 self.size.0, self.size.1

@@ -33,7 +33,7 @@ pub mod types;
 pub use cues::{PointCues, ReconstructionCues};
 pub use focal_search::{FocalObservability, FocalSample, FocalSearchOptions};
 pub use fundamental::{estimate_fundamental, FundamentalEstimate, FundamentalOptions, MinimalSolver, OutlierPolicy};
-pub use matches_file::{MatchesFile, MatchesFileError, MIN_MATCHES};
+pub use matches_file::{MatchesFile, MatchesFileError, IMAGE_MARGIN_PX, MIN_MATCHES};
 pub use record::{GtQualityRecord, PointRecord, ReconstructionRecord, TimingsRecord};
 pub use two_view::{
     reconstruct_from_fundamental, reconstruct_two_view, validate_input, InputError, ReconstructedPoint, Reconstruction,

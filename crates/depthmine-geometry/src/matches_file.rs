@@ -10,6 +10,22 @@ use crate::types::{ImageSize, Match};
 pub const MAX_IMAGE_SIDE: u32 = 1 << 16;
 /// Fewest matches a two-view reconstruction can use.
 pub const MIN_MATCHES: usize = 8;
+/// How far (px) a match may lie outside the pixel area and still be accepted: subpixel
+/// matchers place keypoints up to a pixel or so past the border, and COLMAP's convention
+/// (pixel centres at +0.5) moves every coordinate by half a pixel.
+pub const IMAGE_MARGIN_PX: f64 = 2.0;
+
+/// Whether (x, y) lies more than [`IMAGE_MARGIN_PX`] outside a `width`×`height` image whose
+/// pixel centres run from 0 to side − 1 (the pixel area is [−½, side − ½]).
+pub fn far_outside_image(x: f64, y: f64, width: u32, height: u32) -> bool {
+    let lo = -0.5 - IMAGE_MARGIN_PX;
+    x < lo || y < lo || x > f64::from(width) - 0.5 + IMAGE_MARGIN_PX || y > f64::from(height) - 0.5 + IMAGE_MARGIN_PX
+}
+
+/// Whether (x, y) lies outside the pixel area at all (but maybe within the margin).
+fn outside_pixel_area(x: f64, y: f64, width: u32, height: u32) -> bool {
+    x < -0.5 || y < -0.5 || x > f64::from(width) - 0.5 || y > f64::from(height) - 0.5
+}
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -27,10 +43,15 @@ pub enum MatchesFileError {
     EmptyImage { width: u32, height: u32 },
     #[error("image size {width}×{height} is absurd (at most {MAX_IMAGE_SIDE} per side)")]
     AbsurdImage { width: u32, height: u32 },
-    #[error("match {index} has a non-finite coordinate")]
-    NonFinite { index: usize },
-    #[error("match {index} {coords:?} lies outside the {width}×{height} image")]
+    #[error("{count} matches have a non-finite coordinate (first: match {index}); {far_outside} lie more than {IMAGE_MARGIN_PX} px outside the image")]
+    NonFinite {
+        count: usize,
+        index: usize,
+        far_outside: usize,
+    },
+    #[error("{count} matches lie more than {IMAGE_MARGIN_PX} px outside the {width}×{height} image (first: match {index} {coords:?})")]
     OutsideImage {
+        count: usize,
         index: usize,
         coords: [f64; 4],
         width: u32,
@@ -83,7 +104,19 @@ impl MatchesFile {
         serde_json::to_string(self).unwrap_or_default()
     }
 
-    /// Size in range, every coordinate finite and inside the image (±½ px), at least 8 matches.
+    /// How many matches lie outside the pixel area but within [`IMAGE_MARGIN_PX`] (accepted).
+    pub fn count_in_margin(&self) -> usize {
+        let (w, h) = (self.width, self.height);
+        self.matches
+            .iter()
+            .filter(|m| m.iter().all(|v| v.is_finite()))
+            .filter(|m| outside_pixel_area(m[0], m[1], w, h) || outside_pixel_area(m[2], m[3], w, h))
+            .filter(|m| !far_outside_image(m[0], m[1], w, h) && !far_outside_image(m[2], m[3], w, h))
+            .count()
+    }
+
+    /// Size in range, every coordinate finite and inside the image up to [`IMAGE_MARGIN_PX`],
+    /// at least 8 matches. The error counts every bad match, not just the first.
     pub fn validate(&self) -> Result<(), MatchesFileError> {
         let (width, height) = (self.width, self.height);
         if width == 0 || height == 0 {
@@ -92,20 +125,31 @@ impl MatchesFile {
         if width > MAX_IMAGE_SIDE || height > MAX_IMAGE_SIDE {
             return Err(MatchesFileError::AbsurdImage { width, height });
         }
-        let (w, h) = (f64::from(width), f64::from(height));
-        for (index, m) in self.matches.iter().enumerate() {
-            if !m.iter().all(|v| v.is_finite()) {
-                return Err(MatchesFileError::NonFinite { index });
-            }
-            let outside = |x: f64, y: f64| x < -0.5 || y < -0.5 || x > w - 0.5 || y > h - 0.5;
-            if outside(m[0], m[1]) || outside(m[2], m[3]) {
-                return Err(MatchesFileError::OutsideImage {
-                    index,
-                    coords: *m,
-                    width,
-                    height,
-                });
-            }
+        let non_finite: Vec<usize> = (0..self.matches.len())
+            .filter(|&i| !self.matches[i].iter().all(|v| v.is_finite()))
+            .collect();
+        let far: Vec<usize> = (0..self.matches.len())
+            .filter(|&i| {
+                let m = &self.matches[i];
+                m.iter().all(|v| v.is_finite())
+                    && (far_outside_image(m[0], m[1], width, height) || far_outside_image(m[2], m[3], width, height))
+            })
+            .collect();
+        if let Some(&index) = non_finite.first() {
+            return Err(MatchesFileError::NonFinite {
+                count: non_finite.len(),
+                index,
+                far_outside: far.len(),
+            });
+        }
+        if let Some(&index) = far.first() {
+            return Err(MatchesFileError::OutsideImage {
+                count: far.len(),
+                index,
+                coords: self.matches[index],
+                width,
+                height,
+            });
         }
         if self.matches.len() < MIN_MATCHES {
             return Err(MatchesFileError::TooFewMatches {
@@ -155,5 +199,28 @@ mod tests {
         assert!(f.validate().expect_err("must fail").to_string().contains("non-finite"));
         f.matches[2][1] = 100.0;
         assert!(f.validate().expect_err("must fail").to_string().contains("outside"));
+    }
+
+    /// Issue #12, finding 10: one match 0.2–1.3 px past the border refused the whole file.
+    #[test]
+    fn matches_just_past_the_border_are_accepted_and_far_ones_counted() {
+        let mut f = sample();
+        f.matches[0] = [-1.8, 0.0, 64.2, 47.9];
+        f.matches[1] = [10.0, 48.5, 10.0, -2.4];
+        assert!(f.validate().is_ok());
+        assert_eq!(f.count_in_margin(), 2);
+        f.matches[3] = [-2.6, 0.0, 1.0, 1.0];
+        f.matches[4] = [1.0, 1.0, 1.0, 51.0];
+        let e = f.validate().expect_err("far outside").to_string();
+        assert!(
+            e.contains("2 matches lie more than 2 px outside") && e.contains("match 3"),
+            "{e}"
+        );
+        f.matches[5][0] = f64::INFINITY;
+        let e = f.validate().expect_err("non-finite").to_string();
+        assert!(
+            e.contains("1 matches have a non-finite") && e.contains("2 lie more than"),
+            "{e}"
+        );
     }
 }

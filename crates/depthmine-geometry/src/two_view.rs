@@ -118,7 +118,7 @@ pub enum InputError {
     EmptyImage { width: u32, height: u32 },
     #[error("match {index} has a non-finite coordinate")]
     NonFinite { index: usize },
-    #[error("match {index} ({x:.1}, {y:.1}) lies outside the {width}×{height} image {image}")]
+    #[error("match {index} ({x:.1}, {y:.1}) lies more than 2 px outside the {width}×{height} image {image}")]
     OutsideImage {
         index: usize,
         image: u8,
@@ -183,13 +183,12 @@ pub fn validate_input(matches: &[Match], size: ImageSize, options: &TwoViewOptio
         crate::ransac::RansacError::InvalidOptions(w) => InputError::InvalidOptions(w),
         _ => InputError::InvalidOptions("RANSAC options"),
     })?;
-    let (w, h) = (f64::from(size.width), f64::from(size.height));
     for (index, m) in matches.iter().enumerate() {
         if !m.is_finite() {
             return Err(InputError::NonFinite { index });
         }
         for (image, p) in [(1u8, &m.point_in_image1), (2u8, &m.point_in_image2)] {
-            if p.x < -0.5 || p.y < -0.5 || p.x > w - 0.5 || p.y > h - 0.5 {
+            if crate::matches_file::far_outside_image(p.x, p.y, size.width, size.height) {
                 return Err(InputError::OutsideImage {
                     index,
                     image,

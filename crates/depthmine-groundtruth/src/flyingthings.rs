@@ -9,7 +9,7 @@
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Isometry3, Matrix3, Matrix4, Rotation3, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Matrix3, Matrix4, Translation3};
 
 use crate::depth_map::depth_from_disparity;
 use crate::error::GroundTruthError;
@@ -39,7 +39,7 @@ fn from_blender(path: &Path, v: &[f64]) -> Result<Isometry3<f64>, GroundTruthErr
     let m = Matrix4::from_row_slice(v);
     let flip = Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, -1.0, -1.0));
     let r: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0) * flip;
-    let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix(&r));
+    let rot = crate::pose::rotation_from_matrix(&r).map_err(|m| GroundTruthError::format(path, m))?;
     Ok(Isometry3::from_parts(
         Translation3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]),
         rot,
@@ -66,7 +66,13 @@ impl FlyingThingsSequence {
                 Some("L") => {
                     let id = current
                         .ok_or_else(|| GroundTruthError::format(&path, format!("line {}: L before Frame", n + 1)))?;
-                    let v: Vec<f64> = parts.filter_map(|s| s.parse().ok()).collect();
+                    let v: Vec<f64> = parts
+                        .map(|s| {
+                            s.parse().map_err(|_| {
+                                GroundTruthError::format(&path, format!("line {}: not a number: {s:?}", n + 1))
+                            })
+                        })
+                        .collect::<Result<_, _>>()?;
                     frames.push((id, from_blender(&path, &v)?));
                 }
                 _ => {}

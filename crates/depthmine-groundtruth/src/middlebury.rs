@@ -35,8 +35,11 @@ pub fn read_calib(path: &Path) -> Result<MiddleburyCalib, GroundTruthError> {
             .trim_matches(|c| c == '[' || c == ']')
             .split(|c: char| c == ';' || c.is_whitespace())
             .filter(|s| !s.is_empty())
-            .filter_map(|s| s.parse().ok())
-            .collect();
+            .map(|s| {
+                s.parse()
+                    .map_err(|_| GroundTruthError::format(path, format!("{key}: not a number: {s:?}")))
+            })
+            .collect::<Result<_, _>>()?;
         if nums.len() != 9 {
             return Err(GroundTruthError::format(path, format!("{key}: a 3×3 matrix expected")));
         }

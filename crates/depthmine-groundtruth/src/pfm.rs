@@ -49,7 +49,12 @@ fn parse_pfm(bytes: &[u8]) -> Result<PfmImage, String> {
         }
         tokens.push(String::from_utf8_lossy(&bytes[start..pos]).into_owned());
     }
-    pos += 1; // the single whitespace byte after the scale
+    // One whitespace byte ends the header; "\r\n" counts as one (files written on Windows).
+    if bytes.get(pos..pos + 2) == Some(b"\r\n") {
+        pos += 2;
+    } else {
+        pos += 1;
+    }
     let channels = match tokens[0].as_str() {
         "Pf" => 1,
         "PF" => 3,
@@ -65,10 +70,21 @@ fn parse_pfm(bytes: &[u8]) -> Result<PfmImage, String> {
         return Err(format!("bad scale {scale}"));
     }
     let little_endian = scale < 0.0;
-    let count = width * height * channels;
+    // Sides ≤ 2^16 and ≤ 3 channels: the count fits in usize on 64-bit targets; checked anyway.
+    let count = width
+        .checked_mul(height)
+        .and_then(|n| n.checked_mul(channels))
+        .ok_or("size overflows")?;
+    let expected = count.checked_mul(4).ok_or("size overflows")?;
     let body = bytes.get(pos..).unwrap_or(&[]);
-    if body.len() < count * 4 {
-        return Err(format!("truncated: {} data bytes, {} expected", body.len(), count * 4));
+    if body.len() < expected {
+        return Err(format!("truncated: {} data bytes, {expected} expected", body.len()));
+    }
+    if body.len() > expected {
+        return Err(format!(
+            "{} bytes after the {expected} data bytes of a {width}×{height} image (a header misread?)",
+            body.len() - expected
+        ));
     }
     let mut data = vec![0f32; count];
     let row_len = width * channels;
@@ -149,5 +165,21 @@ mod tests {
         assert!(parse_pfm(b"Pf\n0 2\n-1.0\n").expect_err("must fail").contains("absurd"));
         assert!(parse_pfm(b"Pf").is_err());
         assert!(parse_pfm(b"").is_err());
+    }
+
+    /// Issue #12, finding 8: a "\r\n" after the scale shifted every float by a byte, and
+    /// trailing bytes were accepted.
+    #[test]
+    fn crlf_headers_read_right_and_trailing_bytes_are_errors() {
+        let mut body = Vec::new();
+        for v in [1.5f32, -2.0, 3.25, 4.0] {
+            body.extend_from_slice(&v.to_le_bytes());
+        }
+        let crlf = [b"Pf\r\n2 2\r\n-1.0\r\n".as_slice(), &body].concat();
+        let img = parse_pfm(&crlf).expect("CRLF header");
+        // Rows are stored bottom to top.
+        assert_eq!(img.data, vec![3.25, 4.0, 1.5, -2.0]);
+        let trailing = [b"Pf\n2 2\n-1.0\n".as_slice(), &body, b"xx"].concat();
+        assert!(parse_pfm(&trailing).expect_err("trailing").contains("bytes after"));
     }
 }

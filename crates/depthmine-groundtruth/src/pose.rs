@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Matrix3, Quaternion, Rotation3, Translation3, UnitQuaternion};
 
 use crate::error::GroundTruthError;
 
@@ -17,6 +17,31 @@ pub fn world_from_cam_from_tum_line(values: &[f64; 7]) -> Option<Isometry3<f64>>
         Translation3::new(tx, ty, tz),
         UnitQuaternion::from_quaternion(q),
     ))
+}
+
+/// How far a pose file's 3×3 block may be from a rotation (max |RᵀR − I|) before it is refused.
+const MAX_ORTHONORMALITY_ERROR: f64 = 0.05;
+
+/// The rotation nearest to a 3×3 block read from a pose file, or why it is none: not finite,
+/// a reflection (determinant ≤ 0, e.g. `diag(1, 1, −1)`), or far from orthonormal.
+/// (nalgebra's `Rotation3::from_matrix` iterates without bound and never ends on a reflection.)
+pub fn rotation_from_matrix(r: &Matrix3<f64>) -> Result<UnitQuaternion<f64>, String> {
+    if !r.iter().all(|v| v.is_finite()) {
+        return Err("rotation has non-finite entries".into());
+    }
+    let det = r.determinant();
+    if det <= 0.0 {
+        return Err(format!(
+            "rotation block has determinant {det:.3} (a reflection, not a rotation)"
+        ));
+    }
+    let off = (r.transpose() * r - Matrix3::identity()).amax();
+    if off > MAX_ORTHONORMALITY_ERROR {
+        return Err(format!("rotation block is not orthonormal (|RᵀR − I| = {off:.3})"));
+    }
+    // Bounded iterations: the block is near a rotation, so this converges in a few steps.
+    let rot = Rotation3::from_matrix_eps(r, 1e-12, 100, Rotation3::identity());
+    Ok(UnitQuaternion::from_rotation_matrix(&rot))
 }
 
 /// Reads a pose file with one `tx ty tz qx qy qz qw` line per frame (blank and `#` lines skipped).

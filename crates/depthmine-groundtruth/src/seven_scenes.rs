@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Isometry3, Matrix3, Matrix4, Rotation3, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Matrix3, Matrix4, Translation3};
 
 use crate::depth_map::read_depth_u16;
 use crate::error::GroundTruthError;
@@ -46,7 +46,7 @@ fn isometry_from_matrix(path: &Path, v: &[f64]) -> Result<Isometry3<f64>, Ground
     }
     let m = Matrix4::from_row_slice(v);
     let r: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into();
-    let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix(&r));
+    let rot = crate::pose::rotation_from_matrix(&r).map_err(|m| GroundTruthError::format(path, m))?;
     Ok(Isometry3::from_parts(
         Translation3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]),
         rot,

@@ -76,7 +76,14 @@ impl TumSequence {
             read_list(&gt_path)?
                 .into_iter()
                 .map(|(t, v)| {
-                    let nums: Vec<f64> = v.iter().filter_map(|s| s.parse().ok()).collect();
+                    let nums: Vec<f64> = v
+                        .iter()
+                        .map(|s| {
+                            s.parse().map_err(|_| {
+                                GroundTruthError::format(&gt_path, format!("pose at {t}: not a number: {s:?}"))
+                            })
+                        })
+                        .collect::<Result<_, _>>()?;
                     let arr: [f64; 7] = nums
                         .try_into()
                         .map_err(|_| GroundTruthError::format(&gt_path, format!("pose at {t}: 7 numbers expected")))?;

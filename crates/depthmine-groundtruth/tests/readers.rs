@@ -247,3 +247,46 @@ fn empty_or_missing_folders_are_clear_errors() {
         .contains("im0.png"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Issue #12, findings 6 and 8: a reflection as a 7-Scenes pose looped for ever in
+/// `Rotation3::from_matrix`; unparsable tokens in TUM and FlyingThings pose lists were dropped
+/// (shifting the pose) instead of refused.
+#[test]
+fn reflections_and_unparsable_pose_tokens_are_errors() {
+    let dir = tmp_dir("badposes");
+    write_color(&dir.join("frame-000000.color.png"), 20, 16);
+    write_depth(&dir.join("frame-000000.depth.png"), 20, 16, 1000);
+    std::fs::write(
+        dir.join("frame-000000.pose.txt"),
+        "1 0 0 0\n0 1 0 0\n0 0 -1 0\n0 0 0 1\n",
+    )
+    .expect("w");
+    let seq = SevenScenesSequence::open(&dir).expect("7scenes");
+    let err = seq.load(0).expect_err("reflection").to_string();
+    assert!(err.contains("pose.txt") && err.contains("reflection"), "{err}");
+
+    let tum = tmp_dir("badtum");
+    std::fs::create_dir_all(tum.join("rgb")).expect("dir");
+    std::fs::create_dir_all(tum.join("depth")).expect("dir");
+    write_color(&tum.join("rgb/1.0.png"), 8, 6);
+    write_depth(&tum.join("depth/1.0.png"), 8, 6, 5000);
+    std::fs::write(tum.join("rgb.txt"), "1.0 rgb/1.0.png\n").expect("w");
+    std::fs::write(tum.join("depth.txt"), "1.0 depth/1.0.png\n").expect("w");
+    std::fs::write(tum.join("intrinsics.txt"), "30 30 3.5 2.5\n").expect("w");
+    // "0.x" is not a number: 7 tokens remain after dropping it, so it used to load a wrong pose.
+    std::fs::write(tum.join("groundtruth.txt"), "1.0 0.x 0 0 0 0 0 0 1\n").expect("w");
+    let err = TumSequence::open(&tum, None).expect_err("bad token").to_string();
+    assert!(err.contains("groundtruth.txt") && err.contains("0.x"), "{err}");
+
+    let ft = tmp_dir("badft");
+    std::fs::write(
+        ft.join("camera_data.txt"),
+        "Frame 6\nL 1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1 junk\n",
+    )
+    .expect("w");
+    let err = FlyingThingsSequence::open(&ft).expect_err("bad token").to_string();
+    assert!(err.contains("camera_data.txt") && err.contains("junk"), "{err}");
+    for d in [dir, tum, ft] {
+        std::fs::remove_dir_all(&d).ok();
+    }
+}

@@ -13,8 +13,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::error::MineError;
-use crate::fsutil::{sha256_hex, write_atomically};
 use crate::manifest::{VideoManifest, VideoStatus};
+use depthmine_dataset::{sha256_hex, write_atomically};
 
 /// Paths inside a dataset folder.
 #[derive(Debug, Clone)]
@@ -27,8 +27,10 @@ impl Layout {
         Self { root: root.into() }
     }
 
-    /// A folder-safe, unique name for an input: its file stem and 8 hex digits of the path's hash
-    /// (two `clip.mp4` in different folders never collide; the same path always gives the same id).
+    /// A folder-safe, unique name for an input: its file stem and 8 hex digits of the hash of
+    /// its canonical path (two `clip.mp4` in different folders never collide; `clips/a.mp4`,
+    /// `./clips/a.mp4` and `/data/clips/a.mp4` are one video). A path that does not exist
+    /// (it will fail) is made absolute without resolving links.
     pub fn video_id(input: &Path) -> String {
         let stem: String = input
             .file_stem()
@@ -44,7 +46,14 @@ impl Layout {
             })
             .take(48)
             .collect();
-        let hash = sha256_hex(input.to_string_lossy().as_bytes());
+        let canonical = std::fs::canonicalize(input).unwrap_or_else(|_| {
+            let absolute = std::path::absolute(input).unwrap_or_else(|_| input.to_path_buf());
+            absolute
+                .components()
+                .filter(|c| !matches!(c, std::path::Component::CurDir))
+                .collect()
+        });
+        let hash = sha256_hex(canonical.to_string_lossy().as_bytes());
         format!("{}-{}", if stem.is_empty() { "input" } else { &stem }, &hash[..8])
     }
 
@@ -101,11 +110,38 @@ impl Layout {
         Ok(())
     }
 
-    /// All manifests, sorted by video id.
-    pub fn read_manifests(&self) -> Result<Vec<VideoManifest>, MineError> {
+    /// Reads and checks one manifest file: parsed, named after its video id, and every path
+    /// in it safe ([`VideoManifest::check_paths`]).
+    pub fn read_manifest_file(path: &Path) -> Result<VideoManifest, BadManifest> {
+        let bad = |message: String| BadManifest {
+            path: path.into(),
+            message,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
+        let m: VideoManifest = serde_json::from_str(&text).map_err(|e| bad(format!("not a video manifest: {e}")))?;
+        m.check_paths().map_err(|e| bad(e.to_string()))?;
+        if path.file_stem().is_none_or(|s| s.to_string_lossy() != m.video_id) {
+            return Err(bad(format!(
+                "names video {:?}, but the file is not {}.json",
+                m.video_id, m.video_id
+            )));
+        }
+        Ok(m)
+    }
+
+    /// Whether `video_id` has a usable manifest (done), a bad one (to be redone), or none.
+    pub fn manifest_state(&self, video_id: &str) -> Option<Result<VideoManifest, BadManifest>> {
+        let path = self.manifest(video_id);
+        path.is_file().then(|| Self::read_manifest_file(&path))
+    }
+
+    /// Every manifest, sorted by video id; those that cannot be read or trusted are set apart
+    /// (reported, not fatal: one bad file must not stop every later run).
+    pub fn read_manifests(&self) -> Result<ManifestScan, MineError> {
         let dir = self.manifests_dir();
+        let mut scan = ManifestScan::default();
         if !dir.is_dir() {
-            return Ok(Vec::new());
+            return Ok(scan);
         }
         let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
             .map_err(|e| MineError::io(&dir, e))?
@@ -113,17 +149,35 @@ impl Layout {
             .filter(|p| p.extension().is_some_and(|e| e == "json"))
             .collect();
         paths.sort();
-        paths
-            .iter()
-            .map(|p| {
-                let text = std::fs::read_to_string(p).map_err(|e| MineError::io(p, e))?;
-                serde_json::from_str(&text).map_err(|e| MineError::Format {
-                    path: p.clone(),
-                    message: format!("not a video manifest: {e}"),
-                })
-            })
-            .collect()
+        for p in &paths {
+            match Self::read_manifest_file(p) {
+                Ok(m) => scan.manifests.push(m),
+                Err(b) => scan.bad.push(b),
+            }
+        }
+        Ok(scan)
     }
+}
+
+/// A manifest that was refused, and why (an unreadable file, or a path that would leave the
+/// dataset folder).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BadManifest {
+    pub path: PathBuf,
+    pub message: String,
+}
+
+impl std::fmt::Display for BadManifest {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.path.display(), self.message)
+    }
+}
+
+/// The manifests of a folder: the usable ones, sorted by video id, and the refused ones.
+#[derive(Debug, Clone, Default)]
+pub struct ManifestScan {
+    pub manifests: Vec<VideoManifest>,
+    pub bad: Vec<BadManifest>,
 }
 
 /// The options, model and version a dataset folder was mined with (`run.json`).
@@ -152,15 +206,22 @@ impl RunInfo {
 
     pub fn write(&self, layout: &Layout) -> Result<(), MineError> {
         let text = serde_json::to_string_pretty(self).map_err(|e| MineError::Options(e.to_string()))?;
-        write_atomically(&layout.run_info(), text.as_bytes())
+        Ok(write_atomically(&layout.run_info(), text.as_bytes())?)
     }
 
-    /// Errors when `other` was mined differently (resuming or merging would mix datasets).
-    pub fn check_same(&self, other: &RunInfo, path: &Path) -> Result<(), MineError> {
+    /// Errors when `other` was mined differently (resuming or merging would mix datasets):
+    /// other options, another model, or (unless `allow_version_change`) another depthmine.
+    pub fn check_same(&self, other: &RunInfo, path: &Path, allow_version_change: bool) -> Result<(), MineError> {
         let differ = |what: &str| MineError::OptionsChanged {
             path: path.into(),
             message: what.into(),
         };
+        if self.depthmine_version != other.depthmine_version && !allow_version_change {
+            return Err(differ(&format!(
+                "written by depthmine {}, this is {}; --force-resume continues it anyway",
+                self.depthmine_version, other.depthmine_version
+            )));
+        }
         if self.options_sha256 != other.options_sha256 {
             return Err(differ("options differ"));
         }
@@ -178,16 +239,21 @@ pub struct DatasetSummary {
     pub failed: usize,
     pub images: usize,
     pub point_pairs: usize,
+    /// Manifests left out of the index (unreadable, or with unsafe paths), each with why.
+    pub refused: Vec<String>,
 }
 
 /// Rewrites `index.csv`, `records.jsonl` and `failures.jsonl` from the manifests (sorted by
 /// video id, then frame: the same files however the work was split or resumed).
 pub fn rebuild_index(layout: &Layout) -> Result<(Vec<VideoManifest>, DatasetSummary), MineError> {
-    let manifests = layout.read_manifests()?;
+    let ManifestScan { manifests, bad } = layout.read_manifests()?;
     let mut index = String::new();
     let mut records = String::new();
     let mut failures = String::new();
-    let mut summary = DatasetSummary::default();
+    let mut summary = DatasetSummary {
+        refused: bad.iter().map(|b| b.to_string()).collect(),
+        ..Default::default()
+    };
     for m in &manifests {
         summary.videos += 1;
         if m.status == VideoStatus::Failed {
@@ -220,18 +286,39 @@ fn merge_key(m: &VideoManifest) -> Vec<(String, String)> {
         .collect()
 }
 
-fn copy_file(from: &Path, to: &Path) -> Result<(), MineError> {
-    let bytes = std::fs::read(from).map_err(|e| MineError::io(from, e))?;
-    write_atomically(to, &bytes)
+/// Copies `rel` from one dataset folder to another; both ends are checked to stay inside
+/// their folders (symbolic links included).
+fn copy_file(from: &Layout, to: &Layout, rel: &str) -> Result<(), MineError> {
+    let unsafe_path = |root: &Path, e: depthmine_dataset::safe_path::UnsafePath| MineError::Format {
+        path: root.into(),
+        message: e.to_string(),
+    };
+    let src = depthmine_dataset::join_inside(&from.root, rel).map_err(|e| unsafe_path(&from.root, e))?;
+    let dst = depthmine_dataset::join_inside(&to.root, rel).map_err(|e| unsafe_path(&to.root, e))?;
+    let bytes = std::fs::read(&src).map_err(|e| MineError::io(&src, e))?;
+    Ok(write_atomically(&dst, &bytes)?)
+}
+
+/// What a merge did: the merged folder's manifests and totals, and the input manifests it
+/// refused (unreadable, or with paths that would leave the folder; nothing of theirs is copied).
+#[derive(Debug, Clone, Default)]
+pub struct MergeOutcome {
+    pub manifests: Vec<VideoManifest>,
+    pub summary: DatasetSummary,
+    pub refused: Vec<BadManifest>,
 }
 
 /// Joins dataset folders (the shards of one run) into `out`: every video's files and manifest
 /// are copied, then the index is rebuilt. A video in two inputs must be identical in both.
-pub fn merge_datasets(inputs: &[PathBuf], out: &Path) -> Result<(Vec<VideoManifest>, DatasetSummary), MineError> {
+/// Holds `out`'s lock throughout; a refused manifest is reported and the merge goes on.
+pub fn merge_datasets(inputs: &[PathBuf], out: &Path) -> Result<MergeOutcome, MineError> {
+    let _lock = depthmine_dataset::FolderLock::acquire(out, "merge")?;
+    depthmine_dataset::clean_temporaries(out)?;
     let target = Layout::new(out);
     let mut run: Option<(RunInfo, PathBuf)> = RunInfo::read(&target)?.map(|r| (r, target.run_info()));
     let mut seen: std::collections::BTreeMap<String, (PathBuf, Vec<(String, String)>)> = Default::default();
-    for m in target.read_manifests()? {
+    let mut refused = Vec::new();
+    for m in target.read_manifests()?.manifests {
         let key = merge_key(&m);
         seen.insert(m.video_id.clone(), (target.manifest(&m.video_id), key));
     }
@@ -242,13 +329,15 @@ pub fn merge_datasets(inputs: &[PathBuf], out: &Path) -> Result<(Vec<VideoManife
             message: "not a depthmine dataset folder (no run.json)".into(),
         })?;
         match &run {
-            Some((first, _)) => first.check_same(&info, dir)?,
+            Some((first, _)) => first.check_same(&info, dir, false)?,
             None => {
                 info.write(&target)?;
                 run = Some((info.clone(), dir.clone()));
             }
         }
-        for m in layout.read_manifests()? {
+        let scan = layout.read_manifests()?;
+        refused.extend(scan.bad);
+        for m in scan.manifests {
             let key = merge_key(&m);
             if let Some((first, k)) = seen.get(&m.video_id) {
                 if *k != key {
@@ -262,13 +351,18 @@ pub fn merge_datasets(inputs: &[PathBuf], out: &Path) -> Result<(Vec<VideoManife
             }
             if layout.root != target.root {
                 for r in &m.images {
-                    copy_file(&layout.path(&r.image_path), &target.path(&r.image_path))?;
-                    copy_file(&layout.path(&r.annotation_path), &target.path(&r.annotation_path))?;
+                    copy_file(&layout, &target, &r.image_path)?;
+                    copy_file(&layout, &target, &r.annotation_path)?;
                 }
-                copy_file(&layout.manifest(&m.video_id), &target.manifest(&m.video_id))?;
+                copy_file(&layout, &target, &format!("manifests/{}.json", m.video_id))?;
             }
             seen.insert(m.video_id.clone(), (layout.manifest(&m.video_id), key));
         }
     }
-    rebuild_index(&target)
+    let (manifests, summary) = rebuild_index(&target)?;
+    Ok(MergeOutcome {
+        manifests,
+        summary,
+        refused,
+    })
 }

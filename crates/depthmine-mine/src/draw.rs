@@ -4,7 +4,7 @@
 use image::{Rgb, RgbImage};
 use imageproc::drawing::{draw_filled_circle_mut, draw_line_segment_mut};
 
-use crate::npy::NpyArray;
+use depthmine_dataset::NpyArray;
 
 /// `image` with at most `max_pairs` pairs of a 5×N annotation (y_A, x_A, y_B, x_B, r; [0, 1]
 /// coordinates) drawn on it. Errors when the array is not 5×N.
@@ -13,13 +13,23 @@ pub fn draw_pairs(image: &RgbImage, annotation: &NpyArray, max_pairs: usize) -> 
         return Err(format!("annotation shape {:?} is not 5×N", annotation.shape));
     }
     let n = annotation.shape[1];
+    if n.checked_mul(5) != Some(annotation.data.len()) {
+        return Err(format!(
+            "annotation shape {:?} does not match its {} values",
+            annotation.shape,
+            annotation.data.len()
+        ));
+    }
     let at = |row: usize, k: usize| annotation.data[row * n + k];
+    // Coordinates are in [0, 1]; anything else (NaN, 1e9) is skipped: drawing a segment to
+    // 1e9 px walked ~2³² pixels.
+    let in_image = |k: usize| (0..4).all(|row| (0.0..=1.0).contains(&at(row, k)));
     let (w, h) = (image.width() as f32, image.height() as f32);
     let mut out = image.clone();
     let radius = ((w.max(h) / 160.0).round() as i32).max(2);
     let step = n.div_ceil(max_pairs.max(1)).max(1);
     let (red, blue, white) = (Rgb([230u8, 30, 30]), Rgb([30u8, 80, 240]), Rgb([255u8, 255, 255]));
-    for k in (0..n).step_by(step) {
+    for k in (0..n).step_by(step).filter(|&k| in_image(k)) {
         let a = (at(1, k) * w - 0.5, at(0, k) * h - 0.5);
         let b = (at(3, k) * w - 0.5, at(2, k) * h - 0.5);
         // r = +1: A is farther.
@@ -57,5 +67,23 @@ mod tests {
             10
         )
         .is_err());
+    }
+
+    /// Issue #12, findings 2 and 6: a shape that does not match the data indexed out of
+    /// bounds, and coordinates near 1e9 walked ~2³² pixels.
+    #[test]
+    fn inconsistent_or_absurd_annotations_do_not_panic_or_hang() {
+        let img = RgbImage::from_pixel(100, 80, Rgb([0, 0, 0]));
+        let lying = NpyArray {
+            shape: vec![5, 1 << 40],
+            data: vec![0.5; 5],
+        };
+        assert!(draw_pairs(&img, &lying, 10).is_err());
+        let far = NpyArray {
+            shape: vec![5, 2],
+            data: vec![1e9, 0.5, -1e9, 0.5, f32::NAN, 0.5, 1e9, 0.5, 1.0, 1.0],
+        };
+        let out = draw_pairs(&img, &far, 10).expect("drawn");
+        assert_eq!(out.get_pixel(0, 0), &Rgb([0, 0, 0]));
     }
 }

@@ -10,7 +10,7 @@ use depthmine_geometry::ReconstructionRecord;
 
 use crate::dataset::Layout;
 use crate::error::MineError;
-use crate::fsutil::sha256_hex;
+use depthmine_dataset::sha256_hex;
 
 /// Where the miner's reconstructions come from.
 #[derive(Debug, Clone, Default)]
@@ -31,12 +31,47 @@ impl Reconstructor {
             Reconstructor::Records(r) => format!("records sha256={}", r.sha256),
         }
     }
+
+    /// Refuses a run in which records would be matched to an input by a file name that two
+    /// inputs share (`a/clip.mp4` and `b/clip.mp4` would both get `clip.mp4`'s records).
+    pub fn check_inputs<'a>(&self, inputs: impl Iterator<Item = &'a Path>) -> Result<(), MineError> {
+        let Reconstructor::Records(records) = self else {
+            return Ok(());
+        };
+        let mut by_name: HashMap<String, Vec<&Path>> = HashMap::new();
+        for input in inputs {
+            if let Some(name) = input.file_name() {
+                by_name
+                    .entry(name.to_string_lossy().into_owned())
+                    .or_default()
+                    .push(input);
+            }
+        }
+        let mut shared: Vec<(&String, &Vec<&Path>)> = by_name
+            .iter()
+            .filter(|(name, paths)| paths.len() > 1 && records.sequences.contains(*name))
+            .collect();
+        shared.sort();
+        if let Some((name, paths)) = shared.first() {
+            let list: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+            return Err(MineError::Format {
+                path: records.path.clone(),
+                message: format!(
+                    "records name their sequence {name:?}, a file name that several inputs share ({}); name each by its path or video id",
+                    list.join(", ")
+                ),
+            });
+        }
+        Ok(())
+    }
 }
 
 /// Records keyed by (sequence, first frame, second frame).
 #[derive(Debug, Clone)]
 pub struct ExternalRecords {
     by_pair: HashMap<(String, u32, u32), ReconstructionRecord>,
+    /// Every `sequence` named in the file.
+    sequences: std::collections::HashSet<String>,
     pub path: PathBuf,
     pub sha256: String,
 }
@@ -51,6 +86,7 @@ impl ExternalRecords {
             message: "not UTF-8 text".into(),
         })?;
         let mut by_pair = HashMap::new();
+        let mut sequences = std::collections::HashSet::new();
         for (k, line) in text.lines().enumerate() {
             if line.trim().is_empty() {
                 continue;
@@ -59,6 +95,7 @@ impl ExternalRecords {
                 path: path.into(),
                 message: format!("line {}: not a reconstruction record: {e}", k + 1),
             })?;
+            sequences.insert(record.sequence.clone());
             let key = (record.sequence.clone(), record.frames[0], record.frames[1]);
             if by_pair.insert(key, record).is_some() {
                 return Err(MineError::Format {
@@ -69,6 +106,7 @@ impl ExternalRecords {
         }
         Ok(Self {
             by_pair,
+            sequences,
             path: path.into(),
             sha256: sha256_hex(&bytes),
         })
@@ -82,13 +120,17 @@ impl ExternalRecords {
         self.by_pair.is_empty()
     }
 
-    /// The record of frames (first, second) of `input`, if the file has one.
+    /// The record of frames (first, second) of `input`, if the file has one: by the path as
+    /// given, the canonical path, the file name (see [`Reconstructor::check_inputs`]) or the video id.
     pub fn get(&self, input: &Path, first: usize, second: usize) -> Option<&ReconstructionRecord> {
         let (Ok(a), Ok(b)) = (u32::try_from(first), u32::try_from(second)) else {
             return None;
         };
         let names = [
             Some(input.to_string_lossy().into_owned()),
+            std::fs::canonicalize(input)
+                .ok()
+                .map(|p| p.to_string_lossy().into_owned()),
             input.file_name().map(|n| n.to_string_lossy().into_owned()),
             Some(Layout::video_id(input)),
         ];
@@ -169,5 +211,23 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("missing.jsonl"), "{e}");
+    }
+
+    /// Issue #12, finding 5: records named by a bare file name went to every input of that name.
+    #[test]
+    fn a_file_name_shared_by_two_inputs_is_refused() {
+        let dir = scratch("ambiguous");
+        let lines = [serde_json::to_string(&record("clip.mp4", [0, 5])).unwrap()];
+        let r = Reconstructor::Records(ExternalRecords::read(&write(dir.as_path(), &lines)).unwrap());
+        let (a, b) = (Path::new("a/clip.mp4"), Path::new("b/clip.mp4"));
+        let e = r.check_inputs([a, b].into_iter()).unwrap_err().to_string();
+        assert!(e.contains("several inputs share") && e.contains("a/clip.mp4"), "{e}");
+        assert!(r.check_inputs([a, Path::new("b/other.mp4")].into_iter()).is_ok());
+        let by_path = [
+            serde_json::to_string(&record("a/clip.mp4", [0, 5])).unwrap(),
+            serde_json::to_string(&record("b/clip.mp4", [0, 5])).unwrap(),
+        ];
+        let r = Reconstructor::Records(ExternalRecords::read(&write(dir.as_path(), &by_path)).unwrap());
+        assert!(r.check_inputs([a, b].into_iter()).is_ok());
     }
 }

@@ -22,9 +22,7 @@ pub mod dataset;
 pub mod draw;
 pub mod error;
 pub mod external;
-pub mod fsutil;
 pub mod manifest;
-pub mod npy;
 pub mod options;
 pub mod plan;
 pub mod relative_depth;
@@ -32,12 +30,14 @@ pub mod report;
 pub mod run;
 pub mod video_job;
 
-pub use dataset::{merge_datasets, rebuild_index, DatasetSummary, Layout, RunInfo};
+pub use dataset::{
+    merge_datasets, rebuild_index, BadManifest, DatasetSummary, Layout, ManifestScan, MergeOutcome, RunInfo,
+};
+pub use depthmine_dataset::{read_npy_f32, write_npy_f32, NpyArray};
 pub use draw::draw_pairs;
 pub use error::MineError;
 pub use external::{ExternalRecords, Reconstructor};
 pub use manifest::{ImageRecord, VideoManifest, VideoStats, VideoStatus};
-pub use npy::{read_npy_f32, write_npy_f32, NpyArray};
 pub use options::{FrameChoice, MineOptions, PairOptions, RelativeDepthOptions};
 pub use plan::{plan_pairs, FramePair};
 pub use relative_depth::{sample_relative_pairs, RelativePair};

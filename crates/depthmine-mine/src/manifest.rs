@@ -133,4 +133,25 @@ impl VideoManifest {
         self.reason = Some(reason.into());
         self
     }
+
+    /// Checks what a manifest from another job may not be trusted with: its video id is a plain
+    /// file name, and every image and annotation path is relative, has no `..`, and lies in
+    /// that video's own `images/<video_id>/` and `annotations/<video_id>/` folders.
+    pub fn check_paths(&self) -> Result<(), depthmine_dataset::safe_path::UnsafePath> {
+        depthmine_dataset::check_file_name(&self.video_id)?;
+        let images = format!("images/{}/", self.video_id);
+        let annotations = format!("annotations/{}/", self.video_id);
+        for r in &self.images {
+            for (path, folder) in [(&r.image_path, &images), (&r.annotation_path, &annotations)] {
+                depthmine_dataset::check_relative(path)?;
+                if !path.starts_with(folder.as_str()) || r.video_id != self.video_id {
+                    return Err(depthmine_dataset::safe_path::UnsafePath {
+                        value: path.clone(),
+                        why: "not inside its video's own folder",
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
 }

@@ -7,9 +7,9 @@ use std::fmt::Write as _;
 use crate::dataset::Layout;
 use crate::draw::draw_pairs;
 use crate::error::MineError;
-use crate::fsutil::write_atomically;
 use crate::manifest::{StageTimings, VideoManifest, VideoStatus};
-use crate::npy::read_npy_f32;
+use depthmine_dataset::read_npy_f32;
+use depthmine_dataset::write_atomically;
 
 const GALLERY: usize = 24;
 
@@ -190,5 +190,5 @@ pub fn write_report(layout: &Layout, manifests: &[VideoManifest], tau: Option<f6
         }
     }
     html.push_str("</div></body></html>\n");
-    write_atomically(&layout.report(), html.as_bytes())
+    Ok(write_atomically(&layout.report(), html.as_bytes())?)
 }

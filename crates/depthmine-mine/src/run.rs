@@ -10,11 +10,11 @@ use rayon::prelude::*;
 use crate::dataset::{rebuild_index, DatasetSummary, Layout, RunInfo};
 use crate::error::MineError;
 use crate::external::Reconstructor;
-use crate::fsutil::{sha256_hex, write_atomically};
 use crate::manifest::{VideoManifest, VideoStatus};
 use crate::options::MineOptions;
 use crate::report::write_report;
 use crate::video_job::mine_video;
+use depthmine_dataset::{sha256_hex, write_atomically};
 
 /// QANet with the device it runs on: scores reconstructions in batches.
 pub struct Scorer {
@@ -107,6 +107,12 @@ pub enum MineEvent<'a> {
 pub struct MineSummary {
     pub processed: usize,
     pub skipped_done: usize,
+    /// Inputs given twice under different names (same canonical path): mined once.
+    pub duplicates: Vec<String>,
+    /// Manifests that could not be read or trusted: their videos were mined again.
+    pub redone: Vec<String>,
+    /// Temporary files of killed writers removed at the start.
+    pub temporaries_removed: usize,
     /// (input, reason) of every input that failed in this run.
     pub failed: Vec<(String, String)>,
     pub images: usize,
@@ -126,31 +132,86 @@ fn run_info(options: &MineOptions, scorer: &Scorer, reconstructor: &Reconstructo
     }
 }
 
+/// Whether `out` may be resumed with `info`: a folder with manifests but no `run.json`, or one
+/// written by another depthmine version, is refused unless `force_resume` (then `run.json` is
+/// rewritten); other options or another model are always refused.
+fn check_resume(layout: &Layout, info: &RunInfo, force_resume: bool) -> Result<(), MineError> {
+    match RunInfo::read(layout)? {
+        Some(existing) => {
+            existing.check_same(info, &layout.run_info(), force_resume)?;
+            if existing.depthmine_version != info.depthmine_version {
+                info.write(layout)?;
+            }
+            Ok(())
+        }
+        None => {
+            let has_manifests = std::fs::read_dir(layout.manifests_dir())
+                .map(|mut d| d.next().is_some())
+                .unwrap_or(false);
+            if has_manifests && !force_resume {
+                return Err(MineError::OptionsChanged {
+                    path: layout.run_info(),
+                    message: "missing, but the folder holds manifests of an earlier run, so its options are unknown; --force-resume continues it with this run's".into(),
+                });
+            }
+            info.write(layout)
+        }
+    }
+}
+
+/// The inputs with one entry per video id (the first name given wins) and the dropped names.
+fn distinct_videos(inputs: &[PathBuf]) -> (Vec<(String, &PathBuf)>, Vec<String>) {
+    let mut seen = std::collections::HashSet::new();
+    let mut kept = Vec::new();
+    let mut dropped = Vec::new();
+    for p in inputs {
+        let id = Layout::video_id(p);
+        if seen.insert(id.clone()) {
+            kept.push((id, p));
+        } else {
+            dropped.push(p.to_string_lossy().into_owned());
+        }
+    }
+    (kept, dropped)
+}
+
 /// Mines `inputs` into `out` on the current rayon pool (several videos at once, and the frames
-/// and pairs of each in parallel). Videos with a manifest in `out` are skipped.
+/// and pairs of each in parallel). Videos with a usable manifest in `out` are skipped; see
+/// [`check_resume`] for when an existing folder is refused. Holds `out`'s lock throughout, so
+/// a second writer fails at once ([`depthmine_dataset::DatasetError::Locked`]).
 pub fn mine(
     inputs: &[PathBuf],
     out: &Path,
     options: &MineOptions,
     scorer: &Scorer,
     reconstructor: &Reconstructor,
+    force_resume: bool,
     on_event: &(dyn Fn(MineEvent) + Sync),
 ) -> Result<MineSummary, MineError> {
     options.validate().map_err(MineError::Options)?;
     let layout = Layout::new(out);
-    std::fs::create_dir_all(out).map_err(|e| MineError::io(out, e))?;
+    let _lock = depthmine_dataset::FolderLock::acquire(out, "mine")?;
+    let temporaries_removed = depthmine_dataset::clean_temporaries(out)?;
     let info = run_info(options, scorer, reconstructor);
-    match RunInfo::read(&layout)? {
-        Some(existing) => existing.check_same(&info, &layout.run_info())?,
-        None => info.write(&layout)?,
-    }
-    let todo: Vec<&PathBuf> = inputs
+    check_resume(&layout, &info, force_resume)?;
+    let (videos, duplicates) = distinct_videos(inputs);
+    reconstructor.check_inputs(videos.iter().map(|(_, p)| p.as_path()))?;
+    let mut redone = Vec::new();
+    let todo: Vec<&PathBuf> = videos
         .iter()
-        .filter(|p| !layout.manifest(&Layout::video_id(p)).is_file())
+        .filter(|(id, _)| match layout.manifest_state(id) {
+            None => true,
+            Some(Ok(_)) => false,
+            Some(Err(bad)) => {
+                redone.push(bad.to_string());
+                true
+            }
+        })
+        .map(|(_, p)| *p)
         .collect();
     on_event(MineEvent::Started {
-        inputs: inputs.len(),
-        already_done: inputs.len() - todo.len(),
+        inputs: videos.len(),
+        already_done: videos.len() - todo.len(),
     });
     let on_pair = |kept: bool| on_event(MineEvent::PairDone { kept });
     let results: Vec<Result<VideoManifest, MineError>> = todo
@@ -166,7 +227,10 @@ pub fn mine(
         })
         .collect();
     let mut summary = MineSummary {
-        skipped_done: inputs.len() - todo.len(),
+        skipped_done: videos.len() - todo.len(),
+        duplicates,
+        redone,
+        temporaries_removed,
         ..Default::default()
     };
     for r in results {

@@ -16,13 +16,13 @@ use rayon::prelude::*;
 use crate::dataset::Layout;
 use crate::error::MineError;
 use crate::external::{ExternalRecords, Reconstructor};
-use crate::fsutil::{salt, sha256_hex, write_atomically};
 use crate::manifest::{ImageRecord, PairTimings, VideoManifest};
-use crate::npy::write_npy_f32;
 use crate::options::{FrameChoice, MineOptions};
 use crate::plan::{plan_pairs, FramePair};
 use crate::relative_depth::sample_relative_pairs;
 use crate::run::Scorer;
+use depthmine_dataset::write_npy_f32;
+use depthmine_dataset::{salt, sha256_hex, write_atomically};
 
 /// What every pair of one video shares.
 #[derive(Clone, Copy)]

@@ -171,6 +171,25 @@ fn load_layers(
         .collect()
 }
 
+/// Every mean finite, every standard deviation finite and positive: a zero deviation made
+/// every score NaN, and NaN ≥ τ is false, so every reconstruction was rejected silently.
+fn check_standardization(s: &Standardization) -> Result<(), String> {
+    let means = s.point_mean.iter().chain(&s.recon_mean);
+    let stds = s.point_std.iter().chain(&s.recon_std);
+    if !means.clone().all(|m| m.is_finite()) {
+        return Err("a cue mean is not finite".into());
+    }
+    if let Some(bad) = stds.clone().find(|d| !(d.is_finite() && **d >= MIN_STD)) {
+        return Err(format!(
+            "a cue standard deviation is {bad} (must be finite and at least {MIN_STD})"
+        ));
+    }
+    Ok(())
+}
+
+/// The trainer never writes a deviation below 1e-3; anything under this is a broken file.
+const MIN_STD: f32 = 1e-6;
+
 /// Parses a model from JSON; `origin` names it in errors (a path, or "the shipped model").
 pub fn from_json(text: &str, origin: &str, device: &Device) -> Result<LoadedModel, ModelFileError> {
     let bad = |message: String| ModelFileError::Format {
@@ -190,6 +209,7 @@ pub fn from_json(text: &str, origin: &str, device: &Device) -> Result<LoadedMode
     if file.point_widths != POINT_WIDTHS || file.recon_widths != RECON_WIDTHS || file.head_widths != HEAD_WIDTHS {
         return Err(bad("layer widths differ from this depthmine's QANet".into()));
     }
+    check_standardization(&file.standardization).map_err(bad)?;
     let model = QaNet {
         point: load_layers(origin, &file.point, &POINT_WIDTHS, device)?,
         recon: load_layers(origin, &file.recon, &RECON_WIDTHS, device)?,
@@ -219,4 +239,26 @@ pub fn load(path: &Path, device: &Device) -> Result<LoadedModel, ModelFileError>
         source: e,
     })?;
     from_json(&text, &path.display().to_string(), device)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shipped::SHIPPED_MODEL_JSON;
+
+    /// Issue #12, finding 7: a zero standard deviation scored everything NaN.
+    #[test]
+    fn a_zero_or_nan_standardization_is_an_error() {
+        let device = crate::default_device(false);
+        assert!(from_json(SHIPPED_MODEL_JSON, "shipped", &device).is_ok());
+        for (field, value) in [("point_std", 0.0), ("recon_std", -1.0), ("point_mean", f64::NAN)] {
+            let mut v: serde_json::Value = serde_json::from_str(SHIPPED_MODEL_JSON).unwrap();
+            // serde_json writes NaN as null, which the f32 field refuses too.
+            v["standardization"][field][0] = serde_json::json!(value);
+            let e = from_json(&v.to_string(), "edited.json", &device)
+                .expect_err(field)
+                .to_string();
+            assert!(e.contains("edited.json"), "{e}");
+        }
+    }
 }

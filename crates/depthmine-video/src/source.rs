@@ -17,6 +17,10 @@ pub struct VideoOptions {
     pub max_frames: Option<usize>,
     /// Refuse frames larger than this many pixels (a corrupt header, not a video). Default 2²⁶.
     pub max_pixels: u64,
+    /// Let FFmpeg open any container with any protocol. Default `false`: only local files, and
+    /// only the video containers of [`crate::video_file::ALLOWED_DEMUXERS`], so a "video" that is
+    /// an HLS or concat playlist cannot make FFmpeg read other files or URLs.
+    pub allow_any_demuxer: bool,
 }
 
 impl Default for VideoOptions {
@@ -25,6 +29,7 @@ impl Default for VideoOptions {
             max_long_side: Some(640),
             max_frames: None,
             max_pixels: 1 << 26,
+            allow_any_demuxer: false,
         }
     }
 }

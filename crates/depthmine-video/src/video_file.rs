@@ -13,6 +13,11 @@ use crate::error::VideoError;
 use crate::frame::{Frame, FrameSize};
 use crate::source::{check_size, FrameSource, VideoOptions};
 
+/// The demuxers opened by default: video containers and raw video streams, none of which
+/// reads a second file (no hls, concat, image2 patterns, subtitles or network formats).
+pub const ALLOWED_DEMUXERS: &str = "mov,mp4,m4a,3gp,3g2,mj2,matroska,webm,avi,flv,mpegts,mpeg,mpegvideo,\
+h264,hevc,m4v,mjpeg,asf,ogg,nut,mxf,dv,gif,yuv4mpegpipe,ivf,obu";
+
 pub struct VideoFile {
     path: PathBuf,
     input: ffmpeg::format::context::Input,
@@ -45,7 +50,20 @@ impl VideoFile {
             path: p.clone(),
             message: e.to_string(),
         };
-        let input = ffmpeg::format::input(&path).map_err(open_err)?;
+        let input = if options.allow_any_demuxer {
+            ffmpeg::format::input(&path).map_err(open_err)?
+        } else {
+            let mut dict = ffmpeg::Dictionary::new();
+            dict.set("protocol_whitelist", "file");
+            dict.set("format_whitelist", ALLOWED_DEMUXERS);
+            ffmpeg::format::input_with_dictionary(&path, dict).map_err(|e| VideoError::Open {
+                path: p.clone(),
+                message: format!(
+                    "{e} (only local video containers are opened by default: {ALLOWED_DEMUXERS}; \
+                     playlists that open other files are refused)"
+                ),
+            })?
+        };
         let stream = input
             .streams()
             .best(ffmpeg::media::Type::Video)

@@ -126,3 +126,45 @@ fn truncated_video_gives_its_first_frames_or_a_named_error() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Issue #12, finding 9: a "video" that is a concat or HLS playlist made FFmpeg read other
+/// local files. By default it is refused; `allow_any_demuxer` opens it as before.
+#[test]
+fn playlists_are_refused_unless_allowed() {
+    let Some(bikes) = video("bikes.mp4") else { return };
+    if !bikes.is_file() {
+        eprintln!("skipped: {} missing", bikes.display());
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("depthmine-playlist-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    std::fs::copy(&bikes, dir.join("other.mp4")).expect("copy");
+    let concat = dir.join("innocent.mp4");
+    std::fs::write(&concat, "ffconcat version 1.0\nfile 'other.mp4'\n").expect("write");
+    let hls = dir.join("stream.mp4");
+    std::fs::write(
+        &hls,
+        "#EXTM3U\n#EXT-X-TARGETDURATION:10\n#EXTINF:10.0,\nother.mp4\n#EXT-X-ENDLIST\n",
+    )
+    .expect("write");
+    for playlist in [&concat, &hls] {
+        let e = match open_input(playlist, &VideoOptions::default()) {
+            Ok(_) => panic!("{} opened as a video", playlist.display()),
+            Err(e) => e.to_string(),
+        };
+        assert!(
+            e.contains("playlists") && e.contains(&*playlist.to_string_lossy()),
+            "{e}"
+        );
+    }
+    let allowed = VideoOptions {
+        allow_any_demuxer: true,
+        ..VideoOptions::default()
+    };
+    assert!(
+        open_input(&concat, &allowed).is_ok(),
+        "with allow_any_demuxer the concat demuxer reads the other file"
+    );
+    assert!(open_input(&bikes, &VideoOptions::default()).is_ok());
+    std::fs::remove_dir_all(&dir).ok();
+}

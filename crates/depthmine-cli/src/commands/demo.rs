@@ -10,7 +10,7 @@ use clap::Args;
 use depthmine_mine::MineOptions;
 use depthmine_synth::{write_sequence, Scenario, SynthOptions};
 
-use crate::commands::mine::{print_summary, run_miner};
+use crate::commands::mine::{print_summary, run_miner, RunSettings};
 use crate::exit::{CliError, ExitStatus};
 use crate::output::print_line;
 
@@ -70,9 +70,11 @@ pub fn run(args: &DemoArgs) -> Result<ExitStatus> {
         &args.out,
         &options,
         &depthmine_mine::Reconstructor::TwoView,
-        None,
-        args.jobs,
-        !args.no_progress,
+        RunSettings {
+            jobs: args.jobs,
+            progress: !args.no_progress,
+            ..RunSettings::default()
+        },
     )?;
     print_summary(&summary, &args.out)?;
     print_line(&format!(

@@ -20,13 +20,17 @@ pub struct MergeArgs {
 }
 
 pub fn run(args: &MergeArgs) -> Result<ExitStatus> {
-    let (manifests, summary) = merge_datasets(&args.inputs, &args.out).map_err(|e| match e {
+    let outcome = merge_datasets(&args.inputs, &args.out).map_err(|e| match e {
         depthmine_mine::MineError::Io { .. } => anyhow::Error::from(e),
         other => CliError::bad_input(other.into()).into(),
     })?;
+    let (manifests, summary) = (&outcome.manifests, &outcome.summary);
     let layout = Layout::new(&args.out);
     let tau = RunInfo::read(&layout)?.and_then(|r| r.threshold);
-    write_report(&layout, &manifests, tau)?;
+    write_report(&layout, manifests, tau)?;
+    for bad in &outcome.refused {
+        print_line(&format!("  refused, nothing of it copied: {bad}"))?;
+    }
     print_line(&format!(
         "merged {} folders into {}: {} inputs ({} failed), {} images, {} pairs",
         args.inputs.len(),
@@ -36,5 +40,9 @@ pub fn run(args: &MergeArgs) -> Result<ExitStatus> {
         summary.images,
         summary.point_pairs
     ))?;
-    Ok(ExitStatus::Success)
+    Ok(if outcome.refused.is_empty() {
+        ExitStatus::Success
+    } else {
+        ExitStatus::SomeInputsFailed
+    })
 }

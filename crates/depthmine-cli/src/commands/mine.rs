@@ -36,9 +36,14 @@ pub struct MineArgs {
     /// This worker's share: I/N takes inputs I, I+N, I+2N, … (0-based).
     #[arg(long, conflicts_with = "shards")]
     pub shard: Option<String>,
-    /// Number of shards, the index read from SLURM_ARRAY_TASK_ID (minus SLURM_ARRAY_TASK_MIN) or JOB_COMPLETION_INDEX.
+    /// Number of shards, the index read from SLURM_ARRAY_TASK_ID (minus SLURM_ARRAY_TASK_MIN) or
+    /// JOB_COMPLETION_INDEX. Without --shard or --shards every input is mined, inside an array job too.
     #[arg(long)]
     pub shards: Option<usize>,
+    /// Continue a folder whose run.json is missing or was written by another depthmine version
+    /// (its options and model must still match).
+    #[arg(long)]
+    pub force_resume: bool,
     /// Keep reconstructions whose QANet score is at least this [default: 2.63, the shipped
     /// model's τ; another model needs its own, from `qanet threshold`].
     #[arg(long, conflicts_with = "no_filter")]
@@ -76,6 +81,10 @@ pub struct MineArgs {
     /// Skip point pairs whose depth ratio is below this.
     #[arg(long, default_value_t = 1.02)]
     pub depth_ratio: f64,
+    /// Let FFmpeg open any container and protocol, playlists (HLS, concat) included. Off by
+    /// default: a playlist disguised as a video would make FFmpeg read other files.
+    #[arg(long)]
+    pub allow_any_demuxer: bool,
     /// No progress bars.
     #[arg(long)]
     pub no_progress: bool,
@@ -141,8 +150,8 @@ pub fn shard_of(shard: Option<&str>, shards: Option<usize>) -> Result<Shard> {
     if let Some(s) = shard {
         return Shard::parse(s).map_err(|e| CliError::bad_input(anyhow::anyhow!(e)).into());
     }
-    let count = shards.or_else(|| env_usize("SLURM_ARRAY_TASK_COUNT"));
-    let Some(count) = count else {
+    // Only when asked: an array job's environment alone never splits the inputs.
+    let Some(count) = shards else {
         return Ok(Shard::ALL);
     };
     let index = match (env_usize("SLURM_ARRAY_TASK_ID"), env_usize("JOB_COMPLETION_INDEX")) {
@@ -178,6 +187,7 @@ pub fn mine_options(args: &MineArgs) -> Result<MineOptions> {
         o.frame_choice = FrameChoice::MostPoints;
     }
     o.video.max_long_side = (args.max_long_side > 0).then_some(args.max_long_side);
+    o.video.allow_any_demuxer = args.allow_any_demuxer;
     let (lo, hi) = args
         .gap
         .split_once(':')
@@ -200,16 +210,33 @@ pub fn mine_options(args: &MineArgs) -> Result<MineOptions> {
     Ok(o)
 }
 
+/// How a mining run is carried out (not what it computes: none of this enters run.json).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RunSettings<'a> {
+    /// QANet model file; the shipped model if `None`.
+    pub model: Option<&'a PathBuf>,
+    /// Worker threads; all cores if `None`.
+    pub jobs: Option<usize>,
+    /// Progress bars on a terminal.
+    pub progress: bool,
+    /// Continue a folder without run.json or from another depthmine version.
+    pub force_resume: bool,
+}
+
 /// Runs the miner with progress bars (unless hidden) on a pool of `jobs` threads.
 pub fn run_miner(
     inputs: &[PathBuf],
     out: &Path,
     options: &MineOptions,
     reconstructor: &Reconstructor,
-    model: Option<&PathBuf>,
-    jobs: Option<usize>,
-    progress: bool,
+    settings: RunSettings,
 ) -> Result<MineSummary> {
+    let RunSettings {
+        model,
+        jobs,
+        progress,
+        force_resume,
+    } = settings;
     let device = depthmine_qanet::default_device(false);
     let scorer = Scorer::new(load_model(model, &device)?, device);
     // One SIFT per rayon task: the backend's own threads would oversubscribe the cores.
@@ -254,10 +281,14 @@ pub fn run_miner(
         }
     };
     let summary = pool
-        .install(|| mine(inputs, out, options, &scorer, reconstructor, &on_event))
+        .install(|| mine(inputs, out, options, &scorer, reconstructor, force_resume, &on_event))
         .map_err(|e| match e {
-            // A folder mined with other options, or invalid options: the user's to fix.
-            depthmine_mine::MineError::OptionsChanged { .. } | depthmine_mine::MineError::Options(_) => {
+            // A folder mined with other options, invalid options, a folder another process is
+            // writing, ambiguous records: the user's to fix.
+            depthmine_mine::MineError::OptionsChanged { .. }
+            | depthmine_mine::MineError::Options(_)
+            | depthmine_mine::MineError::Format { .. }
+            | depthmine_mine::MineError::Dataset(depthmine_dataset::DatasetError::Locked { .. }) => {
                 CliError::bad_input(e.into()).into()
             }
             other => anyhow::Error::from(other),
@@ -283,6 +314,23 @@ pub fn print_summary(summary: &MineSummary, out: &Path) -> Result<()> {
         } else {
             print_line(&format!("  failed: {input}: {reason}"))?;
         }
+    }
+    if summary.temporaries_removed > 0 {
+        print_line(&format!(
+            "  removed {} temporary files left by an interrupted writer",
+            summary.temporaries_removed
+        ))?;
+    }
+    for name in &summary.duplicates {
+        print_line(&format!(
+            "  duplicate: {name} is an input given before under another name; mined once"
+        ))?;
+    }
+    for bad in &summary.redone {
+        print_line(&format!("  redone: {bad}"))?;
+    }
+    for bad in &summary.dataset.refused {
+        print_line(&format!("  left out of the index: {bad}"))?;
     }
     let d = &summary.dataset;
     print_line(&format!(
@@ -324,9 +372,12 @@ pub fn run(args: &MineArgs) -> Result<ExitStatus> {
         &args.out,
         &options,
         &reconstructor,
-        args.model.as_ref(),
-        args.jobs,
-        !args.no_progress,
+        RunSettings {
+            model: args.model.as_ref(),
+            jobs: args.jobs,
+            progress: !args.no_progress,
+            force_resume: args.force_resume,
+        },
     )?;
     print_summary(&summary, &args.out)?;
     Ok(if summary.failed.is_empty() {
