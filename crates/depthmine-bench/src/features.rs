@@ -74,3 +74,38 @@ pub fn time_matching(threads: usize, reps: usize, a: &PathBuf, b: &PathBuf) -> R
     );
     Ok(())
 }
+
+/// SHA-256 of each image's keypoints, descriptors and self-match dot products (the bytes the
+/// miner's output depends on), to compare CPU dispatch levels and thread counts
+/// (`OPENCV_CPU_DISABLE=AVX512_SKX,AVX2,FMA3,AVX depthmine-bench feature-hashes opencv 1 …`).
+pub fn hashes(backend: &str, threads: usize, images: &[String]) -> Result<()> {
+    let backend = match backend {
+        "opencv" => Backend::OpenCv,
+        "kornia" => Backend::Kornia,
+        other => bail!("unknown backend {other}"),
+    };
+    let pool = pool(threads)?;
+    for path in images {
+        let img = GrayImage::read(Path::new(path))?;
+        let f = pool.install(|| extract_features(&img, &SiftOptions::default(), backend))?;
+        let mut kp = Vec::new();
+        for k in &f.keypoints {
+            for v in [k.x, k.y, k.size, k.angle_rad, k.response] {
+                kp.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        let desc: Vec<u8> = f.descriptors.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let matches = pool.install(|| match_features(&f, &f, &MatchOptions::default()))?;
+        let m: Vec<u8> = matches
+            .iter()
+            .flat_map(|m| [m.index1 as f32, m.index2 as f32, m.distance])
+            .flat_map(f32::to_le_bytes)
+            .collect();
+        println!(
+            "{}",
+            serde_json::json!({"image": path, "keypoints": f.len(), "keypoints_sha256": depthmine_dataset::sha256_hex(&kp),
+                "descriptors_sha256": depthmine_dataset::sha256_hex(&desc), "self_matches_sha256": depthmine_dataset::sha256_hex(&m)})
+        );
+    }
+    Ok(())
+}

@@ -16,6 +16,7 @@ fn usage() -> ! {
         "usage:\n  depthmine-bench make-example OUT.json\n  depthmine-bench make-scenes OUT.jsonl SEEDS_PER_CONFIG\n  \
          depthmine-bench run-depthmine SCENES.jsonl OUT.jsonl REPS\n  depthmine-bench run-focal SCENES.jsonl FUNDAMENTALS.jsonl OUT.jsonl REPS\n  \
          depthmine-bench features BACKEND THREADS REPS IMAGE...\n  depthmine-bench matching THREADS REPS IMAGE1 IMAGE2\n  \
+         depthmine-bench feature-hashes BACKEND THREADS IMAGE...\n  \
          depthmine-bench qanet-score SET.jsonl REPS CAP..."
     );
     std::process::exit(2)
@@ -42,6 +43,11 @@ fn main() -> Result<()> {
             &args[4..],
         ),
         Some("qanet-score") => qanet_score::run(&path(1), number(2)?, &args[3..]),
+        Some("feature-hashes") => features::hashes(
+            args.get(1).map(String::as_str).unwrap_or_else(|| usage()),
+            number(2)?,
+            &args[3..],
+        ),
         Some("matching") => features::time_matching(number(1)?, number(2)?, &path(3), &path(4)),
         Some(other) => bail!("unknown command {other}"),
         None => usage(),

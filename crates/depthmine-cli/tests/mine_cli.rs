@@ -685,3 +685,67 @@ fn a_concurrent_second_run_is_refused_and_the_first_stays_whole() {
         }
     }
 }
+
+/// Everything a run wrote that must not depend on where or how it ran: the index, every image
+/// and annotation byte, and the records without their timings.
+fn output_fingerprint(out: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files = vec![(
+        "index.csv".to_string(),
+        std::fs::read(out.join("index.csv")).expect("index"),
+    )];
+    for mut r in records(out) {
+        r.as_object_mut().expect("record").remove("timings_ms");
+        let image = r["image_path"].as_str().expect("image path").to_string();
+        files.push((format!("record {image}"), r.to_string().into_bytes()));
+        files.push((image.clone(), std::fs::read(out.join(&image)).expect("image")));
+    }
+    files.extend(annotations(out));
+    files
+}
+
+/// Issue #12, finding 11: the same clips gave other bytes on another CPU dispatch level
+/// (OpenCV's SIFT picks AVX2 or SSE kernels at run time; swscale's SIMD colour conversion
+/// rounds differently; QANet scores depended on their batch). Mined with OpenCV's dispatched
+/// kernels disabled, with glibc's FMA/AVX2 maths disabled, and with 1 or 2 worker threads, the
+/// output must be byte-identical.
+#[test]
+fn mining_output_does_not_depend_on_cpu_dispatch_or_threads() {
+    if !have_ffmpeg() {
+        return;
+    }
+    let dir = tmp_dir("determinism");
+    // The low-texture clip is the one whose scores flipped between runs.
+    let clips: Vec<PathBuf> = [(51u64, "low_texture"), (21, "general")]
+        .iter()
+        .map(|(seed, scenario)| synth_video(&dir, scenario, *seed, scenario, 60).1)
+        .collect();
+    let run = |name: &str, jobs: &str, env: &[(&str, &str)]| {
+        let out = dir.join(name);
+        let mut args = vec!["mine", "--out", s(&out), "--no-progress", "--no-filter", "--jobs", jobs];
+        args.extend(clips.iter().map(|p| s(p)));
+        let mut command = Command::new(env!("CARGO_BIN_EXE_depthmine"));
+        command.args(&args);
+        for (k, v) in env {
+            command.env(k, v);
+        }
+        ok(&command.output().expect("run"));
+        output_fingerprint(&out)
+    };
+    let reference = run("jobs2", "2", &[]);
+    assert!(reference.len() > 10, "too little output to compare");
+    for (name, jobs, env) in [
+        ("jobs1", "1", vec![]),
+        ("no-avx", "2", vec![("OPENCV_CPU_DISABLE", "AVX2,FMA3,AVX")]),
+        (
+            "glibc-no-fma",
+            "2",
+            vec![("GLIBC_TUNABLES", "glibc.cpu.hwcaps=-AVX2,-FMA,-AVX512F")],
+        ),
+    ] {
+        let other = run(name, jobs, &env);
+        assert_eq!(other.len(), reference.len(), "{name}: another number of files");
+        for (a, b) in reference.iter().zip(&other) {
+            assert!(a == b, "{name}: {} differs from {}", b.0, a.0);
+        }
+    }
+}

@@ -83,8 +83,17 @@ impl Features {
     }
 }
 
-/// RootSIFT (L1-normalise, square root) or L2 normalisation in place; false for a zero or
-/// non-finite descriptor.
+/// Descriptor values are rounded to multiples of 1/`DESCRIPTOR_STEPS` (0.05 % of the unit norm).
+///
+/// Why: with every value k/2048 (k ≤ 2048, all ≥ 0), each product is a multiple of 2⁻²² and
+/// each partial sum of a dot product lies below 4, so every step of the matcher's GEMM is
+/// exact in f32. The distances are then the same bits whatever kernel the GEMM library picks
+/// at run time (FMA or not, AVX or SSE) and in whatever order it sums: matching does not
+/// depend on the CPU.
+pub const DESCRIPTOR_STEPS: f32 = 2048.0;
+
+/// RootSIFT (L1-normalise, square root) or L2 normalisation in place, then rounding to
+/// multiples of 1/[`DESCRIPTOR_STEPS`]; false for a zero or non-finite descriptor.
 pub fn normalize_descriptor(d: &mut [f32], root_sift: bool) -> bool {
     if !d.iter().all(|v| v.is_finite()) {
         return false;
@@ -106,6 +115,9 @@ pub fn normalize_descriptor(d: &mut [f32], root_sift: bool) -> bool {
             *v /= l2;
         }
     }
+    for v in d.iter_mut() {
+        *v = (*v * DESCRIPTOR_STEPS).round() / DESCRIPTOR_STEPS;
+    }
     true
 }
 
@@ -118,9 +130,44 @@ mod tests {
         let mut d: Vec<f32> = (0..128).map(|i| (i % 7) as f32).collect();
         assert!(normalize_descriptor(&mut d, true));
         let n: f32 = d.iter().map(|v| v * v).sum();
-        assert!((n - 1.0).abs() < 1e-5);
+        // Rounding to 1/2048 moves the norm by at most 128 · 2 · 2⁻¹² ≈ 0.06 in theory, far
+        // less in practice.
+        assert!((n - 1.0).abs() < 2e-3, "{n}");
+        assert!(d.iter().all(|v| (v * DESCRIPTOR_STEPS).fract() == 0.0), "quantised");
         let mut z = vec![0f32; 128];
         assert!(!normalize_descriptor(&mut z, true));
+    }
+
+    /// Issue #12, finding 11: the matcher's GEMM picks FMA or plain kernels at run time. With
+    /// quantised descriptors every dot product is exact, so any summation order, fused or not,
+    /// gives the same bits.
+    #[test]
+    fn quantised_dot_products_are_exact_in_any_order() {
+        let mut state = 0x9e37_79b9u32;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            (state % 1000) as f32
+        };
+        for _ in 0..200 {
+            let mut a: Vec<f32> = (0..128).map(|_| next()).collect();
+            let mut b: Vec<f32> = (0..128).map(|_| next() * next()).collect();
+            assert!(normalize_descriptor(&mut a, true) && normalize_descriptor(&mut b, true));
+            let forward = a.iter().zip(&b).fold(0f32, |s, (x, y)| s + x * y);
+            let backward = a.iter().zip(&b).rev().fold(0f32, |s, (x, y)| s + x * y);
+            let fused = a.iter().zip(&b).fold(0f32, |s, (x, y)| x.mul_add(*y, s));
+            let pairs: f32 = a
+                .chunks(8)
+                .zip(b.chunks(8))
+                .map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f32>())
+                .sum();
+            let exact: f64 = a.iter().zip(&b).map(|(x, y)| f64::from(*x) * f64::from(*y)).sum();
+            assert_eq!(f64::from(forward), exact);
+            for other in [backward, fused, pairs] {
+                assert_eq!(forward.to_bits(), other.to_bits());
+            }
+        }
     }
 
     #[test]

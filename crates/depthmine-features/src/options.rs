@@ -61,6 +61,17 @@ pub struct SiftOptions {
     pub sigma: f64,
     /// RootSIFT (L1-normalise, square root; Arandjelović & Zisserman 2012), else L2-normalised SIFT. Default true.
     pub root_sift: bool,
+    /// Run OpenCV's baseline (SSE2/SSE3) kernels instead of those it picks for this CPU at run
+    /// time (AVX2, FMA3): keypoints and descriptors are then the same bits on every x86-64
+    /// machine, at ~11 % more SIFT time (rubberwhale 584×388: 113 vs 101 ms; Motorcycle 741×500:
+    /// 173 vs 157 ms, one thread). With AVX2 kernels the same image gives other keypoints
+    /// (2966 vs 2969 on rubberwhale). Default true. (kornia has no run-time dispatch.)
+    #[serde(default = "portable_by_default")]
+    pub portable_simd: bool,
+}
+
+fn portable_by_default() -> bool {
+    true
 }
 
 impl Default for SiftOptions {
@@ -73,6 +84,7 @@ impl Default for SiftOptions {
             edge_threshold: 10.0,
             sigma: 1.6,
             root_sift: true,
+            portable_simd: true,
         }
     }
 }

@@ -98,7 +98,7 @@ pub struct MineOptions {
     /// Seed of the pair sampler, RANSAC and the point-pair sampler. Default 0.
     pub seed: u64,
     /// Frames whose features are extracted together (in parallel). Default 8. Output does not
-    /// depend on it beyond QANet's float tolerance to batching.
+    /// depend on it (QANet scores do not depend on their batch).
     pub block_frames: usize,
 }
 

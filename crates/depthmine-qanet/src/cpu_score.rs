@@ -1,35 +1,78 @@
 //! Scoring without burn: the trained QANet as plain f32 matrices, a batch of records stacked
-//! into one point matrix so each layer is one GEMM (nalgebra → matrixmultiply, SIMD), then a
-//! per-record max-pool. Same function as [`crate::QaNet::forward`] (tested to 1e-4); faster for
-//! inference because nothing is taped, padded or dispatched per op. Training stays in burn.
-
-use nalgebra::DMatrix;
+//! into one point matrix, then a per-record max-pool. Same function as [`crate::QaNet::forward`]
+//! (tested to 1e-4); faster for inference because nothing is taped, padded or dispatched per op.
+//! Training stays in burn.
+//!
+//! The layer kernel is our own, not a BLAS: every output is `bias + Σ_k x_k·w_k` summed in the
+//! same order, with no fused multiply-add, so a score is bit-identical on every x86-64 CPU
+//! (a GEMM library picks FMA or plain kernels at run time and blocks differently by size) and
+//! does not depend on which other records share its batch.
 
 use crate::cues::{Ablation, RecordCues, Standardization, POINT_DIM, RECON_DIM};
 
-/// One fully connected layer: `y = x·W + b`, `W` is d_in × d_out.
+/// One fully connected layer: `y = x·W + b`, `W` is d_in × d_out, row-major.
 #[derive(Debug, Clone)]
 pub struct DenseLayer {
-    pub weight: DMatrix<f32>,
+    pub d_in: usize,
+    pub d_out: usize,
+    pub weight: Vec<f32>,
     pub bias: Vec<f32>,
+}
+
+/// A row-major matrix: `rows` × `cols`.
+#[derive(Debug, Clone, PartialEq)]
+struct Rows {
+    cols: usize,
+    data: Vec<f32>,
+}
+
+impl Rows {
+    fn zeros(rows: usize, cols: usize) -> Self {
+        Self {
+            cols,
+            data: vec![0.0; rows * cols],
+        }
+    }
+
+    fn row(&self, r: usize) -> &[f32] {
+        &self.data[r * self.cols..(r + 1) * self.cols]
+    }
+
+    fn row_mut(&mut self, r: usize) -> &mut [f32] {
+        &mut self.data[r * self.cols..(r + 1) * self.cols]
+    }
+
+    fn len(&self) -> usize {
+        self.data.len() / self.cols.max(1)
+    }
 }
 
 impl DenseLayer {
     /// From row-major d_in × d_out weights (the model file's layout).
     pub fn from_row_major(d_in: usize, d_out: usize, weight: &[f32], bias: &[f32]) -> Self {
         Self {
-            weight: DMatrix::from_row_slice(d_in, d_out, weight),
+            d_in,
+            d_out,
+            weight: weight.to_vec(),
             bias: bias.to_vec(),
         }
     }
 
-    fn apply(&self, x: &DMatrix<f32>, relu: bool) -> DMatrix<f32> {
-        let mut y = x * &self.weight;
-        for (mut col, &b) in y.column_iter_mut().zip(&self.bias) {
-            for v in col.iter_mut() {
-                *v += b;
-                if relu && *v < 0.0 {
-                    *v = 0.0;
+    fn apply(&self, x: &Rows, relu: bool) -> Rows {
+        let mut y = Rows::zeros(x.len(), self.d_out);
+        for r in 0..x.len() {
+            let out = y.row_mut(r);
+            out.copy_from_slice(&self.bias);
+            for (k, &a) in x.row(r).iter().enumerate() {
+                let w = &self.weight[k * self.d_out..(k + 1) * self.d_out];
+                // Independent outputs: vectorised across j, one fixed order over k.
+                for (o, &wj) in out.iter_mut().zip(w) {
+                    *o += a * wj;
+                }
+            }
+            if relu {
+                for o in out.iter_mut() {
+                    *o = o.max(0.0);
                 }
             }
         }
@@ -45,14 +88,14 @@ pub struct CpuQaNet {
     pub head: Vec<DenseLayer>,
 }
 
-fn mlp(layers: &[DenseLayer], mut x: DMatrix<f32>, relu_last: bool) -> DMatrix<f32> {
+fn mlp(layers: &[DenseLayer], mut x: Rows, relu_last: bool) -> Rows {
     for (k, l) in layers.iter().enumerate() {
         x = l.apply(&x, relu_last || k + 1 < layers.len());
     }
     x
 }
 
-/// Records per stacked GEMM: large enough for efficient GEMMs, small enough for the cache.
+/// Records per stacked batch (bounds memory; the result does not depend on it).
 const CHUNK: usize = 64;
 
 impl CpuQaNet {
@@ -65,49 +108,89 @@ impl CpuQaNet {
             let total: usize = chunk.iter().map(|c| c.points.len().max(1)).sum();
             // A record without points takes one (unused) row; it pools to −1, as burn's masked
             // padding does.
-            let mut x = DMatrix::<f32>::zeros(total, POINT_DIM);
+            let mut x = Rows::zeros(total, POINT_DIM);
             let mut row = 0;
             for c in chunk {
                 for p in &c.points {
-                    for d in 0..POINT_DIM {
-                        x[(row, d)] = (p[d] - s.point_mean[d]) / s.point_std[d] * pmask[d];
+                    for (d, v) in x.row_mut(row).iter_mut().enumerate() {
+                        *v = (p[d] - s.point_mean[d]) / s.point_std[d] * pmask[d];
                     }
                     row += 1;
                 }
                 row += usize::from(c.points.is_empty());
             }
             let features = mlp(&self.point, x, true);
-            let width = features.ncols();
-            let recon_width = self.recon.last().map_or(0, |l| l.weight.ncols());
-            let mut joined = DMatrix::<f32>::zeros(chunk.len(), width + recon_width);
+            let width = features.cols;
+            let recon_width = self.recon.last().map_or(0, |l| l.d_out);
+            let mut joined = Rows::zeros(chunk.len(), width + recon_width);
             let mut start = 0;
             for (i, c) in chunk.iter().enumerate() {
                 let n = c.points.len().max(1);
-                for col in 0..width {
-                    let v = if c.points.is_empty() {
-                        -1.0
-                    } else {
-                        features.column(col).rows(start, n).max()
-                    };
-                    joined[(i, col)] = v;
+                let pooled = &mut joined.row_mut(i)[..width];
+                if c.points.is_empty() {
+                    pooled.fill(-1.0);
+                } else {
+                    pooled.fill(f32::NEG_INFINITY);
+                    for r in start..start + n {
+                        for (m, &v) in pooled.iter_mut().zip(features.row(r)) {
+                            *m = m.max(v);
+                        }
+                    }
                 }
                 start += n;
             }
-            let mut r = DMatrix::<f32>::zeros(chunk.len(), RECON_DIM);
+            let mut r = Rows::zeros(chunk.len(), RECON_DIM);
             for (i, c) in chunk.iter().enumerate() {
-                for d in 0..RECON_DIM {
-                    r[(i, d)] = (c.recon[d] - s.recon_mean[d]) / s.recon_std[d] * rmask[d];
+                for (d, v) in r.row_mut(i).iter_mut().enumerate() {
+                    *v = (c.recon[d] - s.recon_mean[d]) / s.recon_std[d] * rmask[d];
                 }
             }
             let recon = mlp(&self.recon, r, true);
             for i in 0..chunk.len() {
-                for k in 0..recon_width {
-                    joined[(i, width + k)] = recon[(i, k)];
-                }
+                joined.row_mut(i)[width..].copy_from_slice(recon.row(i));
             }
             let scores = mlp(&self.head, joined, false);
-            out.extend(scores.column(0).iter().map(|&v| f64::from(v)));
+            out.extend((0..scores.len()).map(|i| f64::from(scores.row(i)[0])));
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shipped::SHIPPED_MODEL_JSON;
+
+    fn cues(seed: u32, n: usize) -> RecordCues {
+        // A small deterministic generator: no dependency on rand's algorithms.
+        let mut state = seed.wrapping_mul(2_654_435_761).wrapping_add(1);
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            (state % 20_000) as f32 / 10_000.0 - 1.0
+        };
+        RecordCues {
+            points: (0..n).map(|_| std::array::from_fn(|_| next())).collect(),
+            recon: std::array::from_fn(|_| next()),
+        }
+    }
+
+    /// Issue #12, finding 11: with a BLAS the score of a record depended on its batch (other
+    /// kernels for other sizes). Scored alone or among others, the bits must be equal.
+    #[test]
+    fn a_score_does_not_depend_on_its_batch() {
+        let model = crate::model_file::from_json(SHIPPED_MODEL_JSON, "shipped", &crate::default_device(false))
+            .expect("shipped model");
+        let all: Vec<RecordCues> = (0..70).map(|k| cues(k, 1 + (k as usize * 37) % 300)).collect();
+        let (st, ab) = (&model.standardization, &model.ablation);
+        let batch = model.cpu.score(&all, st, ab);
+        for (k, c) in all.iter().enumerate() {
+            let alone = model.cpu.score(std::slice::from_ref(c), st, ab);
+            assert_eq!(alone[0].to_bits(), batch[k].to_bits(), "record {k}");
+        }
+        let reversed: Vec<RecordCues> = all.iter().rev().cloned().collect();
+        let back = model.cpu.score(&reversed, st, ab);
+        assert!(back.iter().rev().zip(&batch).all(|(a, b)| a.to_bits() == b.to_bits()));
     }
 }

@@ -117,7 +117,10 @@ impl VideoFile {
                 Pixel::RGB24,
                 self.size.width,
                 self.size.height,
-                Flags::AREA,
+                // BITEXACT | ACCURATE_RND: swscale's SIMD colour conversion otherwise rounds
+                // differently from its C path (bikes.mp4 to RGB: other bytes with
+                // `ffmpeg -cpuflags 0`), so frames, and all that follows, would depend on the CPU.
+                Flags::AREA | Flags::BITEXACT | Flags::ACCURATE_RND,
             )
             .map_err(|e| self.decode_error(e))?;
             self.scaler = Some((scaler, key.0, key.1, key.2));

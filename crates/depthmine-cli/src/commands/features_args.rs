@@ -32,6 +32,10 @@ pub struct FeatureArgs {
     /// Plain L2-normalised SIFT instead of RootSIFT.
     #[arg(long)]
     pub no_root_sift: bool,
+    /// Let OpenCV pick its AVX2/FMA kernels for this CPU: ~11 % faster SIFT, but keypoints
+    /// (and so every output) then differ between machines.
+    #[arg(long)]
+    pub native_simd: bool,
     /// Lowe's ratio test.
     #[arg(long, default_value_t = MatchOptions::default().ratio)]
     pub ratio: f32,
@@ -59,6 +63,7 @@ impl FeatureArgs {
             contrast_threshold: self.contrast_threshold,
             edge_threshold: self.edge_threshold,
             root_sift: !self.no_root_sift,
+            portable_simd: !self.native_simd,
             ..SiftOptions::default()
         }
     }

@@ -1,5 +1,7 @@
 //! OpenCV's `cv::SIFT` (Debian's libopencv-dev, through the `opencv` crate).
 
+use std::sync::atomic::{AtomicU8, Ordering};
+
 use opencv::core::{no_array, KeyPoint, Mat, Vector};
 use opencv::features2d::SIFT;
 use opencv::prelude::*;
@@ -22,8 +24,22 @@ pub fn set_threads(threads: usize) {
     let _ = opencv::core::set_num_threads(i32::try_from(threads).unwrap_or(i32::MAX));
 }
 
+/// 0 = not set yet, 1 = portable, 2 = native: `cv::setUseOptimized` is called only on a change.
+static SIMD_MODE: AtomicU8 = AtomicU8::new(0);
+
+/// Process-wide in OpenCV (`cv::setUseOptimized`): off makes every dispatched kernel take its
+/// baseline path (and turns off IPP and OpenCL, which SIFT on the CPU does not use).
+fn set_portable_simd(portable: bool) -> Result<(), FeatureError> {
+    let mode = if portable { 1 } else { 2 };
+    if SIMD_MODE.swap(mode, Ordering::SeqCst) != mode {
+        opencv::core::set_use_optimized(!portable).map_err(cv_err)?;
+    }
+    Ok(())
+}
+
 /// Raw SIFT keypoints and descriptors (not yet normalised) of `image`.
 pub fn detect_and_compute(image: &GrayImage, options: &SiftOptions) -> Result<(Vec<Keypoint>, Vec<f32>), FeatureError> {
+    set_portable_simd(options.portable_simd)?;
     // first_octave 0 is OpenCV's pipeline (which always upsamples) on a half-size image;
     // coordinates are scaled back below.
     let (input, scale) = if options.first_octave == 0 {
