@@ -18,6 +18,7 @@ mod error;
 pub mod atomic;
 pub mod hash;
 pub mod lock;
+pub mod manifest;
 pub mod npy;
 pub mod safe_path;
 

@@ -110,6 +110,12 @@ pub fn read_youtube3d_index(index: &Path) -> Result<Vec<Sample>, DepthError> {
 /// Reads a DIW CSV: for each image, its path line, then one pair line.
 pub fn read_diw_csv(csv: &Path) -> Result<Vec<Sample>, DepthError> {
     let text = std::fs::read_to_string(csv).map_err(io(csv))?;
+    parse_diw_csv(&text, csv)
+}
+
+/// [`read_diw_csv`] on the file's text; `csv` names it in errors and image paths are
+/// resolved against its folder.
+pub fn parse_diw_csv(text: &str, csv: &Path) -> Result<Vec<Sample>, DepthError> {
     let base = csv.parent().unwrap_or(Path::new("."));
     let lines: Vec<(usize, &str)> = text
         .lines()

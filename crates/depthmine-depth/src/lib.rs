@@ -20,11 +20,11 @@ pub mod train;
 pub mod whdr;
 
 pub use augment::{augment_sample, AugmentOptions, PreparedSample};
-pub use data::{read_diw_csv, read_youtube3d_index, PointPair, Sample};
+pub use data::{parse_diw_csv, read_diw_csv, read_youtube3d_index, PointPair, Sample};
 pub use error::DepthError;
 pub use loss::{ranking_loss, ranking_loss_reference};
 pub use model::{Hourglass, HourglassConfig};
-pub use model_file::{load_model, save_model, DepthModel};
+pub use model_file::{load_model, model_from_bytes, save_model, DepthModel};
 pub use train::{evaluate, predict, train, DepthTrainOptions, EpochReport, TrainedDepth};
 pub use whdr::{whdr, WhdrReport};
 

@@ -139,14 +139,19 @@ fn check_size(header: &Header) -> Result<(), String> {
 
 /// Reads a model file onto `device`.
 pub fn load_model(path: &Path, device: &Device) -> Result<DepthModel, DepthError> {
-    let bad = |message: String| DepthError::Model {
-        path: path.into(),
-        message,
-    };
     let bytes = std::fs::read(path).map_err(|e| DepthError::Io {
         path: path.into(),
         source: e,
     })?;
+    model_from_bytes(&bytes, path, device)
+}
+
+/// [`load_model`] on a file's bytes; `path` names it in errors.
+pub fn model_from_bytes(bytes: &[u8], path: &Path, device: &Device) -> Result<DepthModel, DepthError> {
+    let bad = |message: String| DepthError::Model {
+        path: path.into(),
+        message,
+    };
     let mut lines = bytes.splitn(3, |&b| b == b'\n');
     if lines.next() != Some(MAGIC.as_bytes()) {
         return Err(bad("not a depthmine depth model".into()));

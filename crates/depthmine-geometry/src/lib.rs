@@ -34,7 +34,9 @@ pub use cues::{PointCues, ReconstructionCues};
 pub use focal_search::{FocalObservability, FocalSample, FocalSearchOptions};
 pub use fundamental::{estimate_fundamental, FundamentalEstimate, FundamentalOptions, MinimalSolver, OutlierPolicy};
 pub use matches_file::{MatchesFile, MatchesFileError, IMAGE_MARGIN_PX, MIN_MATCHES};
-pub use record::{GtQualityRecord, PointRecord, ReconstructionRecord, TimingsRecord};
+pub use record::{
+    parse_records_jsonl, GtQualityRecord, PointRecord, ReconstructionRecord, RecordsLineError, TimingsRecord,
+};
 pub use two_view::{
     reconstruct_from_fundamental, reconstruct_two_view, validate_input, InputError, ReconstructedPoint, Reconstruction,
     Rejection, TwoViewError, TwoViewOptions, TwoViewTimings,

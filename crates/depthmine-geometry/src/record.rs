@@ -99,3 +99,34 @@ impl ReconstructionRecord {
         }
     }
 }
+
+/// A line of a records file that is not a reconstruction record.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("line {line}: {message}")]
+pub struct RecordsLineError {
+    /// 1-based line number.
+    pub line: usize,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+/// Parses a JSON-lines file of records (blank lines skipped), with each record's line number;
+/// the first bad line is an error naming it.
+pub fn parse_records_jsonl(bytes: &[u8]) -> Result<Vec<(usize, ReconstructionRecord)>, RecordsLineError> {
+    let text = std::str::from_utf8(bytes).map_err(|e| RecordsLineError {
+        line: bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count() + 1,
+        message: "not UTF-8 text".into(),
+    })?;
+    let mut out = Vec::new();
+    for (k, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let record = serde_json::from_str(line).map_err(|e| RecordsLineError {
+            line: k + 1,
+            message: format!("not a reconstruction record: {e}"),
+        })?;
+        out.push((k + 1, record));
+    }
+    Ok(out)
+}

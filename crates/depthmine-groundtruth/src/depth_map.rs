@@ -25,11 +25,20 @@ impl DepthMap {
 
 /// Reads a single-channel 16-bit depth image and multiplies by `metres_per_unit`
 /// (0.001 for millimetres, 1/5000 for TUM and ICL-NUIM). 0 and values in `invalid` are NaN.
+/// Largest side of a depth image accepted.
+const MAX_SIDE: u32 = 1 << 14;
+
 pub fn read_depth_u16(path: &Path, metres_per_unit: f32, invalid: &[u16]) -> Result<DepthMap, GroundTruthError> {
-    let reader = image::ImageReader::open(path)
+    let mut reader = image::ImageReader::open(path)
         .map_err(|e| GroundTruthError::io(path, e))?
         .with_guessed_format()
         .map_err(|e| GroundTruthError::io(path, e))?;
+    // A header's size is checked before the decoder allocates: no depth map is this large.
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_SIDE);
+    limits.max_image_height = Some(MAX_SIDE);
+    limits.max_alloc = Some(1 << 30);
+    reader.limits(limits);
     let img = reader.decode().map_err(|e| GroundTruthError::Image {
         path: path.to_path_buf(),
         source: e,

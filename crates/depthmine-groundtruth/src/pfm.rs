@@ -32,7 +32,8 @@ pub fn read_pfm(path: &Path) -> Result<PfmImage, GroundTruthError> {
     parse_pfm(&bytes).map_err(|m| GroundTruthError::format(path, m))
 }
 
-fn parse_pfm(bytes: &[u8]) -> Result<PfmImage, String> {
+/// Parses the bytes of a PFM file; the error says what is wrong.
+pub fn parse_pfm(bytes: &[u8]) -> Result<PfmImage, String> {
     // Three whitespace-separated header tokens (type, "w h", scale), then one whitespace byte.
     let mut pos = 0;
     let mut tokens = Vec::with_capacity(4);

@@ -47,6 +47,11 @@ pub fn rotation_from_matrix(r: &Matrix3<f64>) -> Result<UnitQuaternion<f64>, Str
 /// Reads a pose file with one `tx ty tz qx qy qz qw` line per frame (blank and `#` lines skipped).
 pub fn read_pose_lines(path: &Path) -> Result<Vec<Isometry3<f64>>, GroundTruthError> {
     let text = std::fs::read_to_string(path).map_err(|e| GroundTruthError::io(path, e))?;
+    parse_pose_lines(&text).map_err(|m| GroundTruthError::format(path, m))
+}
+
+/// [`read_pose_lines`] on text; the error names the line.
+pub fn parse_pose_lines(text: &str) -> Result<Vec<Isometry3<f64>>, String> {
     let mut poses = Vec::new();
     for (n, line) in text.lines().enumerate() {
         let line = line.trim();
@@ -57,12 +62,11 @@ pub fn read_pose_lines(path: &Path) -> Result<Vec<Isometry3<f64>>, GroundTruthEr
             .split_whitespace()
             .map(str::parse)
             .collect::<Result<_, _>>()
-            .map_err(|_| GroundTruthError::format(path, format!("line {}: not a list of numbers", n + 1)))?;
-        let arr: [f64; 7] = values.try_into().map_err(|v: Vec<f64>| {
-            GroundTruthError::format(path, format!("line {}: {} numbers, 7 expected", n + 1, v.len()))
-        })?;
-        let pose = world_from_cam_from_tum_line(&arr)
-            .ok_or_else(|| GroundTruthError::format(path, format!("line {}: invalid pose", n + 1)))?;
+            .map_err(|_| format!("line {}: not a list of numbers", n + 1))?;
+        let arr: [f64; 7] = values
+            .try_into()
+            .map_err(|v: Vec<f64>| format!("line {}: {} numbers, 7 expected", n + 1, v.len()))?;
+        let pose = world_from_cam_from_tum_line(&arr).ok_or_else(|| format!("line {}: invalid pose", n + 1))?;
         poses.push(pose);
     }
     Ok(poses)

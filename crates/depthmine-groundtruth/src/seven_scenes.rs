@@ -28,25 +28,24 @@ pub struct SevenScenesSequence {
 
 fn read_numbers(path: &Path) -> Result<Vec<f64>, GroundTruthError> {
     let text = std::fs::read_to_string(path).map_err(|e| GroundTruthError::io(path, e))?;
+    parse_numbers(&text).map_err(|m| GroundTruthError::format(path, m))
+}
+
+fn parse_numbers(text: &str) -> Result<Vec<f64>, String> {
     text.split_whitespace()
-        .map(|t| {
-            t.parse()
-                .map_err(|_| GroundTruthError::format(path, format!("not a number: {t:?}")))
-        })
+        .map(|t| t.parse().map_err(|_| format!("not a number: {t:?}")))
         .collect()
 }
 
-/// A rigid transform from a 4×4 matrix (the rotation block re-orthonormalised).
-fn isometry_from_matrix(path: &Path, v: &[f64]) -> Result<Isometry3<f64>, GroundTruthError> {
+/// A rigid transform from the text of a 4×4 matrix (a 7-Scenes / 3DMatch `pose.txt`).
+pub fn parse_pose_matrix(text: &str) -> Result<Isometry3<f64>, String> {
+    let v = parse_numbers(text)?;
     if v.len() != 16 || !v.iter().all(|x| x.is_finite()) {
-        return Err(GroundTruthError::format(
-            path,
-            format!("{} numbers; a 4×4 matrix expected", v.len()),
-        ));
+        return Err(format!("{} numbers; a 4×4 matrix expected", v.len()));
     }
-    let m = Matrix4::from_row_slice(v);
+    let m = Matrix4::from_row_slice(&v);
     let r: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into();
-    let rot = crate::pose::rotation_from_matrix(&r).map_err(|m| GroundTruthError::format(path, m))?;
+    let rot = crate::pose::rotation_from_matrix(&r)?;
     Ok(Isometry3::from_parts(
         Translation3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]),
         rot,
@@ -108,7 +107,8 @@ impl RgbdSequence for SevenScenesSequence {
         let depth = read_depth_u16(&depth_path, 0.001, &[65535])?;
         check_same_size(&color_path, &depth_path, &depth)?;
         let pose_path = self.path(id, "pose.txt");
-        let world_from_cam = Some(isometry_from_matrix(&pose_path, &read_numbers(&pose_path)?)?);
+        let text = std::fs::read_to_string(&pose_path).map_err(|e| GroundTruthError::io(&pose_path, e))?;
+        let world_from_cam = Some(parse_pose_matrix(&text).map_err(|m| GroundTruthError::format(&pose_path, m))?);
         Ok(RgbdFrame {
             id,
             color_path,

@@ -38,6 +38,30 @@ pub struct TumSequence {
 
 fn read_list(path: &Path) -> Result<Vec<(f64, Vec<String>)>, GroundTruthError> {
     let text = std::fs::read_to_string(path).map_err(|e| GroundTruthError::io(path, e))?;
+    parse_list(&text).map_err(|m| GroundTruthError::format(path, m))
+}
+
+/// A TUM trajectory (`groundtruth.txt`): `timestamp tx ty tz qx qy qz qw` per line, camera to
+/// world; every token must parse (a dropped token would shift the pose).
+pub fn parse_trajectory(text: &str) -> Result<Vec<(f64, Isometry3<f64>)>, String> {
+    parse_list(text)?
+        .into_iter()
+        .map(|(t, v)| {
+            let nums: Vec<f64> = v
+                .iter()
+                .map(|s| s.parse().map_err(|_| format!("pose at {t}: not a number: {s:?}")))
+                .collect::<Result<_, _>>()?;
+            let arr: [f64; 7] = nums
+                .try_into()
+                .map_err(|_| format!("pose at {t}: 7 numbers expected"))?;
+            let pose = world_from_cam_from_tum_line(&arr).ok_or_else(|| format!("pose at {t}: invalid"))?;
+            Ok((t, pose))
+        })
+        .collect()
+}
+
+/// Lines of `timestamp token…` (blank and `#` lines skipped).
+fn parse_list(text: &str) -> Result<Vec<(f64, Vec<String>)>, String> {
     let mut out = Vec::new();
     for (n, line) in text.lines().enumerate() {
         let line = line.trim();
@@ -48,7 +72,7 @@ fn read_list(path: &Path) -> Result<Vec<(f64, Vec<String>)>, GroundTruthError> {
         let t: f64 = parts
             .next()
             .and_then(|t| t.parse().ok())
-            .ok_or_else(|| GroundTruthError::format(path, format!("line {}: no timestamp", n + 1)))?;
+            .ok_or_else(|| format!("line {}: no timestamp", n + 1))?;
         out.push((t, parts.map(str::to_string).collect()));
     }
     Ok(out)
@@ -73,25 +97,8 @@ impl TumSequence {
         let depth = read_list(&root.join("depth.txt"))?;
         let gt_path = root.join("groundtruth.txt");
         let poses: Vec<(f64, Isometry3<f64>)> = if gt_path.exists() {
-            read_list(&gt_path)?
-                .into_iter()
-                .map(|(t, v)| {
-                    let nums: Vec<f64> = v
-                        .iter()
-                        .map(|s| {
-                            s.parse().map_err(|_| {
-                                GroundTruthError::format(&gt_path, format!("pose at {t}: not a number: {s:?}"))
-                            })
-                        })
-                        .collect::<Result<_, _>>()?;
-                    let arr: [f64; 7] = nums
-                        .try_into()
-                        .map_err(|_| GroundTruthError::format(&gt_path, format!("pose at {t}: 7 numbers expected")))?;
-                    let pose = world_from_cam_from_tum_line(&arr)
-                        .ok_or_else(|| GroundTruthError::format(&gt_path, format!("pose at {t}: invalid")))?;
-                    Ok((t, pose))
-                })
-                .collect::<Result<_, GroundTruthError>>()?
+            let text = std::fs::read_to_string(&gt_path).map_err(|e| GroundTruthError::io(&gt_path, e))?;
+            parse_trajectory(&text).map_err(|m| GroundTruthError::format(&gt_path, m))?
         } else {
             Vec::new()
         };

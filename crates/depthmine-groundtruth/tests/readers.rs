@@ -290,3 +290,19 @@ fn reflections_and_unparsable_pose_tokens_are_errors() {
         std::fs::remove_dir_all(&d).ok();
     }
 }
+
+/// Issue #12: a PGM/PNG depth header that claims a huge size is an error before allocation.
+#[test]
+fn a_depth_image_header_that_lies_is_an_error() {
+    let dir = tmp_dir("lying-pgm");
+    let path = dir.join("depth.pgm");
+    let mut bytes = b"P5\n60000 60000\n65535\n".to_vec();
+    bytes.extend_from_slice(&[0u8; 100]);
+    std::fs::write(&path, bytes).expect("w");
+    let err = read_depth_u16(&path, 0.001, &[0]).expect_err("huge").to_string();
+    assert!(err.contains("depth.pgm"), "{err}");
+    let truncated = dir.join("small.pgm");
+    std::fs::write(&truncated, b"P5\n4 4\n65535\n\x00\x01").expect("w");
+    assert!(read_depth_u16(&truncated, 0.001, &[0]).is_err());
+    std::fs::remove_dir_all(&dir).ok();
+}

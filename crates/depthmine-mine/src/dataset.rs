@@ -117,9 +117,8 @@ impl Layout {
             path: path.into(),
             message,
         };
-        let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
-        let m: VideoManifest = serde_json::from_str(&text).map_err(|e| bad(format!("not a video manifest: {e}")))?;
-        m.check_paths().map_err(|e| bad(e.to_string()))?;
+        let bytes = std::fs::read(path).map_err(|e| bad(e.to_string()))?;
+        let m = depthmine_dataset::manifest::parse_manifest(&bytes).map_err(bad)?;
         if path.file_stem().is_none_or(|s| s.to_string_lossy() != m.video_id) {
             return Err(bad(format!(
                 "names video {:?}, but the file is not {}.json",

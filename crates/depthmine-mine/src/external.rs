@@ -81,26 +81,19 @@ impl ExternalRecords {
     /// the path as given to the miner, the input's file name, or its video id.
     pub fn read(path: &Path) -> Result<Self, MineError> {
         let bytes = std::fs::read(path).map_err(|e| MineError::io(path, e))?;
-        let text = std::str::from_utf8(&bytes).map_err(|_| MineError::Format {
+        let records = depthmine_geometry::parse_records_jsonl(&bytes).map_err(|e| MineError::Format {
             path: path.into(),
-            message: "not UTF-8 text".into(),
+            message: e.to_string(),
         })?;
         let mut by_pair = HashMap::new();
         let mut sequences = std::collections::HashSet::new();
-        for (k, line) in text.lines().enumerate() {
-            if line.trim().is_empty() {
-                continue;
-            }
-            let record: ReconstructionRecord = serde_json::from_str(line).map_err(|e| MineError::Format {
-                path: path.into(),
-                message: format!("line {}: not a reconstruction record: {e}", k + 1),
-            })?;
+        for (line, record) in records {
             sequences.insert(record.sequence.clone());
             let key = (record.sequence.clone(), record.frames[0], record.frames[1]);
             if by_pair.insert(key, record).is_some() {
                 return Err(MineError::Format {
                     path: path.into(),
-                    message: format!("line {}: a second record of the same sequence and frames", k + 1),
+                    message: format!("line {line}: a second record of the same sequence and frames"),
                 });
             }
         }

@@ -4,16 +4,10 @@
 use depthmine_video::Shot;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 
 use crate::options::PairOptions;
 
-/// Two 0-based frame indices of one shot, `first < second`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-pub struct FramePair {
-    pub first: usize,
-    pub second: usize,
-}
+pub use depthmine_dataset::manifest::FramePair;
 
 /// The pairs of all `shots`, sorted by (second, first): the order pass 2 can reconstruct them
 /// in as frames arrive. Depends only on the shots, the options and `seed`.

@@ -16,7 +16,7 @@ use rayon::prelude::*;
 use crate::dataset::Layout;
 use crate::error::MineError;
 use crate::external::{ExternalRecords, Reconstructor};
-use crate::manifest::{ImageRecord, PairTimings, VideoManifest};
+use crate::manifest::{pair_timings, ImageRecord, PairTimings, ShotRange, VideoManifest};
 use crate::options::{FrameChoice, MineOptions};
 use crate::plan::{plan_pairs, FramePair};
 use crate::relative_depth::sample_relative_pairs;
@@ -74,7 +74,7 @@ fn external_pair(
     if size.is_none_or(|s| (s.width, s.height) != (record.width, record.height)) {
         return PairOutcome::Rejected("records_size_mismatch".into());
     }
-    PairOutcome::Reconstructed(Box::new(record.clone()), PairTimings::of_record(record))
+    PairOutcome::Reconstructed(Box::new(record.clone()), pair_timings(record))
 }
 
 fn reconstruct_pair(pair: FramePair, held: &BTreeMap<usize, Held>, context: &PairContext) -> PairOutcome {
@@ -108,7 +108,7 @@ fn reconstruct_pair(pair: FramePair, held: &BTreeMap<usize, Held>, context: &Pai
         Err(_) => PairOutcome::Rejected("matching_failed".into()),
         Ok(Ok(mut record)) => {
             record.timings_ms.features = a.features_ms + b.features_ms;
-            let timings = PairTimings::of_record(&record);
+            let timings = pair_timings(&record);
             PairOutcome::Reconstructed(Box::new(record), timings)
         }
         Ok(Err(TwoViewError::Rejected(why))) => PairOutcome::Rejected(why.code().into()),
@@ -174,7 +174,13 @@ pub fn mine_video(
     if frames == 1 {
         return Ok(manifest.failed(format!("{input_text}: a single frame, so no frame pair")));
     }
-    stats.shots = shots.clone();
+    stats.shots = shots
+        .iter()
+        .map(|s| ShotRange {
+            start: s.start,
+            end: s.end,
+        })
+        .collect();
     let pairs = plan_pairs(&shots, &options.pairs, video_seed);
     stats.pairs_planned = pairs.len();
     stats.pairs = pairs.clone();
