@@ -217,7 +217,7 @@ impl RunInfo {
         };
         if self.depthmine_version != other.depthmine_version && !allow_version_change {
             return Err(differ(&format!(
-                "written by depthmine {}, this is {}; --force-resume continues it anyway",
+                "written by depthmine {}, this is {} (`mine --force-resume` continues such a folder)",
                 self.depthmine_version, other.depthmine_version
             )));
         }
