@@ -152,6 +152,11 @@ pub fn shard_of(shard: Option<&str>, shards: Option<usize>) -> Result<Shard> {
     }
     // Only when asked: an array job's environment alone never splits the inputs.
     let Some(count) = shards else {
+        if let Some(n) = env_usize("SLURM_ARRAY_TASK_COUNT") {
+            tracing::warn!(
+                "SLURM_ARRAY_TASK_COUNT={n} but no --shards: every task of the array mines every input (add --shards {n} to split them)"
+            );
+        }
         return Ok(Shard::ALL);
     };
     let index = match (env_usize("SLURM_ARRAY_TASK_ID"), env_usize("JOB_COMPLETION_INDEX")) {

@@ -1,6 +1,6 @@
 //! OpenCV's `cv::SIFT` (Debian's libopencv-dev, through the `opencv` crate).
 
-use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::Mutex;
 
 use opencv::core::{no_array, KeyPoint, Mat, Vector};
 use opencv::features2d::SIFT;
@@ -25,14 +25,18 @@ pub fn set_threads(threads: usize) {
 }
 
 /// 0 = not set yet, 1 = portable, 2 = native: `cv::setUseOptimized` is called only on a change.
-static SIMD_MODE: AtomicU8 = AtomicU8::new(0);
+/// A mutex, not an atomic: a second thread must not start SIFT while the first is still
+/// switching OpenCV over (its first frames would use the other kernels).
+static SIMD_MODE: Mutex<u8> = Mutex::new(0);
 
 /// Process-wide in OpenCV (`cv::setUseOptimized`): off makes every dispatched kernel take its
 /// baseline path (and turns off IPP and OpenCL, which SIFT on the CPU does not use).
 fn set_portable_simd(portable: bool) -> Result<(), FeatureError> {
     let mode = if portable { 1 } else { 2 };
-    if SIMD_MODE.swap(mode, Ordering::SeqCst) != mode {
+    let mut current = SIMD_MODE.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    if *current != mode {
         opencv::core::set_use_optimized(!portable).map_err(cv_err)?;
+        *current = mode;
     }
     Ok(())
 }
