@@ -21,13 +21,18 @@ fn pool(threads: usize) -> Result<rayon::ThreadPool> {
         .context("thread pool")
 }
 
-/// Median SIFT time per image (decoding excluded) with `threads` threads.
-pub fn time_extraction(backend: &str, threads: usize, reps: usize, images: &[String]) -> Result<()> {
-    let backend = match backend {
+/// The backend a command line names.
+fn backend_named(name: &str) -> Result<Backend> {
+    Ok(match name {
         "opencv" => Backend::OpenCv,
         "kornia" => Backend::Kornia,
         other => bail!("unknown backend {other}"),
-    };
+    })
+}
+
+/// Median SIFT time per image (decoding excluded) with `threads` threads.
+pub fn time_extraction(backend: &str, threads: usize, reps: usize, images: &[String]) -> Result<()> {
+    let backend = backend_named(backend)?;
     let pool = pool(threads)?;
     let options = SiftOptions::default();
     for path in images {
@@ -79,11 +84,7 @@ pub fn time_matching(threads: usize, reps: usize, a: &PathBuf, b: &PathBuf) -> R
 /// miner's output depends on), to compare CPU dispatch levels and thread counts
 /// (`OPENCV_CPU_DISABLE=AVX512_SKX,AVX2,FMA3,AVX depthmine-bench feature-hashes opencv 1 …`).
 pub fn hashes(backend: &str, threads: usize, images: &[String]) -> Result<()> {
-    let backend = match backend {
-        "opencv" => Backend::OpenCv,
-        "kornia" => Backend::Kornia,
-        other => bail!("unknown backend {other}"),
-    };
+    let backend = backend_named(backend)?;
     let pool = pool(threads)?;
     for path in images {
         let img = GrayImage::read(Path::new(path))?;

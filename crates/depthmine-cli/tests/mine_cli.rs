@@ -2,10 +2,10 @@
 //! clips of shared/data, resume after SIGKILL, shards + merge, bad inputs, the numpy format.
 
 mod common;
-use common::{depthmine, ok, s, tmp_dir};
+use common::{depthmine, ok, s, spawn_quiet, tmp_dir};
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use depthmine_groundtruth::{RgbdSequence, TumSequence};
@@ -294,12 +294,7 @@ fn a_killed_run_resumes_to_the_same_dataset() {
         "1",
     ];
     args.extend(&clip_args);
-    let mut child = Command::new(env!("CARGO_BIN_EXE_depthmine"))
-        .args(&args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn");
+    let mut child = spawn_quiet(&args);
     // Kill it once the first video is done and before the last.
     let start = Instant::now();
     // Finished manifests only (an atomic write's temporary file starts with a dot).
@@ -643,12 +638,7 @@ fn a_concurrent_second_run_is_refused_and_the_first_stays_whole() {
     let out = dir.join("ds");
     let mut args = vec!["mine", "--out", s(&out), "--no-progress", "--jobs", "1"];
     args.extend(clips.iter().map(|p| s(p)));
-    let mut first = Command::new(env!("CARGO_BIN_EXE_depthmine"))
-        .args(&args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn");
+    let mut first = spawn_quiet(&args);
     let start = Instant::now();
     while !out.join("run.json").is_file() && start.elapsed() < Duration::from_secs(60) {
         std::thread::sleep(Duration::from_millis(10));

@@ -174,12 +174,11 @@ fn load_layers(
 /// Every mean finite, every standard deviation finite and positive: a zero deviation made
 /// every score NaN, and NaN ≥ τ is false, so every reconstruction was rejected silently.
 fn check_standardization(s: &Standardization) -> Result<(), String> {
-    let means = s.point_mean.iter().chain(&s.recon_mean);
-    let stds = s.point_std.iter().chain(&s.recon_std);
-    if !means.clone().all(|m| m.is_finite()) {
+    if !s.point_mean.iter().chain(&s.recon_mean).all(|m| m.is_finite()) {
         return Err("a cue mean is not finite".into());
     }
-    if let Some(bad) = stds.clone().find(|d| !(d.is_finite() && **d >= MIN_STD)) {
+    let mut stds = s.point_std.iter().chain(&s.recon_std);
+    if let Some(bad) = stds.find(|d| !(d.is_finite() && **d >= MIN_STD)) {
         return Err(format!(
             "a cue standard deviation is {bad} (must be finite and at least {MIN_STD})"
         ));

@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Child, Command, Output, Stdio};
 
 /// Runs the `depthmine` binary under test.
 pub fn depthmine(args: &[&str]) -> Output {
@@ -10,6 +10,16 @@ pub fn depthmine(args: &[&str]) -> Output {
         .args(args)
         .output()
         .expect("run depthmine")
+}
+
+/// Starts the `depthmine` binary under test in the background, its output discarded.
+pub fn spawn_quiet(args: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_depthmine"))
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn depthmine")
 }
 
 /// A fresh, empty temporary folder for one test.

@@ -24,19 +24,18 @@ pub fn set_threads(threads: usize) {
     let _ = opencv::core::set_num_threads(i32::try_from(threads).unwrap_or(i32::MAX));
 }
 
-/// 0 = not set yet, 1 = portable, 2 = native: `cv::setUseOptimized` is called only on a change.
-/// A mutex, not an atomic: a second thread must not start SIFT while the first is still
-/// switching OpenCV over (its first frames would use the other kernels).
-static SIMD_MODE: Mutex<u8> = Mutex::new(0);
+/// The portable setting last given to OpenCV (`None`: never): `cv::setUseOptimized` is called
+/// only on a change. A mutex, not an atomic: a second thread must not start SIFT while the
+/// first is still switching OpenCV over (its first frames would use the other kernels).
+static PORTABLE: Mutex<Option<bool>> = Mutex::new(None);
 
 /// Process-wide in OpenCV (`cv::setUseOptimized`): off makes every dispatched kernel take its
 /// baseline path (and turns off IPP and OpenCL, which SIFT on the CPU does not use).
 fn set_portable_simd(portable: bool) -> Result<(), FeatureError> {
-    let mode = if portable { 1 } else { 2 };
-    let mut current = SIMD_MODE.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-    if *current != mode {
+    let mut current = PORTABLE.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    if *current != Some(portable) {
         opencv::core::set_use_optimized(!portable).map_err(cv_err)?;
-        *current = mode;
+        *current = Some(portable);
     }
     Ok(())
 }
