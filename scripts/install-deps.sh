@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Installs the Debian packages depthmine builds and tests against (DESIGN.md §11).
+# Installs the Debian packages depthmine builds and tests against (docs/architecture.md §10).
 # Idempotent: does nothing when every package is already installed. Needs root.
 set -euo pipefail
 PACKAGES=(

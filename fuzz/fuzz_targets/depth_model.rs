@@ -11,6 +11,6 @@ fn device() -> &'static depthmine_qanet::Device {
 
 fuzz_target!(|data: &[u8]| {
     if let Ok(m) = depthmine_depth::model_from_bytes(data, std::path::Path::new("fuzz.dmd"), device()) {
-        assert!(m.size.0 > 0 && m.size.1 > 0 && m.size.0 <= 4096 && m.size.1 <= 4096);
+        assert!(m.size.height > 0 && m.size.width > 0 && m.size.height <= 4096 && m.size.width <= 4096);
     }
 });

@@ -12,7 +12,7 @@ fn device() -> &'static depthmine_qanet::Device {
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else { return };
     if let Ok(model) = depthmine_qanet::model_file::from_json(text, "fuzz.json", device()) {
-        let record = depthmine_geometry::ReconstructionRecord {
+        let record = depthmine_dataset::ReconstructionRecord {
             sequence: "fuzz".into(),
             frames: [0, 1],
             width: 64,

@@ -12,7 +12,7 @@ fn model() -> &'static depthmine_qanet::LoadedModel {
 }
 
 fuzz_target!(|data: &[u8]| {
-    if let Ok(records) = depthmine_geometry::parse_records_jsonl(data) {
+    if let Ok(records) = depthmine_dataset::parse_records_jsonl(data) {
         let records: Vec<_> = records.into_iter().map(|(_, r)| r).collect();
         let scores = model().score_records(&records);
         assert_eq!(scores.len(), records.len());

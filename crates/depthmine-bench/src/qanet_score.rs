@@ -6,7 +6,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use depthmine_geometry::ReconstructionRecord;
+use depthmine_dataset::ReconstructionRecord;
 use depthmine_qanet::{default_device, evaluate_ranking, shipped_model};
 
 pub fn run(set: &Path, reps: usize, caps: &[String]) -> Result<()> {

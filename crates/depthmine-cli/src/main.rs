@@ -2,12 +2,12 @@
 //! settings and wires the library stages together; it owns printing,
 //! progress and exit codes.
 
-mod atomic;
 mod commands;
 mod exit;
 mod matches_io;
 mod output;
 mod pair_matching;
+mod report;
 mod two_view_report;
 mod viz;
 

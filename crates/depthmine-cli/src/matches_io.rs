@@ -20,5 +20,5 @@ pub fn read_matches(path: &Path) -> Result<MatchesFile> {
 }
 
 pub fn write_matches(path: &Path, file: &MatchesFile) -> Result<()> {
-    crate::atomic::write_atomically(path, file.to_json().as_bytes())
+    Ok(depthmine_dataset::write_atomically(path, file.to_json().as_bytes())?)
 }

@@ -67,7 +67,7 @@ fn write_datasets(dir: &Path, n: usize) -> (PathBuf, PathBuf) {
             data[4 * m + j] = c[4];
         }
         let annotation = format!("annotations/{video}/{k:06}.npy");
-        std::fs::write(dir.join(&annotation), depthmine_mine::write_npy_f32(&[5, m], &data)).expect("npy");
+        std::fs::write(dir.join(&annotation), depthmine_dataset::write_npy_f32(&[5, m], &data)).expect("npy");
         index.push_str(&format!("{image},{annotation}\n"));
     }
     std::fs::write(dir.join("index.csv"), index).expect("index");

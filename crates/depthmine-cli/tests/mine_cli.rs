@@ -48,7 +48,7 @@ fn synth_video(dir: &Path, name: &str, seed: u64, scenario: &str, frames: usize)
 }
 
 fn read_npy(path: &Path) -> (usize, Vec<f32>) {
-    let a = depthmine_mine::read_npy_f32(path).expect("annotation");
+    let a = depthmine_dataset::read_npy_f32(path).expect("annotation");
     assert_eq!(a.shape.len(), 2);
     assert_eq!(a.shape[0], 5, "{}", path.display());
     (a.shape[1], a.data)
@@ -455,7 +455,7 @@ fn bad_inputs_are_reported_and_the_batch_goes_on() {
     }
     // A truncated file either fails or yields what was decodable; a still video yields no pair, with a reason.
     let manifest = |p: &Path| -> serde_json::Value {
-        let id = depthmine_mine::Layout::video_id(p);
+        let id = depthmine_dataset::Layout::video_id(p);
         serde_json::from_str(
             &std::fs::read_to_string(out.join("manifests").join(format!("{id}.json"))).expect("manifest"),
         )
@@ -491,7 +491,7 @@ fn gt_record(seq: &TumSequence, sequence: &str, pair: [u32; 2], size: (u32, u32)
                 b.depth.at_nearest(x as f64, y as f64),
             );
             if za > 0.0 && zb > 0.0 {
-                points.push(depthmine_geometry::PointRecord {
+                points.push(depthmine_dataset::PointRecord {
                     x1: x as f64,
                     y1: y as f64,
                     x2: x as f64,
@@ -504,7 +504,7 @@ fn gt_record(seq: &TumSequence, sequence: &str, pair: [u32; 2], size: (u32, u32)
             }
         }
     }
-    serde_json::to_value(depthmine_geometry::ReconstructionRecord {
+    serde_json::to_value(depthmine_dataset::ReconstructionRecord {
         sequence: sequence.into(),
         frames: pair,
         width: size.0,
@@ -554,7 +554,7 @@ fn external_reconstructions_go_through_the_same_sampler() {
     let own = dir.join("own");
     ok(&run(&own, &["--no-filter"]));
     let manifest_of = |out: &Path| -> serde_json::Value {
-        let id = depthmine_mine::Layout::video_id(&seq_dir);
+        let id = depthmine_dataset::Layout::video_id(&seq_dir);
         serde_json::from_str(&std::fs::read_to_string(out.join("manifests").join(format!("{id}.json"))).expect("m"))
             .expect("json")
     };

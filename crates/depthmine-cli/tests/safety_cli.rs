@@ -187,7 +187,7 @@ fn resume_checks_the_run_and_survives_a_bad_manifest() {
     assert_eq!(code(&mine(&["--force-resume"])), Some(0));
     // A garbage manifest of another video is reported, not fatal; a's own bad manifest is redone.
     std::fs::write(out.join("manifests/zzz-00000000.json"), b"{ not json").expect("write");
-    let id = depthmine_mine::Layout::video_id(&a);
+    let id = depthmine_dataset::Layout::video_id(&a);
     std::fs::write(out.join(format!("manifests/{id}.json")), b"\x00\x01").expect("write");
     let o = mine(&[]);
     assert_eq!(code(&o), Some(3), "{}", text(&o));

@@ -21,6 +21,24 @@ pub enum DatasetError {
         /// What is wrong with it.
         message: String,
     },
+    /// The folder holds a run made with other options, another model or another version.
+    #[error("{}: this folder holds a run with other options or another model ({message}); mine into a new folder", path.display())]
+    OptionsChanged {
+        /// The folder's `run.json` (or the folder).
+        path: PathBuf,
+        /// What differs.
+        message: String,
+    },
+    /// A video is in two folders being merged with different contents.
+    #[error("merge: video {video_id} is in {} and {} with different contents", first.display(), second.display())]
+    MergeConflict {
+        /// The video.
+        video_id: String,
+        /// Its manifest in the first folder.
+        first: PathBuf,
+        /// Its manifest in the second.
+        second: PathBuf,
+    },
     /// Another process holds the folder's lock.
     #[error("{}: {holder}", path.display())]
     Locked {

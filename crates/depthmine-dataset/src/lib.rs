@@ -11,20 +11,43 @@
 //! - [`atomic`]: write to a temporary name unique per host and process, fsync, rename, fsync
 //!   the folder; clean the temporaries a killed run left;
 //! - [`lock`]: an exclusive lock on an output folder, so two writers never share one;
-//! - [`hash`]: SHA-256 and the one seed-derivation helper.
+//! - [`hash`]: SHA-256 and a stable string salt; [`seed`]: the one seed derivation;
+//! - [`record`]: the JSON record of one two-view reconstruction (what QANet scores);
+//! - [`layout`], [`manifest`], [`run_info`], [`index`], [`merge`]: the YouTube3D-format folder
+//!   the miner writes — where each file goes, the per-video manifests, `run.json`, the global
+//!   `index.csv`/`records.jsonl` rebuilt from the manifests, and merging shard folders;
+//! - [`best_epoch`]: which epoch a trainer on such data keeps (QANet's and the depth net's).
 
 mod error;
 
 pub mod atomic;
+pub mod best_epoch;
 pub mod hash;
+pub mod index;
+pub mod layout;
 pub mod lock;
 pub mod manifest;
+pub mod merge;
 pub mod npy;
+pub mod record;
+pub mod rejection;
+pub mod run_info;
 pub mod safe_path;
+pub mod seed;
 
 pub use atomic::{clean_temporaries, sync_dir, write_atomically};
+pub use best_epoch::{BestEpoch, Goal};
 pub use error::DatasetError;
 pub use hash::{salt, sha256_hex};
+pub use index::{rebuild_index, DatasetSummary};
+pub use layout::{BadManifest, Layout, ManifestScan};
 pub use lock::FolderLock;
-pub use npy::{parse_npy_f32, read_npy_f32, write_npy_f32, NpyArray};
+pub use merge::{merge_datasets, MergeOutcome};
+pub use npy::{parse_npy_f32, read_npy_f32, write_npy_f32, NpyArray, NpyError};
+pub use record::{
+    parse_records_jsonl, GtQualityRecord, PointRecord, ReconstructionRecord, RecordsLineError, TimingsRecord,
+    TwoViewTimings,
+};
+pub use rejection::PairRejection;
+pub use run_info::RunInfo;
 pub use safe_path::{check_file_name, check_relative, join_inside};

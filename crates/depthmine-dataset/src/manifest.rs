@@ -7,6 +7,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
+use crate::rejection::PairRejection;
 use crate::safe_path::{check_file_name, check_relative, UnsafePath};
 
 /// Frames `start..end` (0-based, end exclusive) of one shot.
@@ -73,8 +74,8 @@ pub struct VideoStats {
     /// The planned frame pairs (what a comparison with another pipeline needs to redo).
     pub pairs: Vec<FramePair>,
     pub frames_with_features: usize,
-    /// Pairs rejected before or by the two-view engine, per reason code.
-    pub rejections: BTreeMap<String, usize>,
+    /// Pairs rejected before or by the two-view engine, per reason.
+    pub rejections: BTreeMap<PairRejection, usize>,
     pub reconstructions: usize,
     /// QANet scores of every reconstruction, in pair order (the report's histogram).
     pub scores: Vec<f64>,
@@ -120,6 +121,10 @@ pub struct VideoManifest {
     pub status: VideoStatus,
     /// Why a video failed, or why a processed one gave no image.
     pub reason: Option<String>,
+    /// What went wrong without stopping the video (a decode error part-way through pass 2,
+    /// SIFT failing on a frame): absent when nothing did.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
     pub stats: VideoStats,
     pub images: Vec<ImageRecord>,
 }
@@ -131,6 +136,7 @@ impl VideoManifest {
             video_id,
             status: VideoStatus::Done,
             reason: None,
+            warnings: Vec::new(),
             stats: VideoStats::default(),
             images: Vec::new(),
         }
@@ -164,10 +170,20 @@ impl VideoManifest {
     }
 }
 
-/// Parses a manifest's bytes and checks its paths ([`VideoManifest::check_paths`]); the error
-/// says what is wrong.
-pub fn parse_manifest(bytes: &[u8]) -> Result<VideoManifest, String> {
-    let m: VideoManifest = serde_json::from_slice(bytes).map_err(|e| format!("not a video manifest: {e}"))?;
-    m.check_paths().map_err(|e| e.to_string())?;
+/// Why a manifest's bytes were refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ManifestError {
+    /// Not the JSON of a video manifest.
+    #[error("not a video manifest: {0}")]
+    NotAManifest(#[from] serde_json::Error),
+    /// A path in it would leave its video's folders.
+    #[error(transparent)]
+    UnsafePath(#[from] UnsafePath),
+}
+
+/// Parses a manifest's bytes and checks its paths ([`VideoManifest::check_paths`]).
+pub fn parse_manifest(bytes: &[u8]) -> Result<VideoManifest, ManifestError> {
+    let m: VideoManifest = serde_json::from_slice(bytes)?;
+    m.check_paths()?;
     Ok(m)
 }

@@ -54,11 +54,28 @@ pub fn write_npy_f32(shape: &[usize], data: &[f32]) -> Vec<u8> {
 /// Reads a little-endian float32 `.npy` file (C order, or Fortran order for 1-D and 2-D).
 pub fn read_npy_f32(path: &Path) -> Result<NpyArray, DatasetError> {
     let bytes = std::fs::read(path).map_err(|e| DatasetError::io(path, e))?;
-    parse_npy_f32(&bytes).map_err(|message| DatasetError::format(path, message))
+    parse_npy_f32(&bytes).map_err(|e| DatasetError::format(path, e.0))
+}
+
+/// Why bytes are not a float32 `.npy` array (the message says what is wrong).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct NpyError(pub String);
+
+impl From<String> for NpyError {
+    fn from(message: String) -> Self {
+        Self(message)
+    }
+}
+
+impl From<&str> for NpyError {
+    fn from(message: &str) -> Self {
+        Self(message.to_string())
+    }
 }
 
 /// The header's text and where the data starts.
-fn split_header(bytes: &[u8]) -> Result<(&str, usize), String> {
+fn split_header(bytes: &[u8]) -> Result<(&str, usize), NpyError> {
     if bytes.len() < 10 || &bytes[..6] != MAGIC {
         return Err("not a .npy file (bad magic)".into());
     }
@@ -68,10 +85,10 @@ fn split_header(bytes: &[u8]) -> Result<(&str, usize), String> {
             u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
             12,
         ),
-        v => return Err(format!("unsupported .npy version {v}")),
+        v => return Err(NpyError(format!("unsupported .npy version {v}"))),
     };
     if len > MAX_HEADER_BYTES {
-        return Err(format!("header of {len} bytes (at most {MAX_HEADER_BYTES})"));
+        return Err(NpyError(format!("header of {len} bytes (at most {MAX_HEADER_BYTES})")));
     }
     let end = start.checked_add(len).ok_or("header length overflows")?;
     let header = bytes.get(start..end).ok_or_else(|| {
@@ -90,7 +107,7 @@ fn header_value<'a>(header: &'a str, key: &str) -> Option<&'a str> {
     Some(after)
 }
 
-fn parse_shape(header: &str) -> Result<Vec<usize>, String> {
+fn parse_shape(header: &str) -> Result<Vec<usize>, NpyError> {
     let value = header_value(header, "shape").ok_or("no shape in header")?;
     let inner = value
         .strip_prefix('(')
@@ -104,17 +121,17 @@ fn parse_shape(header: &str) -> Result<Vec<usize>, String> {
         .map(|s| s.parse::<usize>().map_err(|e| format!("shape ({inner}): {s:?}: {e}")))
         .collect::<Result<_, _>>()?;
     if shape.len() > MAX_DIMS {
-        return Err(format!("{} dimensions (at most {MAX_DIMS})", shape.len()));
+        return Err(NpyError(format!("{} dimensions (at most {MAX_DIMS})", shape.len())));
     }
     Ok(shape)
 }
 
 /// Parses the bytes of a `.npy` file; the error says what is wrong.
-pub fn parse_npy_f32(bytes: &[u8]) -> Result<NpyArray, String> {
+pub fn parse_npy_f32(bytes: &[u8]) -> Result<NpyArray, NpyError> {
     let (header, data_start) = split_header(bytes)?;
     let descr = header_value(header, "descr").ok_or("no descr in header")?;
     if !(descr.starts_with("'<f4'") || descr.starts_with("\"<f4\"")) {
-        return Err(format!("not little-endian float32: {}", header.trim()));
+        return Err(NpyError(format!("not little-endian float32: {}", header.trim())));
     }
     let fortran = match header_value(header, "fortran_order") {
         Some(v) if v.starts_with("True") => true,
@@ -131,10 +148,10 @@ pub fn parse_npy_f32(bytes: &[u8]) -> Result<NpyArray, String> {
         .checked_mul(4)
         .ok_or_else(|| format!("shape {shape:?} has more bytes than memory can hold"))?;
     if body.len() != expected {
-        return Err(format!(
+        return Err(NpyError(format!(
             "{} data bytes for shape {shape:?} (expected {expected})",
             body.len()
-        ));
+        )));
     }
     let mut data: Vec<f32> = body
         .chunks_exact(4)
@@ -200,7 +217,7 @@ mod tests {
         assert!(parse_npy_f32(b"hello").is_err());
         let mut bytes = write_npy_f32(&[5, 3], &[0.0; 15]);
         bytes.truncate(bytes.len() - 4);
-        assert!(parse_npy_f32(&bytes).unwrap_err().contains("data bytes"));
+        assert!(parse_npy_f32(&bytes).unwrap_err().0.contains("data bytes"));
     }
 
     /// Issue #12, finding 2: this header made `view` index out of bounds (the product of the
@@ -212,7 +229,7 @@ mod tests {
             &[0u8; 16],
         );
         let e = parse_npy_f32(&lying).unwrap_err();
-        assert!(e.contains("more") || e.contains("data bytes"), "{e}");
+        assert!(e.0.contains("more") || e.0.contains("data bytes"), "{e}");
         let wraps = with_header(
             "{'descr': '<f4', 'fortran_order': False, 'shape': (4611686018427387904, 4), }\n",
             &[],
@@ -224,10 +241,10 @@ mod tests {
             b.extend_from_slice(&u32::MAX.to_le_bytes());
             b
         };
-        assert!(parse_npy_f32(&big_header).unwrap_err().contains("header"));
+        assert!(parse_npy_f32(&big_header).unwrap_err().0.contains("header"));
         let no_order = with_header("{'descr': '<f4', 'shape': (1,), }\n", &[0u8; 4]);
         assert!(parse_npy_f32(&no_order).is_err());
         let wrong_type = with_header("{'descr': '<f8', 'fortran_order': False, 'shape': (1,), }\n", &[0u8; 8]);
-        assert!(parse_npy_f32(&wrong_type).unwrap_err().contains("float32"));
+        assert!(parse_npy_f32(&wrong_type).unwrap_err().0.contains("float32"));
     }
 }

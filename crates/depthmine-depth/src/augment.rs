@@ -6,6 +6,7 @@ use image::RgbImage;
 use rand::Rng;
 
 use crate::data::PointPair;
+use crate::model::InputSize;
 
 /// Options of [`augment_sample`]. `AugmentOptions::none()` only resizes.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -117,10 +118,11 @@ fn bilinear(img: &RgbImage, x: f64, y: f64, out: &mut [f32; 3]) {
 pub fn augment_sample(
     image: &RgbImage,
     pairs: &[PointPair],
-    (width, height): (usize, usize),
+    size: InputSize,
     options: &AugmentOptions,
     rng: &mut impl Rng,
 ) -> PreparedSample {
+    let InputSize { width, height } = size;
     let zoom = if options.max_zoom > 1.0 {
         rng.random_range(1.0..options.max_zoom)
     } else {
@@ -212,7 +214,13 @@ mod tests {
             .collect();
         let mut rng = ChaCha8Rng::seed_from_u64(4);
         for trial in 0..20 {
-            let s = augment_sample(&img, &pairs, (64, 48), &AugmentOptions::default(), &mut rng);
+            let s = augment_sample(
+                &img,
+                &pairs,
+                InputSize { width: 64, height: 48 },
+                &AugmentOptions::default(),
+                &mut rng,
+            );
             assert!(!s.pairs.is_empty(), "trial {trial}");
             for p in &s.pairs {
                 // The warped image at the warped point has the colour of the original point.
@@ -242,7 +250,13 @@ mod tests {
             relation: -1,
         };
         let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let s = augment_sample(&img, &[p], (50, 30), &AugmentOptions::none(), &mut rng);
+        let s = augment_sample(
+            &img,
+            &[p],
+            InputSize { width: 50, height: 30 },
+            &AugmentOptions::none(),
+            &mut rng,
+        );
         let q = s.pairs[0];
         assert!(
             (q.y_a - 0.25).abs() < 1e-5 && (q.x_a - 0.75).abs() < 1e-5 && (q.x_b - 0.1).abs() < 1e-5,
@@ -269,7 +283,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let mut flipped = false;
         for _ in 0..10 {
-            let q = augment_sample(&img, &[p], (100, 60), &flip_only, &mut rng).pairs[0];
+            let q = augment_sample(&img, &[p], InputSize { width: 100, height: 60 }, &flip_only, &mut rng).pairs[0];
             if (q.x_a - 0.8).abs() < 1e-4 {
                 flipped = true;
                 assert!((q.x_b - 0.1).abs() < 1e-4);

@@ -18,4 +18,7 @@ pub enum DepthError {
     Model { path: PathBuf, message: String },
     #[error("invalid options: {0}")]
     Options(String),
+    /// A tensor's values could not be read back from the device.
+    #[error("reading a tensor back failed: {0}")]
+    ReadBack(String),
 }

@@ -1,7 +1,7 @@
 //! # depthmine-depth
 //!
 //! Training and evaluating a single-image depth network on relative-depth pairs (paper §4.2,
-//! DESIGN.md §9):
+//! docs/architecture.md §7):
 //!
 //! ```text
 //! YouTube3D index.csv + 5×N .npy  ─┐
@@ -23,15 +23,15 @@ pub use augment::{augment_sample, AugmentOptions, PreparedSample};
 pub use data::{parse_diw_csv, read_diw_csv, read_youtube3d_index, PointPair, Sample};
 pub use error::DepthError;
 pub use loss::{ranking_loss, ranking_loss_reference};
-pub use model::{Hourglass, HourglassConfig};
+pub use model::{Hourglass, HourglassConfig, InputSize};
 pub use model_file::{load_model, model_from_bytes, save_model, DepthModel};
-pub use train::{evaluate, predict, train, DepthTrainOptions, EpochReport, TrainedDepth};
+pub use train::{evaluate, predict, train, DepthMap, DepthTrainOptions, EpochReport, TrainedDepth};
 pub use whdr::{whdr, WhdrReport};
 
 /// A device by name: `cpu` (burn's flex backend, always there), `cuda` (cargo feature `cuda`),
 /// `tch` / `tch-cuda` (cargo feature `tch`, libtorch on the CPU or the first GPU).
 // burn 0.22 marks its libtorch backend deprecated; it stays because it builds offline given a
-// libtorch, where `cuda` needs cubecl's LLVM download at build time (README).
+// libtorch, where `cuda` needs cubecl's LLVM download at build time (docs/known-issues.md).
 #[allow(deprecated)]
 pub fn device_named(name: &str, autodiff: bool) -> Result<burn::tensor::Device, DepthError> {
     let device = match name {

@@ -29,20 +29,40 @@ impl Default for HourglassConfig {
     }
 }
 
+/// The network's input size, pixels: images are resized to it (each side a multiple of
+/// 2^depth).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct InputSize {
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+}
+
+impl std::fmt::Display for InputSize {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}×{}", self.width, self.height)
+    }
+}
+
 impl HourglassConfig {
     pub fn channels(&self, level: usize) -> usize {
         self.width << level.min(2)
     }
 
-    pub fn validate(&self) -> Result<(), String> {
+    /// Checks the width and depth ([`DepthError::Options`] says what is wrong).
+    pub fn validate(&self) -> Result<(), crate::error::DepthError> {
         if self.width == 0 || !self.width.is_multiple_of(4) || self.width > 256 {
-            return Err(format!(
+            return Err(crate::error::DepthError::Options(format!(
                 "width {} must be a positive multiple of 4 up to 256",
                 self.width
-            ));
+            )));
         }
         if !(1..=6).contains(&self.depth) {
-            return Err(format!("depth {} must be 1..=6", self.depth));
+            return Err(crate::error::DepthError::Options(format!(
+                "depth {} must be 1..=6",
+                self.depth
+            )));
         }
         Ok(())
     }

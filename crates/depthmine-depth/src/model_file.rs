@@ -9,7 +9,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use crate::error::DepthError;
-use crate::model::{Hourglass, HourglassConfig};
+use crate::model::{Hourglass, HourglassConfig, InputSize};
 
 const MAGIC: &str = "depthmine-depth-model";
 pub const VERSION: u32 = 1;
@@ -21,8 +21,8 @@ pub const MAX_SIDE: usize = 4096;
 pub struct DepthModel {
     pub net: Hourglass,
     pub config: HourglassConfig,
-    /// Training size (height, width): images are resized to it.
-    pub size: (usize, usize),
+    /// Training size: images are resized to it.
+    pub size: InputSize,
     pub training: serde_json::Value,
 }
 
@@ -39,13 +39,20 @@ struct Header {
 struct Collect {
     shapes: Vec<Vec<usize>>,
     data: Vec<f32>,
+    /// The first parameter whose values could not be read back (a visitor cannot return it).
+    error: Option<String>,
 }
 
 impl ModuleVisitor for Collect {
     fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
         let t = param.val();
         self.shapes.push(t.dims().to_vec());
-        self.data.extend(t.into_data().try_to_vec::<f32>().unwrap_or_default());
+        match t.into_data().try_to_vec::<f32>() {
+            Ok(values) => self.data.extend(values),
+            Err(e) => {
+                self.error.get_or_insert(format!("{e:?}"));
+            }
+        }
     }
 }
 
@@ -97,13 +104,17 @@ pub fn save_model(model: &DepthModel, path: &Path) -> Result<(), DepthError> {
     let mut c = Collect {
         shapes: Vec::new(),
         data: Vec::new(),
+        error: None,
     };
     model.net.visit(&mut c);
+    if let Some(e) = c.error {
+        return Err(DepthError::ReadBack(e));
+    }
     let header = Header {
         version: VERSION,
         config: model.config,
-        height: model.size.0,
-        width: model.size.1,
+        height: model.size.height,
+        width: model.size.width,
         shapes: c.shapes,
         training: model.training.clone(),
     };
@@ -125,13 +136,14 @@ pub fn save_model(model: &DepthModel, path: &Path) -> Result<(), DepthError> {
 
 /// The training size must be one the network can run at: a multiple of 2^depth, at most
 /// [`MAX_SIDE`] (a 0×0 size made `predict` panic, a huge one abort in allocation).
-fn check_size(header: &Header) -> Result<(), String> {
+fn check_size(header: &Header, path: &Path) -> Result<(), DepthError> {
     let m = 1usize << header.config.depth;
     for (name, side) in [("height", header.height), ("width", header.width)] {
         if side < m || side > MAX_SIDE || !side.is_multiple_of(m) {
-            return Err(format!(
-                "training {name} {side} must be a multiple of {m} between {m} and {MAX_SIDE}"
-            ));
+            return Err(DepthError::Model {
+                path: path.into(),
+                message: format!("training {name} {side} must be a multiple of {m} between {m} and {MAX_SIDE}"),
+            });
         }
     }
     Ok(())
@@ -164,8 +176,11 @@ pub fn model_from_bytes(bytes: &[u8], path: &Path, device: &Device) -> Result<De
             header.version
         )));
     }
-    header.config.validate().map_err(bad)?;
-    check_size(&header).map_err(bad)?;
+    header.config.validate().map_err(|e| match e {
+        DepthError::Options(message) => bad(message),
+        other => other,
+    })?;
+    check_size(&header, path)?;
     let body = lines.next().unwrap_or_default();
     let expected = header
         .shapes
@@ -208,7 +223,10 @@ pub fn model_from_bytes(bytes: &[u8], path: &Path, device: &Device) -> Result<De
     Ok(DepthModel {
         net,
         config: header.config,
-        size: (header.height, header.width),
+        size: InputSize {
+            width: header.width,
+            height: header.height,
+        },
         training: header.training,
     })
 }
@@ -223,7 +241,7 @@ mod tests {
         let model = DepthModel {
             net: Hourglass::new(&config, &device),
             config,
-            size: (16, 16),
+            size: InputSize { width: 16, height: 16 },
             training: serde_json::Value::Null,
         };
         let path = dir.join("m.dmd");

@@ -14,15 +14,16 @@ use crate::augment::{augment_sample, AugmentOptions, PreparedSample};
 use crate::data::Sample;
 use crate::error::DepthError;
 use crate::loss::{pixel, ranking_loss, PairIndices};
-use crate::model::{Hourglass, HourglassConfig};
+use crate::model::{Hourglass, HourglassConfig, InputSize};
 use crate::model_file::DepthModel;
 use crate::whdr::{whdr, WhdrReport};
+use depthmine_dataset::{BestEpoch, Goal};
 
 /// Options of [`train`].
 #[derive(Debug, Clone, Serialize)]
 pub struct DepthTrainOptions {
-    /// Training size (height, width), multiples of 2^depth. Default 96 × 128.
-    pub size: (usize, usize),
+    /// Training size, multiples of 2^depth. Default 128 × 96.
+    pub size: InputSize,
     pub network: HourglassConfig,
     /// Default 10.
     pub epochs: usize,
@@ -42,7 +43,7 @@ pub struct DepthTrainOptions {
 impl Default for DepthTrainOptions {
     fn default() -> Self {
         Self {
-            size: (96, 128),
+            size: InputSize { width: 128, height: 96 },
             network: HourglassConfig::default(),
             epochs: 10,
             time_budget_s: None,
@@ -57,12 +58,13 @@ impl Default for DepthTrainOptions {
 
 impl DepthTrainOptions {
     pub fn validate(&self) -> Result<(), DepthError> {
-        self.network.validate().map_err(DepthError::Options)?;
+        self.network.validate()?;
         let m = 1 << self.network.depth;
-        if !self.size.0.is_multiple_of(m) || !self.size.1.is_multiple_of(m) || self.size.0 == 0 || self.size.1 == 0 {
+        let InputSize { width, height } = self.size;
+        if !height.is_multiple_of(m) || !width.is_multiple_of(m) || height == 0 || width == 0 {
             return Err(DepthError::Options(format!(
                 "size {}×{} must be multiples of {m} (2^depth)",
-                self.size.0, self.size.1
+                height, width
             )));
         }
         if self.batch_size == 0 || self.epochs == 0 {
@@ -118,23 +120,41 @@ fn pair_indices(batch: &[PreparedSample]) -> PairIndices {
     p
 }
 
-/// The network's output for one image at the model's size: (depth row-major, width, height).
-pub fn predict(model: &DepthModel, image: &image::RgbImage, device: &Device) -> (Vec<f32>, usize, usize) {
-    let (h, w) = model.size;
+/// A predicted depth map (relative: only the order of its values means something).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DepthMap {
+    /// Row-major, `size.width × size.height` values.
+    pub depth: Vec<f32>,
+    /// The model's input size.
+    pub size: InputSize,
+}
+
+/// A tensor's values, or why they could not be read back.
+fn read_back<const D: usize>(t: Tensor<D>) -> Result<Vec<f32>, DepthError> {
+    t.into_data()
+        .try_to_vec::<f32>()
+        .map_err(|e| DepthError::ReadBack(format!("{e:?}")))
+}
+
+/// The network's output for one image at the model's size.
+pub fn predict(model: &DepthModel, image: &image::RgbImage, device: &Device) -> Result<DepthMap, DepthError> {
     let mut rng = ChaCha8Rng::seed_from_u64(0);
-    let prepared = augment_sample(image, &[], (w, h), &AugmentOptions::none(), &mut rng);
+    let prepared = augment_sample(image, &[], model.size, &AugmentOptions::none(), &mut rng);
     let out = model.net.forward(to_tensor(&[prepared], device));
-    (out.into_data().try_to_vec::<f32>().unwrap_or_default(), w, h)
+    Ok(DepthMap {
+        depth: read_back(out)?,
+        size: model.size,
+    })
 }
 
 /// WHDR of `net` on `samples` (no augmentation).
 pub fn evaluate(
     net: &Hourglass,
-    size: (usize, usize),
+    size: InputSize,
     samples: &[Sample],
     device: &Device,
 ) -> Result<WhdrReport, DepthError> {
-    let (h, w) = size;
+    let InputSize { width: w, height: h } = size;
     let mut reports = Vec::new();
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     for chunk in samples.chunks(8) {
@@ -144,17 +164,13 @@ pub fn evaluate(
                 Ok(augment_sample(
                     &open_image(s)?,
                     &s.pairs,
-                    (w, h),
+                    size,
                     &AugmentOptions::none(),
                     &mut rng,
                 ))
             })
             .collect::<Result<_, DepthError>>()?;
-        let out = net
-            .forward(to_tensor(&prepared, device))
-            .into_data()
-            .try_to_vec::<f32>()
-            .unwrap_or_default();
+        let out = read_back(net.forward(to_tensor(&prepared, device)))?;
         for (k, p) in prepared.iter().enumerate() {
             reports.push(whdr(&out[k * h * w..(k + 1) * h * w], w, h, &p.pairs));
         }
@@ -184,10 +200,9 @@ pub fn train(
     };
     let mut optim = AdamConfig::new().init();
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
-    let (h, w) = options.size;
     let start_time = Instant::now();
     let mut history = Vec::new();
-    let mut best: Option<(f64, Hourglass)> = None;
+    let mut best = BestEpoch::new(Goal::Minimize);
     let mut order: Vec<usize> = (0..train_set.len()).collect();
     let mut step = 0;
     let wrap = |net: Hourglass, history: &[EpochReport]| DepthModel {
@@ -200,20 +215,7 @@ pub fn train(
         order.shuffle(&mut rng);
         let (mut loss_sum, mut steps) = (0.0, 0);
         for chunk in order.chunks(options.batch_size) {
-            let mut batch = Vec::with_capacity(chunk.len());
-            for &i in chunk {
-                let s = &train_set[i];
-                let mut pairs = s.pairs.clone();
-                pairs.shuffle(&mut rng);
-                pairs.truncate(options.pairs_per_image);
-                batch.push(augment_sample(
-                    &open_image(s)?,
-                    &pairs,
-                    (w, h),
-                    &options.augment,
-                    &mut rng,
-                ));
-            }
+            let batch = training_batch(chunk.iter().map(|&i| &train_set[i]), options, &mut rng)?;
             let idx = pair_indices(&batch);
             if idx.is_empty() {
                 continue;
@@ -233,7 +235,7 @@ pub fn train(
                 history.push(epoch_report(
                     epoch, loss_sum, steps, &net, validation, options, device, start_time,
                 )?);
-                keep_best(&mut best, &history, &net);
+                best.offer(epoch, history[history.len() - 1].val_whdr, || net.clone());
                 on_epoch(&history[history.len() - 1], &wrap(net.clone(), &history));
                 break 'epochs;
             }
@@ -241,10 +243,10 @@ pub fn train(
         history.push(epoch_report(
             epoch, loss_sum, steps, &net, validation, options, device, start_time,
         )?);
-        keep_best(&mut best, &history, &net);
+        best.offer(epoch, history[history.len() - 1].val_whdr, || net.clone());
         on_epoch(&history[history.len() - 1], &wrap(net.clone(), &history));
     }
-    let net = best.map_or(net, |(_, n)| n);
+    let net = best.into_model_or(net);
     Ok(TrainedDepth {
         model: wrap(net, &history),
         history,
@@ -276,11 +278,24 @@ fn epoch_report(
     })
 }
 
-/// Keeps the epoch with the lowest validation WHDR (the last one without validation).
-fn keep_best(best: &mut Option<(f64, Hourglass)>, history: &[EpochReport], net: &Hourglass) {
-    let Some(last) = history.last() else { return };
-    let key = last.val_whdr.unwrap_or(-(last.epoch as f64));
-    if best.as_ref().is_none_or(|(b, _)| key <= *b) {
-        *best = Some((key, net.clone()));
-    }
+/// One training batch: each sample's pairs shuffled and capped, the image augmented.
+fn training_batch<'a>(
+    samples: impl Iterator<Item = &'a Sample>,
+    options: &DepthTrainOptions,
+    rng: &mut ChaCha8Rng,
+) -> Result<Vec<PreparedSample>, DepthError> {
+    samples
+        .map(|s| {
+            let mut pairs = s.pairs.clone();
+            pairs.shuffle(rng);
+            pairs.truncate(options.pairs_per_image);
+            Ok(augment_sample(
+                &open_image(s)?,
+                &pairs,
+                options.size,
+                &options.augment,
+                rng,
+            ))
+        })
+        .collect()
 }

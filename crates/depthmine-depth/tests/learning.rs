@@ -4,8 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use depthmine_depth::{
-    cpu_device, load_model, predict, save_model, train, AugmentOptions, DepthTrainOptions, HourglassConfig, PointPair,
-    Sample,
+    cpu_device, load_model, predict, save_model, train, AugmentOptions, DepthTrainOptions, HourglassConfig, InputSize,
+    PointPair, Sample,
 };
 use image::{Rgb, RgbImage};
 use rand::{Rng, SeedableRng};
@@ -76,7 +76,7 @@ fn train_rule(dir: &Path, red_far: bool) -> (depthmine_depth::TrainedDepth, Vec<
     let train_set: Vec<Sample> = (0..48).map(|k| toy_sample(dir, k, red_far, &mut rng)).collect();
     let val: Vec<Sample> = (100..116).map(|k| toy_sample(dir, k, red_far, &mut rng)).collect();
     let options = DepthTrainOptions {
-        size: (32, 32),
+        size: InputSize { width: 32, height: 32 },
         network: HourglassConfig { width: 8, depth: 2 },
         epochs: 40,
         batch_size: 8,
@@ -132,11 +132,12 @@ fn a_few_hundred_steps_learn_either_rule_and_the_model_round_trips() {
         let plain = cpu_device(false);
         let loaded = load_model(&path, &plain).expect("load");
         let img = image::open(&val[0].image).expect("image").to_rgb8();
-        let (a, w, h) = predict(&trained.model, &img, &cpu_device(true));
-        let (b, ..) = predict(&loaded, &img, &plain);
-        assert_eq!((w, h), (32, 32));
+        let a = predict(&trained.model, &img, &cpu_device(true)).expect("predict");
+        let b = predict(&loaded, &img, &plain).expect("predict");
+        assert_eq!(a.size, InputSize { width: 32, height: 32 });
+        assert_eq!(a.depth.len(), 32 * 32);
         assert!(
-            a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-5),
+            a.depth.iter().zip(&b.depth).all(|(x, y)| (x - y).abs() < 1e-5),
             "reloaded model predicts the same"
         );
         // A corrupt file is an error naming it.

@@ -4,7 +4,7 @@
 /// Descriptor length.
 pub const DESCRIPTOR_LEN: usize = 128;
 
-/// A keypoint in pixels (DESIGN.md §2: (0, 0) is the centre of the top-left pixel).
+/// A keypoint in pixels (docs/architecture.md §3: (0, 0) is the centre of the top-left pixel).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Keypoint {
     pub x: f32,

@@ -7,7 +7,7 @@
 //! gives both directions: per row the best and second best (ratio test), per
 //! column the best (mutual check). On the Motorcycle pair (~2600 keypoints
 //! each) this is several times faster than OpenCV's BFMatcher run both ways
-//! (see the README's benchmark).
+//! (see docs/benchmarks.md).
 
 use nalgebra::DMatrix;
 use rayon::prelude::*;

@@ -1,4 +1,4 @@
-//! Keypoint coordinates follow DESIGN.md §2 ((0, 0) = centre of the top-left pixel):
+//! Keypoint coordinates follow docs/architecture.md §3 ((0, 0) = centre of the top-left pixel):
 //! a symmetric blob centred at a known sub-pixel position is found there.
 
 use depthmine_features::{extract_features, Backend, GrayImage, SiftOptions};

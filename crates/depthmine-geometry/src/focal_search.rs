@@ -1,4 +1,4 @@
-//! Focal-length search instead of bundle adjustment (paper §3.1, DESIGN.md §3.3):
+//! Focal-length search instead of bundle adjustment (paper §3.1, docs/architecture.md §4):
 //! for each focal length on a geometric grid over a range of horizontal
 //! fields of view, E = Kᵀ F K is projected onto the essential manifold,
 //! decomposed (cheirality picks one of four poses), every point is
@@ -166,7 +166,8 @@ impl CentredMatches {
 
 /// Sum of per-point errors (px) and the number of points in front, for one pose.
 ///
-/// Each observation pair is moved onto E's epipolar constraint by two Sampson corrections;
+/// Each observation pair is moved onto E's epipolar constraint by `corrections` Sampson
+/// corrections ([`FocalSearchOptions::corrections`], as the final triangulation does);
 /// the corrected rays then meet, so the triangulated point reprojects onto the corrected
 /// observations and its reprojection error is the correction distance. Depth signs come
 /// from the ray parameters of the midpoint solution (λ1 = z in camera 1, λ2 = z in camera 2).
@@ -176,6 +177,7 @@ fn score_pose(
     focal_px: f64,
     pts: &CentredMatches,
     penalty_px: f64,
+    corrections: usize,
 ) -> (f64, usize) {
     let inv_f = 1.0 / focal_px;
     let rt = pose.rotation.transpose();
@@ -201,7 +203,7 @@ fn score_pose(
             pts.y2[i] * inv_f,
         );
         let (mut c1x, mut c1y, mut c2x, mut c2y) = (n1x, n1y, n2x, n2y);
-        for _ in 0..2 {
+        for _ in 0..corrections {
             let l2x = e00 * c1x + e01 * c1y + e02;
             let l2y = e10 * c1x + e11 * c1y + e12;
             let l2z = e20 * c1x + e21 * c1y + e22;
@@ -278,7 +280,14 @@ pub(crate) fn evaluate_focal(
         }
     }
     let pose = best_pose?;
-    let (sum, num_in_front) = score_pose(&projected.essential, &pose, focal_px, pts, options.behind_penalty_px);
+    let (sum, num_in_front) = score_pose(
+        &projected.essential,
+        &pose,
+        focal_px,
+        pts,
+        options.behind_penalty_px,
+        options.corrections,
+    );
     Some(FocalEvaluation {
         focal_px,
         mean_reproj_error_px: sum / pts.len().max(1) as f64,

@@ -2,13 +2,13 @@
 //!
 //! Two-view structure from motion as the paper "Learning Single-Image Depth
 //! from Videos using Quality Assessment Networks" (CVPR 2019, §3.1) does it,
-//! with every open choice fixed in DESIGN.md §3–§4:
+//! with every open choice fixed in docs/architecture.md §4–§5:
 //!
 //! ```text
 //! matches ─► fundamental (LO-RANSAC: 7-pt minimal, 8-pt LO, Sampson px)
 //!         ─► zero outliers (subset: fixed-point inlier set │ strict: all or nothing)
 //!         ─► focal search (64-value grid over 20°–120° HFOV + golden section; E = KᵀFK)
-//!         ─► cam2_from_cam1 (cheirality) ─► triangulation ─► cues ─► Reconstruction
+//!         ─► cam2_from_cam1 (cheirality) ─► triangulation ─► Reconstruction
 //! ```
 //!
 //! ```
@@ -18,7 +18,7 @@
 //! assert!((recon.focal_px / scene.focal_px - 1.0).abs() < 1e-3);
 //! ```
 
-pub mod cues;
+pub mod error;
 pub mod essential;
 pub mod focal_search;
 pub mod fundamental;
@@ -30,13 +30,9 @@ pub mod triangulation;
 pub mod two_view;
 pub mod types;
 
-pub use cues::{PointCues, ReconstructionCues};
 pub use focal_search::{FocalObservability, FocalSample, FocalSearchOptions};
 pub use fundamental::{estimate_fundamental, FundamentalEstimate, FundamentalOptions, MinimalSolver, OutlierPolicy};
 pub use matches_file::{MatchesFile, MatchesFileError, IMAGE_MARGIN_PX, MIN_MATCHES};
-pub use record::{
-    parse_records_jsonl, GtQualityRecord, PointRecord, ReconstructionRecord, RecordsLineError, TimingsRecord,
-};
 pub use two_view::{
     reconstruct_from_fundamental, reconstruct_two_view, validate_input, InputError, ReconstructedPoint, Reconstruction,
     Rejection, TwoViewError, TwoViewOptions, TwoViewTimings,

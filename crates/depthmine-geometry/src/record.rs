@@ -1,64 +1,19 @@
-//! The JSON record of one reconstruction, as training sets (`qanet build-set`) and the miner
-//! write it: enough to recompute every QANet cue and, with the depth maps, the GT quality.
+//! A reconstruction as the record format of `depthmine-dataset` writes it.
 
-use serde::{Deserialize, Serialize};
+use depthmine_dataset::record::{PointRecord, ReconstructionRecord, TimingsRecord};
 
-use crate::two_view::{Reconstruction, TwoViewTimings};
+use crate::two_view::Reconstruction;
 use crate::types::Match;
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PointRecord {
-    pub x1: f64,
-    pub y1: f64,
-    pub x2: f64,
-    pub y2: f64,
-    /// Reconstructed depths (units of the baseline); `null` for a point behind a camera.
-    pub depth1: Option<f64>,
-    pub depth2: Option<f64>,
-    pub sampson_px: f64,
-    pub tri_angle_deg: f64,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct GtQualityRecord {
-    pub q1: f64,
-    pub q2: f64,
-    pub mean: f64,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ReconstructionRecord {
-    pub sequence: String,
-    /// The layout's own frame numbers.
-    pub frames: [u32; 2],
-    pub width: u32,
-    pub height: u32,
-    pub focal_px: f64,
-    pub focal_observable: bool,
-    pub mean_reproj_error_px: f64,
-    pub num_matches: usize,
-    pub points: Vec<PointRecord>,
-    #[serde(skip_serializing_if = "Option::is_none", default)]
-    pub gt_quality: Option<GtQualityRecord>,
-    #[serde(skip_serializing_if = "Option::is_none", default)]
-    pub scenario: Option<String>,
-    pub timings_ms: TimingsRecord,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct TimingsRecord {
-    pub features: f64,
-    pub matching: f64,
-    pub two_view: TwoViewTimings,
-}
 
 fn finite(v: f64) -> Option<f64> {
     v.is_finite().then_some(v)
 }
 
-impl ReconstructionRecord {
-    /// The record of `recon` made from `matches` (the same slice the reconstruction used).
-    pub fn new(sequence: String, frames: [u32; 2], matches: &[Match], recon: &Reconstruction) -> Self {
+impl Reconstruction {
+    /// This reconstruction as a record of the sequence `sequence`, frames `frames`, made from
+    /// `matches` (the same slice the reconstruction used).
+    pub fn to_record(&self, sequence: String, frames: [u32; 2], matches: &[Match]) -> ReconstructionRecord {
+        let recon = self;
         let points = recon
             .points
             .iter()
@@ -80,7 +35,7 @@ impl ReconstructionRecord {
                 }
             })
             .collect();
-        Self {
+        ReconstructionRecord {
             sequence,
             frames,
             width: recon.image_size.width,
@@ -98,35 +53,4 @@ impl ReconstructionRecord {
             },
         }
     }
-}
-
-/// A line of a records file that is not a reconstruction record.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("line {line}: {message}")]
-pub struct RecordsLineError {
-    /// 1-based line number.
-    pub line: usize,
-    /// What is wrong with it.
-    pub message: String,
-}
-
-/// Parses a JSON-lines file of records (blank lines skipped), with each record's line number;
-/// the first bad line is an error naming it.
-pub fn parse_records_jsonl(bytes: &[u8]) -> Result<Vec<(usize, ReconstructionRecord)>, RecordsLineError> {
-    let text = std::str::from_utf8(bytes).map_err(|e| RecordsLineError {
-        line: bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count() + 1,
-        message: "not UTF-8 text".into(),
-    })?;
-    let mut out = Vec::new();
-    for (k, line) in text.lines().enumerate() {
-        if line.trim().is_empty() {
-            continue;
-        }
-        let record = serde_json::from_str(line).map_err(|e| RecordsLineError {
-            line: k + 1,
-            message: format!("not a reconstruction record: {e}"),
-        })?;
-        out.push((k + 1, record));
-    }
-    Ok(out)
 }

@@ -1,9 +1,9 @@
-//! The two-view reconstruction pipeline (DESIGN.md §3): the one code path
+//! The two-view reconstruction pipeline (docs/architecture.md §4): the one code path
 //! used for mining and for QANet training.
 //!
 //! ```text
 //! matches ─► F (LO-RANSAC, zero-outlier policy) ─► focal search (grid + golden section)
-//!         ─► pose (cheirality) ─► triangulation ─► cues ─► Reconstruction
+//!         ─► pose (cheirality) ─► triangulation ─► Reconstruction
 //! ```
 
 use std::time::Instant;
@@ -11,11 +11,11 @@ use std::time::Instant;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::cues::{PointCues, ReconstructionCues};
+pub use crate::error::{InputError, Rejection, TwoViewError};
 use crate::focal_search::{
     observability_of, point_error_px, search_focal, CentredMatches, FocalObservability, FocalSample, FocalSearchOptions,
 };
-use crate::fundamental::{estimate_fundamental, sampson_distance, FundamentalError, FundamentalOptions};
+use crate::fundamental::{estimate_fundamental, sampson_distance, FundamentalOptions};
 use crate::triangulation::triangulate_normalized;
 use crate::types::{ImageSize, Match, RigidTransform};
 
@@ -61,17 +61,9 @@ pub struct ReconstructedPoint {
     /// Mean of the two views' reprojection errors, px (the penalty if behind a camera).
     pub reproj_error_px: f64,
     pub in_front: bool,
-    pub cues: PointCues,
 }
 
-/// Wall-clock time of each stage, milliseconds.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct TwoViewTimings {
-    pub fundamental_ms: f64,
-    pub focal_search_ms: f64,
-    pub triangulation_ms: f64,
-    pub total_ms: f64,
-}
+pub use depthmine_dataset::record::TwoViewTimings;
 
 /// A two-view reconstruction.
 #[derive(Debug, Clone, PartialEq)]
@@ -90,7 +82,6 @@ pub struct Reconstruction {
     pub points: Vec<ReconstructedPoint>,
     pub mean_reproj_error_px: f64,
     pub num_in_front: usize,
-    pub cues: ReconstructionCues,
     pub ransac_trials: usize,
     pub timings: TwoViewTimings,
 }
@@ -109,65 +100,6 @@ fn median_tri_angle_rad(points: &[ReconstructedPoint]) -> f64 {
     }
     a.sort_by(f64::total_cmp);
     a[a.len() / 2]
-}
-
-/// Input that no reconstruction can be attempted on.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum InputError {
-    #[error("image size {width}×{height} is empty")]
-    EmptyImage { width: u32, height: u32 },
-    #[error("match {index} has a non-finite coordinate")]
-    NonFinite { index: usize },
-    #[error("match {index} ({x:.1}, {y:.1}) lies more than 2 px outside the {width}×{height} image {image}")]
-    OutsideImage {
-        index: usize,
-        image: u8,
-        x: f64,
-        y: f64,
-        width: u32,
-        height: u32,
-    },
-    #[error("invalid options: {0}")]
-    InvalidOptions(&'static str),
-}
-
-/// A well-formed input that yields no reconstruction; counted, never hidden.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum Rejection {
-    #[error("too few matches: {found}, at least {required} needed")]
-    TooFewMatches { found: usize, required: usize },
-    #[error("RANSAC found no fundamental matrix in {trials} trials")]
-    RansacFailed { trials: usize },
-    #[error("too few inliers: {found}, at least {required} needed")]
-    TooFewInliers { found: usize, required: usize },
-    #[error("{outliers} of {total} matches are outliers (strict policy)")]
-    OutliersPresent { outliers: usize, total: usize },
-    #[error("the focal search found no valid essential matrix")]
-    FocalSearchFailed,
-    #[error("only {found} points in front of both cameras, at least {required} needed")]
-    PointsBehindCameras { found: usize, required: usize },
-}
-
-impl Rejection {
-    /// A stable machine-readable name, for counting rejections per reason.
-    pub fn code(&self) -> &'static str {
-        match self {
-            Self::TooFewMatches { .. } => "too_few_matches",
-            Self::RansacFailed { .. } => "ransac_failed",
-            Self::TooFewInliers { .. } => "too_few_inliers",
-            Self::OutliersPresent { .. } => "outliers_present",
-            Self::FocalSearchFailed => "focal_search_failed",
-            Self::PointsBehindCameras { .. } => "points_behind_cameras",
-        }
-    }
-}
-
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum TwoViewError {
-    #[error(transparent)]
-    Input(#[from] InputError),
-    #[error("rejected: {0}")]
-    Rejected(#[from] Rejection),
 }
 
 /// Checks the image size, the coordinates (finite, inside the image up to half a pixel) and the options.
@@ -263,15 +195,7 @@ fn reconstruct_canonical(
     options: &TwoViewOptions,
     start: Instant,
 ) -> Result<Reconstruction, TwoViewError> {
-    let fundamental = estimate_fundamental(matches, &options.fundamental).map_err(|e| match e {
-        FundamentalError::TooFewMatches { found, required } => {
-            TwoViewError::Rejected(Rejection::TooFewMatches { found, required })
-        }
-        FundamentalError::RansacFailed { trials } => Rejection::RansacFailed { trials }.into(),
-        FundamentalError::TooFewInliers { found, required } => Rejection::TooFewInliers { found, required }.into(),
-        FundamentalError::OutliersPresent { outliers, total } => Rejection::OutliersPresent { outliers, total }.into(),
-        FundamentalError::InvalidOptions(w) => InputError::InvalidOptions(w).into(),
-    })?;
+    let fundamental = estimate_fundamental(matches, &options.fundamental)?;
     let fundamental_ms = ms_since(start);
     let mut recon =
         reconstruct_from_fundamental(matches, size, &fundamental.fundamental, fundamental.inliers, options)?;
@@ -321,13 +245,6 @@ pub fn reconstruct_from_fundamental(
             tri_angle_rad: tri.tri_angle_rad,
             reproj_error_px,
             in_front: tri.in_front,
-            cues: PointCues::new(
-                size,
-                [m.point_in_image1.x, m.point_in_image1.y],
-                [m.point_in_image2.x, m.point_in_image2.y],
-                sampson_px,
-                tri.tri_angle_rad,
-            ),
         });
     }
     let num_in_front = points.iter().filter(|p| p.in_front).count();
@@ -352,10 +269,6 @@ pub fn reconstruct_from_fundamental(
         points,
         mean_reproj_error_px,
         num_in_front,
-        cues: ReconstructionCues {
-            focal_over_width: focal_px / f64::from(size.width),
-            mean_reproj_error_px,
-        },
         ransac_trials: 0,
         timings: TwoViewTimings {
             fundamental_ms: 0.0,

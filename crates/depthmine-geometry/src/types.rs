@@ -1,6 +1,6 @@
 //! Domain types shared by every stage of the two-view engine.
 //!
-//! Pixel convention (DESIGN.md §2): (0, 0) is the centre of the top-left
+//! Pixel convention (docs/architecture.md §3): (0, 0) is the centre of the top-left
 //! pixel, x to the right, y down; the principal point is assumed at
 //! ((w − 1)/2, (h − 1)/2).
 

@@ -1,4 +1,4 @@
-//! Ground-truth quality of a reconstruction (DESIGN.md §5, paper §4): for each
+//! Ground-truth quality of a reconstruction (docs/architecture.md §5, paper §4): for each
 //! view, the fraction of point pairs with distinct GT depth whose
 //! reconstructed depth order agrees with the GT order (a tie in reconstructed
 //! depth disagrees); quality = the mean over the two views.

@@ -4,7 +4,7 @@
 //! layouts (TUM, 7-Scenes/3DMatch, Middlebury, FlyingThings3D and the small
 //! layout of `shared/data/rgbd/*`), PFM and 16-bit depth I/O, poses and
 //! intrinsics, the reprojection check of depth against poses, and the GT
-//! quality of a reconstruction (DESIGN.md §5). Every error names the file.
+//! quality of a reconstruction (docs/architecture.md §5). Every error names the file.
 
 pub mod depth_map;
 pub mod error;
@@ -26,7 +26,7 @@ pub use flyingthings::FlyingThingsSequence;
 pub use gt_quality::{gt_quality, ordinal_agreement, GtQuality, OrdinalAgreement};
 pub use intrinsics::PinholeIntrinsics;
 pub use middlebury::MiddleburySequence;
-pub use pfm::{parse_pfm, read_pfm, write_pfm, PfmImage};
+pub use pfm::{parse_pfm, read_pfm, write_pfm, PfmError, PfmImage};
 pub use pose::{parse_pose_lines, read_pose_lines, rotation_from_matrix, world_from_cam_from_tum_line};
 pub use rgbd::{reprojection_check, ReprojectionCheck, RgbdFrame, RgbdSequence};
 pub use seven_scenes::{parse_pose_matrix, SevenScenesSequence};

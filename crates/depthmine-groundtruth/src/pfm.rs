@@ -29,11 +29,28 @@ const MAX_SIDE: usize = 1 << 16;
 /// Reads a PFM file.
 pub fn read_pfm(path: &Path) -> Result<PfmImage, GroundTruthError> {
     let bytes = std::fs::read(path).map_err(|e| GroundTruthError::io(path, e))?;
-    parse_pfm(&bytes).map_err(|m| GroundTruthError::format(path, m))
+    parse_pfm(&bytes).map_err(|e| GroundTruthError::format(path, e.0))
 }
 
-/// Parses the bytes of a PFM file; the error says what is wrong.
-pub fn parse_pfm(bytes: &[u8]) -> Result<PfmImage, String> {
+/// Why bytes are not a PFM image (the message says what is wrong).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct PfmError(pub String);
+
+impl From<String> for PfmError {
+    fn from(message: String) -> Self {
+        Self(message)
+    }
+}
+
+impl From<&str> for PfmError {
+    fn from(message: &str) -> Self {
+        Self(message.to_string())
+    }
+}
+
+/// Parses the bytes of a PFM file.
+pub fn parse_pfm(bytes: &[u8]) -> Result<PfmImage, PfmError> {
     // Three whitespace-separated header tokens (type, "w h", scale), then one whitespace byte.
     let mut pos = 0;
     let mut tokens = Vec::with_capacity(4);
@@ -59,16 +76,16 @@ pub fn parse_pfm(bytes: &[u8]) -> Result<PfmImage, String> {
     let channels = match tokens[0].as_str() {
         "Pf" => 1,
         "PF" => 3,
-        other => return Err(format!("not a PFM file (magic {other:?})")),
+        other => return Err(PfmError(format!("not a PFM file (magic {other:?})"))),
     };
     let width: usize = tokens[1].parse().map_err(|_| format!("bad width {:?}", tokens[1]))?;
     let height: usize = tokens[2].parse().map_err(|_| format!("bad height {:?}", tokens[2]))?;
     let scale: f32 = tokens[3].parse().map_err(|_| format!("bad scale {:?}", tokens[3]))?;
     if width == 0 || height == 0 || width > MAX_SIDE || height > MAX_SIDE {
-        return Err(format!("absurd size {width}×{height}"));
+        return Err(PfmError(format!("absurd size {width}×{height}")));
     }
     if scale == 0.0 || !scale.is_finite() {
-        return Err(format!("bad scale {scale}"));
+        return Err(PfmError(format!("bad scale {scale}")));
     }
     let little_endian = scale < 0.0;
     // Sides ≤ 2^16 and ≤ 3 channels: the count fits in usize on 64-bit targets; checked anyway.
@@ -79,13 +96,16 @@ pub fn parse_pfm(bytes: &[u8]) -> Result<PfmImage, String> {
     let expected = count.checked_mul(4).ok_or("size overflows")?;
     let body = bytes.get(pos..).unwrap_or(&[]);
     if body.len() < expected {
-        return Err(format!("truncated: {} data bytes, {expected} expected", body.len()));
+        return Err(PfmError(format!(
+            "truncated: {} data bytes, {expected} expected",
+            body.len()
+        )));
     }
     if body.len() > expected {
-        return Err(format!(
+        return Err(PfmError(format!(
             "{} bytes after the {expected} data bytes of a {width}×{height} image (a header misread?)",
             body.len() - expected
-        ));
+        )));
     }
     let mut data = vec![0f32; count];
     let row_len = width * channels;
@@ -159,11 +179,16 @@ mod tests {
     fn truncated_and_malformed_files_are_errors() {
         assert!(parse_pfm(b"Pf\n2 2\n-1.0\n\0\0\0\0")
             .expect_err("must fail")
+            .0
             .contains("truncated"));
         assert!(parse_pfm(b"P5\n2 2\n255\n")
             .expect_err("must fail")
+            .0
             .contains("not a PFM"));
-        assert!(parse_pfm(b"Pf\n0 2\n-1.0\n").expect_err("must fail").contains("absurd"));
+        assert!(parse_pfm(b"Pf\n0 2\n-1.0\n")
+            .expect_err("must fail")
+            .0
+            .contains("absurd"));
         assert!(parse_pfm(b"Pf").is_err());
         assert!(parse_pfm(b"").is_err());
     }
@@ -181,6 +206,6 @@ mod tests {
         // Rows are stored bottom to top.
         assert_eq!(img.data, vec![3.25, 4.0, 1.5, -2.0]);
         let trailing = [b"Pf\n2 2\n-1.0\n".as_slice(), &body, b"xx"].concat();
-        assert!(parse_pfm(&trailing).expect_err("trailing").contains("bytes after"));
+        assert!(parse_pfm(&trailing).expect_err("trailing").0.contains("bytes after"));
     }
 }

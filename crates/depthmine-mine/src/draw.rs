@@ -6,19 +6,31 @@ use imageproc::drawing::{draw_filled_circle_mut, draw_line_segment_mut};
 
 use depthmine_dataset::NpyArray;
 
+/// An annotation that is not a 5×N array.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("annotation shape {shape:?} {why}")]
+pub struct BadAnnotation {
+    /// The array's shape.
+    pub shape: Vec<usize>,
+    /// What is wrong with it.
+    pub why: String,
+}
+
 /// `image` with at most `max_pairs` pairs of a 5×N annotation (y_A, x_A, y_B, x_B, r; [0, 1]
 /// coordinates) drawn on it. Errors when the array is not 5×N.
-pub fn draw_pairs(image: &RgbImage, annotation: &NpyArray, max_pairs: usize) -> Result<RgbImage, String> {
+pub fn draw_pairs(image: &RgbImage, annotation: &NpyArray, max_pairs: usize) -> Result<RgbImage, BadAnnotation> {
     if annotation.shape.len() != 2 || annotation.shape[0] != 5 {
-        return Err(format!("annotation shape {:?} is not 5×N", annotation.shape));
+        return Err(BadAnnotation {
+            shape: annotation.shape.clone(),
+            why: "is not 5×N".into(),
+        });
     }
     let n = annotation.shape[1];
     if n.checked_mul(5) != Some(annotation.data.len()) {
-        return Err(format!(
-            "annotation shape {:?} does not match its {} values",
-            annotation.shape,
-            annotation.data.len()
-        ));
+        return Err(BadAnnotation {
+            shape: annotation.shape.clone(),
+            why: format!("does not match its {} values", annotation.data.len()),
+        });
     }
     let at = |row: usize, k: usize| annotation.data[row * n + k];
     // Coordinates are in [0, 1]; anything else (NaN, 1e9) is skipped: drawing a segment to

@@ -6,11 +6,11 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use depthmine_geometry::ReconstructionRecord;
+use depthmine_dataset::ReconstructionRecord;
 
-use crate::dataset::Layout;
 use crate::error::MineError;
 use depthmine_dataset::sha256_hex;
+use depthmine_dataset::Layout;
 
 /// Where the miner's reconstructions come from.
 #[derive(Debug, Clone, Default)]
@@ -72,7 +72,9 @@ pub struct ExternalRecords {
     by_pair: HashMap<(String, u32, u32), ReconstructionRecord>,
     /// Every `sequence` named in the file.
     sequences: std::collections::HashSet<String>,
+    /// The records file.
     pub path: PathBuf,
+    /// Its SHA-256 (part of the run's fingerprint).
     pub sha256: String,
 }
 
@@ -81,7 +83,7 @@ impl ExternalRecords {
     /// the path as given to the miner, the input's file name, or its video id.
     pub fn read(path: &Path) -> Result<Self, MineError> {
         let bytes = std::fs::read(path).map_err(|e| MineError::io(path, e))?;
-        let records = depthmine_geometry::parse_records_jsonl(&bytes).map_err(|e| MineError::Format {
+        let records = depthmine_dataset::parse_records_jsonl(&bytes).map_err(|e| MineError::Format {
             path: path.into(),
             message: e.to_string(),
         })?;
@@ -105,10 +107,12 @@ impl ExternalRecords {
         })
     }
 
+    /// How many records the file holds.
     pub fn len(&self) -> usize {
         self.by_pair.len()
     }
 
+    /// Whether the file holds none.
     pub fn is_empty(&self) -> bool {
         self.by_pair.is_empty()
     }
@@ -137,7 +141,7 @@ impl ExternalRecords {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use depthmine_geometry::TimingsRecord;
+    use depthmine_dataset::TimingsRecord;
 
     fn record(sequence: &str, frames: [u32; 2]) -> ReconstructionRecord {
         ReconstructionRecord {

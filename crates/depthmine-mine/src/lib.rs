@@ -1,14 +1,21 @@
 //! # depthmine-mine
 //!
-//! The product: videos in, a YouTube3D-format relative-depth dataset out (DESIGN.md §8, §10).
+//! The product: videos in, a YouTube3D-format relative-depth dataset out (docs/architecture.md §6, §8;
+//! the folder format is `depthmine-dataset`'s).
 //!
 //! ```text
-//! input ─► pass 1: decode, shots ─► plan frame pairs per shot (seeded)
-//!       ─► pass 2: decode again, SIFT once per planned frame ─► matches ─► two-view reconstruction
-//!       ─► QANet score ─► keep if ≥ τ ─► per frame the best kept reconstruction
-//!       ─► relative-depth pairs ─► images/…jpg + annotations/….npy + a per-video manifest
-//! manifests ─► index.csv, records.jsonl, failures.jsonl, report.html (rebuilt after every run/merge)
+//! input ─► pass 1: decode, shots ─► plan frame pairs per shot (seeded)           plan
+//!       ─► pass 2: decode again, hold each needed frame with its SIFT once        frame_window
+//!       ─► matches ─► two-view reconstruction (or an external record)           pair_job
+//!       ─► QANet score ─► keep if ≥ τ ─► per frame the best kept reconstruction  scorer, frame_choice
+//!       ─► relative-depth pairs ─► images/…jpg + annotations/….npy               relative_depth, image_writer
+//!       ─► a per-video manifest                                                 video_job
+//! manifests ─► index.csv, records.jsonl, failures.jsonl (rebuilt after every run)  run
 //! ```
+//!
+//! A [`Miner`] holds what a run shares (folder, options, scorer, reconstructor);
+//! [`Miner::run`] mines many inputs, [`Miner::mine_video`] one, and [`Miner::mine_source`]
+//! one from any [`depthmine_video::FrameSource`].
 //!
 //! `--reconstructions FILE` replaces the SIFT → two-view steps by records made elsewhere
 //! ([`external`]), so another SfM tool's reconstructions of the same pairs go through the same
@@ -18,28 +25,35 @@
 //! is never redone and a killed run resumes where it stopped; pass 2 holds only the frames
 //! within the largest pair gap, so memory does not grow with the video.
 
-pub mod dataset;
-pub mod draw;
-pub mod error;
-pub mod external;
-pub mod manifest;
-pub mod options;
-pub mod plan;
-pub mod relative_depth;
-pub mod report;
-pub mod run;
-pub mod video_job;
+#![warn(missing_docs)]
 
-pub use dataset::{
-    merge_datasets, rebuild_index, BadManifest, DatasetSummary, Layout, ManifestScan, MergeOutcome, RunInfo,
-};
-pub use depthmine_dataset::{read_npy_f32, write_npy_f32, NpyArray};
-pub use draw::draw_pairs;
+mod draw;
+mod error;
+pub mod external;
+mod frame_choice;
+mod frame_window;
+mod image_writer;
+mod miner;
+mod options;
+mod pair_job;
+mod plan;
+mod relative_depth;
+mod run;
+mod scorer;
+mod shard;
+mod video_job;
+
+pub use draw::{draw_pairs, BadAnnotation};
 pub use error::MineError;
 pub use external::{ExternalRecords, Reconstructor};
-pub use manifest::{ImageRecord, VideoManifest, VideoStats, VideoStatus};
+pub use frame_choice::{BestPerFrame, Candidate};
+pub use frame_window::{FrameWindow, HeldFrame, PairSchedule};
+pub use miner::Miner;
 pub use options::{FrameChoice, MineOptions, PairOptions, RelativeDepthOptions};
+pub use pair_job::{pair_timings, rejection_of};
 pub use plan::{plan_pairs, FramePair};
 pub use relative_depth::{sample_relative_pairs, RelativePair};
-pub use run::{mine, select_shard, MineEvent, MineSummary, Scorer, Shard};
-pub use video_job::mine_video;
+pub use run::{MineEvent, MineSummary};
+pub use scorer::Scorer;
+pub use shard::{select_shard, Shard, ShardError};
+pub use video_job::{scan, OpenSource, VideoScan};

@@ -4,12 +4,15 @@ use depthmine_features::{Backend, MatchOptions, SiftOptions};
 use depthmine_geometry::TwoViewOptions;
 use depthmine_video::{ShotOptions, VideoOptions};
 
-/// How frame pairs are drawn within a shot (DESIGN.md §8).
+use crate::error::MineError;
+
+/// How frame pairs are drawn within a shot (docs/architecture.md §6).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PairOptions {
     /// Temporal gap between the two frames, in frames. Default 4..=20 (0.13–0.67 s at 30 fps:
     /// enough baseline for parallax, little enough for overlap).
     pub gap_min: usize,
+    /// The largest gap (see `gap_min`).
     pub gap_max: usize,
     /// One pair per this many frames of a shot. Default 6.
     pub frames_per_pair: usize,
@@ -19,7 +22,7 @@ pub struct PairOptions {
     pub min_matches: usize,
     /// Pair frames lie on a grid of this stride (and gaps are multiples of it), so pairs share
     /// frames and SIFT runs on fewer of them. Default 1 (any frame): 4 makes bikes.mp4 mine at
-    /// 5.9× instead of 4.5× real time but yields 30 % fewer images (README).
+    /// 5.9× instead of 4.5× real time but yields 30 % fewer images (docs/benchmarks.md).
     pub frame_stride: usize,
 }
 
@@ -36,7 +39,7 @@ impl Default for PairOptions {
     }
 }
 
-/// Relative-depth pairs per image (DESIGN.md §8).
+/// Relative-depth pairs per image (docs/architecture.md §6).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RelativeDepthOptions {
     /// At most this many point pairs per image. Default 300.
@@ -77,21 +80,29 @@ pub enum FrameChoice {
     MostPoints,
 }
 
-/// Everything [`crate::mine_video`] needs besides the input and the scorer.
+/// Everything [`crate::Miner`] needs besides the folder, the scorer and the reconstructor.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MineOptions {
+    /// Decoding: working size, frame limit, allowed containers.
     pub video: VideoOptions,
+    /// Shot-cut detection.
     pub shots: ShotOptions,
+    /// Which frame pairs are reconstructed.
     pub pairs: PairOptions,
+    /// SIFT (the miner's default starts at octave 0: working frames are small already).
     pub sift: SiftOptions,
+    /// Descriptor matching.
     pub matching: MatchOptions,
+    /// The two-view engine (its seed is replaced per pair).
     pub two_view: TwoViewOptions,
+    /// The SIFT implementation.
     pub backend: Backend,
     /// Keep a reconstruction when its QANet score is ≥ this; `None` keeps all (YT_UF).
     /// Default [`MineOptions::DEFAULT_THRESHOLD`].
     pub threshold: Option<f64>,
     /// Default [`FrameChoice::BestScore`].
     pub frame_choice: FrameChoice,
+    /// Relative-depth pairs per image.
     pub relative: RelativeDepthOptions,
     /// JPEG quality of the written frames. Default 92.
     pub jpeg_quality: u8,
@@ -110,6 +121,7 @@ impl MineOptions {
     /// overall). Retrained models need their own τ.
     pub const DEFAULT_THRESHOLD: f64 = 2.63;
 
+    /// The defaults with the SIFT implementation `backend`.
     pub fn new(backend: Backend) -> Self {
         Self {
             video: VideoOptions::default(),
@@ -133,38 +145,46 @@ impl MineOptions {
         }
     }
 
-    pub fn validate(&self) -> Result<(), String> {
+    /// Checks that the options can work together.
+    pub fn validate(&self) -> Result<(), MineError> {
         let p = &self.pairs;
         if p.gap_min == 0 || p.gap_max < p.gap_min {
-            return Err(format!(
+            return Err(MineError::Options(format!(
                 "pair gap {}..={} must satisfy 1 ≤ min ≤ max",
                 p.gap_min, p.gap_max
-            ));
+            )));
         }
         if p.frame_stride == 0 || p.frame_stride > p.gap_max {
-            return Err(format!(
+            return Err(MineError::Options(format!(
                 "frame stride {} must be 1..=gap max ({})",
                 p.frame_stride, p.gap_max
-            ));
+            )));
         }
         if p.frames_per_pair == 0 {
-            return Err("frames per pair must be ≥ 1".into());
+            return Err(MineError::Options("frames per pair must be ≥ 1".to_string()));
         }
         let r = &self.relative;
         if r.min_depth_ratio.is_nan() || r.min_depth_ratio < 1.0 {
-            return Err(format!(
+            return Err(MineError::Options(format!(
                 "depth-ratio margin {} must be ≥ 1",
                 self.relative.min_depth_ratio
-            ));
+            )));
         }
         if self.threshold.is_some_and(|t| !t.is_finite()) {
-            return Err("the threshold must be finite (or no filter)".into());
+            return Err(MineError::Options(
+                "the threshold must be finite (or no filter)".to_string(),
+            ));
         }
         if self.jpeg_quality == 0 || self.jpeg_quality > 100 {
-            return Err(format!("JPEG quality {} outside 1..=100", self.jpeg_quality));
+            return Err(MineError::Options(format!(
+                "JPEG quality {} outside 1..=100",
+                self.jpeg_quality
+            )));
         }
-        self.sift.validate().map_err(|e| e.to_string())?;
-        self.matching.validate().map_err(|e| e.to_string())?;
+        self.sift.validate().map_err(|e| MineError::Options(e.to_string()))?;
+        self.matching
+            .validate()
+            .map_err(|e| MineError::Options(e.to_string()))?;
         Ok(())
     }
 }

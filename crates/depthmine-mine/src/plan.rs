@@ -1,5 +1,5 @@
 //! Frame pairs to reconstruct: within each shot, seeded, with a temporal gap in range and a
-//! per-shot budget (DESIGN.md §8).
+//! per-shot budget (docs/architecture.md §6).
 
 use depthmine_video::Shot;
 use rand::{Rng, SeedableRng};
@@ -30,7 +30,7 @@ pub fn plan_pairs(shots: &[Shot], options: &PairOptions, seed: u64) -> Vec<Frame
         if max_mult < min_mult {
             continue;
         }
-        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (shot.start as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        let mut rng = ChaCha8Rng::seed_from_u64(depthmine_dataset::seed::shot_seed(seed, shot.start));
         let mut chosen: Vec<FramePair> = Vec::with_capacity(budget);
         let mut attempts = 0;
         while chosen.len() < budget && attempts < 20 * budget {

@@ -1,9 +1,9 @@
-//! Relative-depth point pairs of one frame from a reconstruction (DESIGN.md §8): up to K pairs
+//! Relative-depth point pairs of one frame from a reconstruction (docs/architecture.md §6): up to K pairs
 //! among its reconstructed points, skipping pairs whose depth ratio is under the margin.
 
 use std::collections::HashSet;
 
-use depthmine_geometry::ReconstructionRecord;
+use depthmine_dataset::ReconstructionRecord;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -14,10 +14,15 @@ use crate::options::RelativeDepthOptions;
 /// (z_A > z_B), −1 when closer (the YouTube3D/DIW convention).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RelativePair {
+    /// Point A, pixels.
     pub x_a: f64,
+    /// Point A, pixels.
     pub y_a: f64,
+    /// Point B, pixels.
     pub x_b: f64,
+    /// Point B, pixels.
     pub y_b: f64,
+    /// +1 when A is farther than B, −1 when closer.
     pub relation: i8,
 }
 
@@ -98,7 +103,7 @@ pub fn sample_relative_pairs(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use depthmine_geometry::{PointRecord, TimingsRecord};
+    use depthmine_dataset::{PointRecord, TimingsRecord};
 
     fn record(depths: &[f64]) -> ReconstructionRecord {
         ReconstructionRecord {

@@ -1,127 +1,56 @@
 //! One video through the miner: pass 1 finds the shots, the pairs are planned, pass 2 decodes
-//! again and streams frames through features → matches → two-view → QANet → relative depth,
-//! holding only the frames a pending pair still needs.
+//! again and streams frames through features → matches → two-view → QANet → the choice per
+//! frame → relative depth, holding only the frames a pending pair still needs
+//! ([`FrameWindow`]). Problems that do not stop the video (a stream that breaks part-way, SIFT
+//! failing on a frame) are reported in the manifest's `warnings`.
 
-use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
-use std::sync::Arc;
 use std::time::Instant;
 
-use depthmine_features::{extract_features, Features, GrayImage};
-use depthmine_geometry::{ReconstructionRecord, TwoViewError};
-use depthmine_pipeline::reconstruct_features;
-use depthmine_video::{open_input, Frame, FrameSource, ShotDetector};
+use depthmine_dataset::manifest::{ImageRecord, PairTimings, ShotRange, VideoManifest, VideoStatus};
+use depthmine_dataset::{seed, Layout, ReconstructionRecord};
+use depthmine_features::{extract_features, FeatureError, Features, GrayImage};
+use depthmine_video::{open_input, Frame, FrameSize, FrameSource, Shot, ShotDetector, VideoError};
 use rayon::prelude::*;
 
-use crate::dataset::Layout;
 use crate::error::MineError;
-use crate::external::{ExternalRecords, Reconstructor};
-use crate::manifest::{pair_timings, ImageRecord, PairTimings, ShotRange, VideoManifest};
-use crate::options::{FrameChoice, MineOptions};
+use crate::external::Reconstructor;
+use crate::frame_choice::{BestPerFrame, Candidate};
+use crate::frame_window::{FrameWindow, HeldFrame, PairSchedule};
+use crate::image_writer::{write_image, VideoOutput};
+use crate::miner::Miner;
+use crate::pair_job::{reconstruct_pair, PairContext, PairOutcome};
 use crate::plan::{plan_pairs, FramePair};
-use crate::relative_depth::sample_relative_pairs;
-use crate::run::Scorer;
-use depthmine_dataset::write_npy_f32;
-use depthmine_dataset::{salt, sha256_hex, write_atomically};
 
-/// What every pair of one video shares.
-#[derive(Clone, Copy)]
-struct PairContext<'a> {
-    input: &'a Path,
-    video_id: &'a str,
-    video_seed: u64,
-    options: &'a MineOptions,
-    reconstructor: &'a Reconstructor,
-}
+/// Opens the frames of one input, once per pass.
+pub type OpenSource<'s> = &'s (dyn Fn() -> Result<Box<dyn FrameSource>, VideoError> + Sync);
+
+/// At most this many warnings per manifest; the rest are counted.
+const MAX_WARNINGS: usize = 20;
 
 fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
-struct Held {
-    frame: Frame,
-    features: Option<Features>,
-    features_ms: f64,
+/// What pass 1 found.
+pub struct VideoScan {
+    /// The shots, in order.
+    pub shots: Vec<Shot>,
+    /// Frames decoded.
+    pub frames: usize,
+    /// Their working size.
+    pub size: FrameSize,
+    /// The error that ended decoding before the end of the stream, if one did.
+    pub stopped_by: Option<VideoError>,
 }
 
-/// The best kept reconstruction a frame is in so far.
-struct Candidate {
-    score: f64,
-    /// What [`FrameChoice`] ranks by: the score or the number of points.
-    rank: f64,
-    record: Arc<ReconstructionRecord>,
-    view: usize,
-    paired_frame: usize,
-    timings: PairTimings,
-}
-
-enum PairOutcome {
-    Rejected(String),
-    Reconstructed(Box<ReconstructionRecord>, PairTimings),
-}
-
-/// A pair's record from an external file, checked against the frames it must describe.
-fn external_pair(
-    pair: FramePair,
-    held: &BTreeMap<usize, Held>,
-    input: &Path,
-    records: &ExternalRecords,
-) -> PairOutcome {
-    let Some(record) = records.get(input, pair.first, pair.second) else {
-        return PairOutcome::Rejected("not_in_records".into());
-    };
-    let size = held.get(&pair.first).map(|h| h.frame.size);
-    if size.is_none_or(|s| (s.width, s.height) != (record.width, record.height)) {
-        return PairOutcome::Rejected("records_size_mismatch".into());
-    }
-    PairOutcome::Reconstructed(Box::new(record.clone()), pair_timings(record))
-}
-
-fn reconstruct_pair(pair: FramePair, held: &BTreeMap<usize, Held>, context: &PairContext) -> PairOutcome {
-    let (Some(a), Some(b)) = (held.get(&pair.first), held.get(&pair.second)) else {
-        return PairOutcome::Rejected("frame_unavailable".into());
-    };
-    let PairContext {
-        input,
-        video_id,
-        video_seed,
-        options,
-        reconstructor,
-    } = *context;
-    if let Reconstructor::Records(records) = reconstructor {
-        return external_pair(pair, held, input, records);
-    }
-    let (Some(fa), Some(fb)) = (&a.features, &b.features) else {
-        return PairOutcome::Rejected("features_failed".into());
-    };
-    let seed = video_seed ^ (pair.first as u64).wrapping_mul(0x2545_f491_4f6c_dd1d) ^ pair.second as u64;
-    let outcome = reconstruct_features(
-        fa,
-        fb,
-        video_id.to_string(),
-        [pair.first as u32, pair.second as u32],
-        &options.matching,
-        &options.two_view.with_seed(seed),
-        options.pairs.min_matches,
-    );
-    match outcome {
-        Err(_) => PairOutcome::Rejected("matching_failed".into()),
-        Ok(Ok(mut record)) => {
-            record.timings_ms.features = a.features_ms + b.features_ms;
-            let timings = pair_timings(&record);
-            PairOutcome::Reconstructed(Box::new(record), timings)
-        }
-        Ok(Err(TwoViewError::Rejected(why))) => PairOutcome::Rejected(why.code().into()),
-        Ok(Err(TwoViewError::Input(_))) => PairOutcome::Rejected("invalid_input".into()),
-    }
-}
-
-/// Pass 1: the shots and the frame count (or why the input cannot be read).
-fn scan(input: &Path, options: &MineOptions) -> Result<(Vec<depthmine_video::Shot>, usize, u32, u32), String> {
-    let mut source = open_input(input, &options.video).map_err(|e| e.to_string())?;
+/// Pass 1: the shots and the frame count. A stream that breaks after its first frame is used
+/// up to the break (as a player shows it); one that gives no frame at all is an error.
+pub fn scan(source: &mut dyn FrameSource, options: &depthmine_video::ShotOptions) -> Result<VideoScan, VideoError> {
     let size = source.size();
-    let mut detector = ShotDetector::new(options.shots);
+    let mut detector = ShotDetector::new(*options);
     let mut frames = 0;
+    let mut stopped_by = None;
     loop {
         match source.next_frame() {
             Ok(Some(f)) => {
@@ -129,238 +58,335 @@ fn scan(input: &Path, options: &MineOptions) -> Result<(Vec<depthmine_video::Sho
                 frames += 1;
             }
             Ok(None) => break,
-            Err(e) if frames == 0 => return Err(e.to_string()),
-            // A stream that breaks mid-way is used up to the break (as a player shows it).
-            Err(_) => break,
+            Err(e) if frames == 0 => return Err(e),
+            Err(e) => {
+                stopped_by = Some(e);
+                break;
+            }
         }
     }
-    Ok((detector.finish(), frames, size.width, size.height))
+    Ok(VideoScan {
+        shots: detector.finish(),
+        frames,
+        size,
+        stopped_by,
+    })
 }
 
-/// Mines one input into `layout` and returns its manifest (not yet written: the caller writes
-/// it last). Input problems give a `Failed` manifest; only output errors are `Err`.
-pub fn mine_video(
-    input: &Path,
-    layout: &Layout,
-    options: &MineOptions,
-    scorer: &Scorer,
-    reconstructor: &Reconstructor,
-    on_pair: &(dyn Fn(bool) + Sync),
-) -> Result<VideoManifest, MineError> {
-    let start = Instant::now();
-    let video_id = Layout::video_id(input);
-    let input_text = input.to_string_lossy().into_owned();
-    let mut manifest = VideoManifest::new(input_text.clone(), video_id.clone());
-    // Seeded by the file name, not the folder: the same clip samples the same pairs wherever
-    // it is stored (the video id, which must be unique, also hashes the folder).
-    let file_name = input
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let video_seed = options.seed ^ salt(&file_name);
+/// Adds a warning to the manifest (the first [`MAX_WARNINGS`]; later ones are counted).
+fn warn(manifest: &mut VideoManifest, suppressed: &mut usize, text: String) {
+    if manifest.warnings.len() < MAX_WARNINGS {
+        manifest.warnings.push(text);
+    } else {
+        *suppressed += 1;
+    }
+}
 
-    let t = Instant::now();
-    let (shots, frames, width, height) = match scan(input, options) {
-        Ok(s) => s,
-        Err(reason) => return Ok(manifest.failed(reason)),
-    };
-    let stats = &mut manifest.stats;
-    stats.timings_ms.shots = ms(t);
-    stats.frames_decoded = frames;
-    (stats.width, stats.height) = (width, height);
-    if frames == 0 {
-        return Ok(manifest.failed(format!("{input_text}: no decodable video frame")));
+impl Miner<'_> {
+    /// Mines one input into the dataset folder and returns its manifest (not yet written: the
+    /// caller writes it last). Input problems give a `Failed` manifest; only output errors are
+    /// `Err`.
+    pub fn mine_video(&self, input: &Path, on_pair: &(dyn Fn(bool) + Sync)) -> Result<VideoManifest, MineError> {
+        let video = self.options.video;
+        self.mine_source(input, &|| open_input(input, &video), on_pair)
     }
-    if frames == 1 {
-        return Ok(manifest.failed(format!("{input_text}: a single frame, so no frame pair")));
-    }
-    stats.shots = shots
-        .iter()
-        .map(|s| ShotRange {
-            start: s.start,
-            end: s.end,
-        })
-        .collect();
-    let pairs = plan_pairs(&shots, &options.pairs, video_seed);
-    stats.pairs_planned = pairs.len();
-    stats.pairs = pairs.clone();
-    if pairs.is_empty() {
-        manifest.reason = Some(format!(
-            "no shot is longer than the smallest pair gap ({} frames)",
-            options.pairs.gap_min
-        ));
-        manifest.stats.timings_ms.total = ms(start);
-        return Ok(manifest);
-    }
-    layout.clear_video(&video_id)?;
 
-    // Frame → the last frame it is paired with (it can be dropped once that pair is done).
-    let mut last_use: BTreeMap<usize, usize> = BTreeMap::new();
-    for p in &pairs {
-        for (f, other) in [(p.first, p.second), (p.second, p.first)] {
-            let e = last_use.entry(f).or_insert(other);
-            *e = (*e).max(other);
-        }
-    }
-    let mut source: Box<dyn FrameSource> = match open_input(input, &options.video) {
-        Ok(s) => s,
-        Err(e) => return Ok(manifest.failed(e.to_string())),
-    };
-    let context = PairContext {
-        input,
-        video_id: &video_id,
-        video_seed,
-        options,
-        reconstructor,
-    };
-    // External records need the frames (to write them), not their features.
-    let need_features = matches!(reconstructor, Reconstructor::TwoView);
-    let mut held: BTreeMap<usize, Held> = BTreeMap::new();
-    let mut pending: Vec<Frame> = Vec::new();
-    let mut best: HashMap<usize, Candidate> = HashMap::new();
-    let mut next_pair = 0;
-    let block = options.block_frames.max(1);
-    let mut eof = false;
-    while !eof {
+    /// [`Miner::mine_video`] with the frames from `open` (called once per pass) instead of
+    /// the file: `input` names the video (its id and seed) but is not read.
+    pub fn mine_source(
+        &self,
+        input: &Path,
+        open: OpenSource,
+        on_pair: &(dyn Fn(bool) + Sync),
+    ) -> Result<VideoManifest, MineError> {
+        let start = Instant::now();
+        let video_id = Layout::video_id(input);
+        let input_text = input.to_string_lossy().into_owned();
+        let mut manifest = VideoManifest::new(input_text.clone(), video_id.clone());
+        let file_name = input.file_name().map(|n| n.to_string_lossy().into_owned());
+        let video_seed = seed::video_seed(self.options.seed, &file_name.unwrap_or_default());
         let t = Instant::now();
-        match source.next_frame() {
-            Ok(Some(f)) if last_use.contains_key(&f.index) => pending.push(f),
-            Ok(Some(_)) => {}
-            Ok(None) | Err(_) => eof = true,
+        let scanned = match open().and_then(|mut source| scan(source.as_mut(), &self.options.shots)) {
+            Ok(s) => s,
+            Err(e) => return Ok(manifest.failed(e.to_string())),
+        };
+        let Some(pairs) = self.plan(&mut manifest, &scanned, video_seed, ms(t)) else {
+            manifest.stats.timings_ms.total = ms(start);
+            return Ok(manifest);
+        };
+        self.layout.clear_video(&video_id)?;
+        let mut source = match open() {
+            Ok(s) => s,
+            Err(e) => return Ok(manifest.failed(e.to_string())),
+        };
+        let mut pass = VideoPass {
+            context: PairContext {
+                input,
+                video_id: &video_id,
+                video_seed,
+                options: self.options,
+                reconstructor: self.reconstructor,
+            },
+            output: VideoOutput {
+                layout: &self.layout,
+                video_id: &video_id,
+                input: &input_text,
+                video_seed,
+                model_sha256: &self.scorer.model_sha256,
+            },
+            miner: self,
+            window: FrameWindow::new(&pairs),
+            schedule: PairSchedule::new(pairs),
+            best: BestPerFrame::new(self.options.frame_choice),
+            on_pair,
+            suppressed: 0,
+        };
+        pass.run(source.as_mut(), scanned.frames, &mut manifest)?;
+        if pass.suppressed > 0 {
+            manifest
+                .warnings
+                .push(format!("… and {} more warnings", pass.suppressed));
         }
-        manifest.stats.timings_ms.decode += ms(t);
-        if pending.len() < block && !eof {
-            continue;
+        finish(&mut manifest);
+        manifest.stats.timings_ms.total = ms(start);
+        Ok(manifest)
+    }
+
+    /// Records pass 1 in the manifest and plans the pairs; `None` when the video ends here
+    /// (failed, or no shot long enough).
+    fn plan(
+        &self,
+        manifest: &mut VideoManifest,
+        scanned: &VideoScan,
+        video_seed: u64,
+        shots_ms: f64,
+    ) -> Option<Vec<FramePair>> {
+        let stats = &mut manifest.stats;
+        stats.timings_ms.shots = shots_ms;
+        stats.frames_decoded = scanned.frames;
+        (stats.width, stats.height) = (scanned.size.width, scanned.size.height);
+        if let Some(e) = &scanned.stopped_by {
+            let text = format!("pass 1: decoding stopped after {} frames: {e}", scanned.frames);
+            manifest.warnings.push(text);
         }
-        // Features of the block, in parallel.
-        let extracted: Vec<(Frame, Option<Features>, f64)> = std::mem::take(&mut pending)
+        let why_not = match scanned.frames {
+            0 => Some("no decodable video frame"),
+            1 => Some("a single frame, so no frame pair"),
+            _ => None,
+        };
+        if let Some(why) = why_not {
+            manifest.status = VideoStatus::Failed;
+            manifest.reason = Some(format!("{}: {why}", manifest.input));
+            return None;
+        }
+        let stats = &mut manifest.stats;
+        stats.shots = scanned
+            .shots
+            .iter()
+            .map(|s| ShotRange {
+                start: s.start,
+                end: s.end,
+            })
+            .collect();
+        let pairs = plan_pairs(&scanned.shots, &self.options.pairs, video_seed);
+        stats.pairs_planned = pairs.len();
+        stats.pairs = pairs.clone();
+        if pairs.is_empty() {
+            manifest.reason = Some(format!(
+                "no shot is longer than the smallest pair gap ({} frames)",
+                self.options.pairs.gap_min
+            ));
+            return None;
+        }
+        Some(pairs)
+    }
+}
+
+/// Why a processed video gave no image, when it gave none.
+fn finish(manifest: &mut VideoManifest) {
+    manifest.images.sort_by_key(|r| r.frame);
+    if !manifest.images.is_empty() {
+        return;
+    }
+    let s = &manifest.stats;
+    let rejected: Vec<String> = s.rejections.iter().map(|(k, v)| format!("{k} {v}")).collect();
+    manifest.reason = Some(format!(
+        "no image kept: {} pairs, {} reconstructed, {} kept; rejected: {}",
+        s.pairs_planned,
+        s.reconstructions,
+        s.kept,
+        if rejected.is_empty() {
+            "none".into()
+        } else {
+            rejected.join(", ")
+        }
+    ));
+}
+
+/// Pass 2 of one video.
+struct VideoPass<'a> {
+    miner: &'a Miner<'a>,
+    context: PairContext<'a>,
+    output: VideoOutput<'a>,
+    window: FrameWindow,
+    schedule: PairSchedule,
+    best: BestPerFrame,
+    on_pair: &'a (dyn Fn(bool) + Sync),
+    /// Warnings beyond [`MAX_WARNINGS`].
+    suppressed: usize,
+}
+
+impl VideoPass<'_> {
+    /// Decodes `source` in blocks of frames, and after each block reconstructs the pairs whose
+    /// frames have all arrived and writes the frames no pending pair needs.
+    fn run(
+        &mut self,
+        source: &mut dyn FrameSource,
+        frames_in_pass1: usize,
+        manifest: &mut VideoManifest,
+    ) -> Result<(), MineError> {
+        let block = self.miner.options.block_frames.max(1);
+        let mut pending: Vec<Frame> = Vec::new();
+        let (mut decoded, mut eof) = (0, false);
+        while !eof {
+            let t = Instant::now();
+            match source.next_frame() {
+                Ok(Some(f)) => {
+                    decoded += 1;
+                    if self.window.wants(f.index) {
+                        pending.push(f);
+                    }
+                }
+                Ok(None) => eof = true,
+                Err(e) => {
+                    eof = true;
+                    // A break pass 1 saw too is reported once, by pass 1.
+                    if decoded < frames_in_pass1 {
+                        let text = format!("pass 2: decoding stopped after {decoded} of {frames_in_pass1} frames: {e}");
+                        warn(manifest, &mut self.suppressed, text);
+                    }
+                }
+            }
+            manifest.stats.timings_ms.decode += ms(t);
+            if pending.len() < block && !eof {
+                continue;
+            }
+            self.extract(std::mem::take(&mut pending), manifest);
+            let latest = if eof {
+                usize::MAX
+            } else {
+                self.window.latest().unwrap_or(0)
+            };
+            self.reconstruct_ready(latest, manifest);
+            self.write_done(latest, manifest)?;
+        }
+        Ok(())
+    }
+
+    /// SIFT on a block of frames, in parallel, and holds them.
+    fn extract(&mut self, frames: Vec<Frame>, manifest: &mut VideoManifest) {
+        // External records need the frames (to write them), not their features.
+        let need_features = matches!(self.context.reconstructor, Reconstructor::TwoView);
+        let options = self.miner.options;
+        let input = self.output.input;
+        type Extracted = (Frame, Option<Result<Features, FeatureError>>, f64);
+        let extracted: Vec<Extracted> = frames
             .into_par_iter()
             .map(|frame| {
                 let t = Instant::now();
                 if !need_features {
                     return (frame, None, 0.0);
                 }
-                let features = GrayImage::from_rgb8_strided(
-                    frame.size.width,
-                    frame.size.height,
-                    &frame.rgb,
-                    3 * frame.size.width as usize,
-                    &input_text,
-                )
-                .and_then(|g| extract_features(&g, &options.sift, options.backend))
-                .ok();
-                (frame, features, ms(t))
+                let (w, h) = (frame.size.width, frame.size.height);
+                let features = GrayImage::from_rgb8_strided(w, h, &frame.rgb, 3 * w as usize, input)
+                    .and_then(|g| extract_features(&g, &options.sift, options.backend));
+                (frame, Some(features), ms(t))
             })
             .collect();
         for (frame, features, features_ms) in extracted {
             manifest.stats.timings_ms.features += features_ms;
+            let features = match features {
+                Some(Ok(f)) => Some(f),
+                Some(Err(e)) => {
+                    let text = format!("frame {}: SIFT failed: {e}", frame.index);
+                    warn(manifest, &mut self.suppressed, text);
+                    None
+                }
+                None => None,
+            };
             manifest.stats.frames_with_features += usize::from(features.is_some());
-            held.insert(
-                frame.index,
-                Held {
-                    frame,
-                    features,
-                    features_ms,
-                },
-            );
+            self.window.insert(HeldFrame {
+                frame,
+                features,
+                features_ms,
+            });
         }
-        let latest = if eof {
-            usize::MAX
-        } else {
-            held.keys().next_back().copied().unwrap_or(0)
-        };
-        // Every pair whose later frame has arrived.
-        let ready_end = next_pair + pairs[next_pair..].iter().take_while(|p| p.second <= latest).count();
-        let ready = &pairs[next_pair..ready_end];
-        next_pair = ready_end;
+    }
+
+    /// Reconstructs (in parallel) every pair whose later frame is at most `latest`, scores the
+    /// reconstructions in one batch and offers the kept ones to their frames.
+    fn reconstruct_ready(&mut self, latest: usize, manifest: &mut VideoManifest) {
+        let ready: Vec<FramePair> = self.schedule.ready(latest).to_vec();
+        let (window, context) = (&self.window, &self.context);
         let outcomes: Vec<PairOutcome> = ready
             .par_iter()
-            .map(|&p| reconstruct_pair(p, &held, &context))
+            .map(|&p| reconstruct_pair(p, window, context))
             .collect();
-        let mut records = Vec::new();
-        let mut record_pairs = Vec::new();
-        for (p, o) in ready.iter().zip(outcomes) {
-            let s = &mut manifest.stats;
-            match o {
-                PairOutcome::Rejected(code) => {
-                    *s.rejections.entry(code).or_insert(0) += 1;
-                    on_pair(false);
+        let mut records: Vec<ReconstructionRecord> = Vec::new();
+        let mut record_pairs: Vec<(FramePair, PairTimings)> = Vec::new();
+        let stats = &mut manifest.stats;
+        for (p, outcome) in ready.iter().zip(outcomes) {
+            match outcome {
+                PairOutcome::Rejected(why) => {
+                    *stats.rejections.entry(why).or_insert(0) += 1;
+                    (self.on_pair)(false);
                 }
-                PairOutcome::Reconstructed(r, timings) => {
-                    s.timings_ms.matching += timings.matching;
-                    s.timings_ms.two_view += timings.two_view;
-                    records.push(*r);
+                PairOutcome::Reconstructed(record, timings) => {
+                    stats.timings_ms.matching += timings.matching;
+                    stats.timings_ms.two_view += timings.two_view;
+                    records.push(*record);
                     record_pairs.push((*p, timings));
                 }
             }
         }
-        if !records.is_empty() {
-            let t = Instant::now();
-            let scores = scorer.score(&records);
-            let scoring = ms(t);
-            manifest.stats.timings_ms.scoring += scoring;
-            let per = scoring / records.len() as f64;
-            for ((record, (p, mut timings)), score) in records.into_iter().zip(record_pairs).zip(scores) {
-                let s = &mut manifest.stats;
-                s.reconstructions += 1;
-                s.scores.push(score);
-                timings.scoring = per;
-                let keep = options.threshold.is_none_or(|tau| score >= tau);
-                on_pair(keep);
-                if !keep {
-                    continue;
-                }
-                s.kept += 1;
-                let rank = match options.frame_choice {
-                    FrameChoice::BestScore => score,
-                    FrameChoice::MostPoints => record.points.len() as f64,
-                };
-                let record = Arc::new(record);
-                for (view, frame, other) in [(0, p.first, p.second), (1, p.second, p.first)] {
-                    if best.get(&frame).is_none_or(|c| rank > c.rank) {
-                        best.insert(
-                            frame,
-                            Candidate {
-                                score,
-                                rank,
-                                record: Arc::clone(&record),
-                                view,
-                                paired_frame: other,
-                                timings,
-                            },
-                        );
-                    }
-                }
+        if records.is_empty() {
+            return;
+        }
+        let t = Instant::now();
+        let scores = self.miner.scorer.score(&records);
+        let scoring = ms(t);
+        stats.timings_ms.scoring += scoring;
+        let per_record = scoring / records.len() as f64;
+        for ((record, (pair, mut timings)), score) in records.into_iter().zip(record_pairs).zip(scores) {
+            stats.reconstructions += 1;
+            stats.scores.push(score);
+            timings.scoring = per_record;
+            let keep = self.miner.options.threshold.is_none_or(|tau| score >= tau);
+            (self.on_pair)(keep);
+            if keep {
+                stats.kept += 1;
+                self.best.offer(pair, record, score, timings);
             }
         }
-        // Frames no pending pair needs any more: write the kept ones, drop all.
-        let done: Vec<usize> = held
-            .keys()
-            .copied()
-            .filter(|f| last_use.get(f).is_none_or(|&l| l <= latest))
-            .collect();
-        let finished: Vec<(Held, Candidate)> = done
-            .iter()
-            .filter_map(|f| {
-                let h = held.remove(f)?;
-                best.remove(f).map(|c| (h, c))
+    }
+
+    /// Releases the frames no pair after `latest` needs; writes those with a kept
+    /// reconstruction (in parallel).
+    fn write_done(&mut self, latest: usize, manifest: &mut VideoManifest) -> Result<(), MineError> {
+        let finished: Vec<(HeldFrame, Candidate)> = self
+            .window
+            .release_done(latest)
+            .into_iter()
+            .filter_map(|h| {
+                let chosen = self.best.take(h.frame.index)?;
+                Some((h, chosen))
             })
             .collect();
         let t = Instant::now();
+        let (output, options) = (&self.output, self.miner.options);
         let written: Vec<Result<Option<ImageRecord>, MineError>> = finished
             .par_iter()
-            .map(|(h, c)| {
-                write_image(
-                    layout,
-                    &video_id,
-                    &input_text,
-                    h,
-                    c,
-                    options,
-                    video_seed,
-                    &scorer.model_sha256,
-                )
-            })
+            .map(|(held, chosen)| write_image(output, held, chosen, options))
             .collect();
         manifest.stats.timings_ms.writing += ms(t);
         for w in written {
@@ -370,83 +396,10 @@ pub fn mine_video(
                 manifest.images.push(r);
             }
         }
+        Ok(())
     }
-    manifest.images.sort_by_key(|r| r.frame);
-    if manifest.images.is_empty() {
-        let s = &manifest.stats;
-        let rejected: Vec<String> = s.rejections.iter().map(|(k, v)| format!("{k} {v}")).collect();
-        manifest.reason = Some(format!(
-            "no image kept: {} pairs, {} reconstructed, {} kept; rejected: {}",
-            s.pairs_planned,
-            s.reconstructions,
-            s.kept,
-            if rejected.is_empty() {
-                "none".into()
-            } else {
-                rejected.join(", ")
-            }
-        ));
-    }
-    manifest.stats.timings_ms.total = ms(start);
-    Ok(manifest)
 }
 
-#[allow(clippy::too_many_arguments)]
-fn write_image(
-    layout: &Layout,
-    video_id: &str,
-    input: &str,
-    held: &Held,
-    c: &Candidate,
-    options: &MineOptions,
-    video_seed: u64,
-    model_sha256: &str,
-) -> Result<Option<ImageRecord>, MineError> {
-    let frame = &held.frame;
-    let seed = video_seed ^ (frame.index as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15).rotate_left(17);
-    let pairs = sample_relative_pairs(&c.record, c.view, &options.relative, seed);
-    if pairs.len() < options.relative.min_pairs_per_image.max(1) {
-        return Ok(None);
-    }
-    let (w, h) = (frame.size.width, frame.size.height);
-    let n = pairs.len();
-    let mut data = vec![0f32; 5 * n];
-    for (k, p) in pairs.iter().enumerate() {
-        for (row, v) in p.normalized(w, h).into_iter().enumerate() {
-            data[row * n + k] = v;
-        }
-    }
-    let npy = write_npy_f32(&[5, n], &data);
-    let mut jpeg = Vec::new();
-    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, options.jpeg_quality)
-        .encode(&frame.rgb, w, h, image::ExtendedColorType::Rgb8)
-        .map_err(|e| MineError::Format {
-            path: layout.path(&Layout::image_rel(video_id, frame.index)),
-            message: format!("JPEG encoding failed: {e}"),
-        })?;
-    let image_path = Layout::image_rel(video_id, frame.index);
-    let annotation_path = Layout::annotation_rel(video_id, frame.index);
-    write_atomically(&layout.path(&image_path), &jpeg)?;
-    write_atomically(&layout.path(&annotation_path), &npy)?;
-    let record = &c.record;
-    Ok(Some(ImageRecord {
-        image_path,
-        annotation_path,
-        video: input.to_string(),
-        video_id: video_id.to_string(),
-        frame: frame.index,
-        paired_frame: c.paired_frame,
-        score: c.score,
-        focal_px: record.focal_px,
-        focal_observable: record.focal_observable,
-        num_matches: record.num_matches,
-        num_inliers: record.points.len(),
-        num_pairs: n,
-        width: w,
-        height: h,
-        timings_ms: c.timings,
-        annotation_sha256: sha256_hex(&npy),
-        depthmine_version: env!("CARGO_PKG_VERSION").to_string(),
-        model_sha256: model_sha256.to_string(),
-    }))
-}
+#[cfg(test)]
+#[path = "video_job_tests.rs"]
+mod tests;

@@ -1,17 +1,15 @@
 //! QANet training sets: the real pipeline on sampled frame pairs of RGB-D sequences, each
-//! reconstruction scored against the depth maps (DESIGN.md §5).
+//! reconstruction scored against the depth maps (docs/architecture.md §5).
 
 use std::collections::{BTreeMap, HashMap};
 use std::time::Instant;
 
+use depthmine_dataset::{GtQualityRecord, ReconstructionRecord};
 use depthmine_features::{
     extract_features, match_features, Backend, FeatureError, FeatureMatch, Features, GrayImage, MatchOptions,
     SiftOptions,
 };
-use depthmine_geometry::{
-    reconstruct_two_view, GtQualityRecord, ImageSize, Match, ReconstructionRecord, Rejection, TwoViewError,
-    TwoViewOptions,
-};
+use depthmine_geometry::{reconstruct_two_view, ImageSize, Match, Rejection, TwoViewError, TwoViewOptions};
 use depthmine_groundtruth::{gt_quality, RgbdFrame, RgbdSequence};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -114,14 +112,25 @@ struct LoadedFrame {
     features_ms: f64,
 }
 
-fn load_frame(seq: &dyn RgbdSequence, id: u32, options: &BuildSetOptions) -> Result<LoadedFrame, String> {
-    let frame = seq.load(id).map_err(|e| e.to_string())?;
-    let image = GrayImage::read(&frame.color_path).map_err(|e| e.to_string())?;
+/// Why a frame of a training sequence could not be used.
+#[derive(Debug, thiserror::Error)]
+enum FrameLoadError {
+    #[error(transparent)]
+    GroundTruth(#[from] depthmine_groundtruth::GroundTruthError),
+    #[error(transparent)]
+    Features(#[from] FeatureError),
+    #[error("{}: colour and depth sizes differ", .0.display())]
+    SizesDiffer(std::path::PathBuf),
+}
+
+fn load_frame(seq: &dyn RgbdSequence, id: u32, options: &BuildSetOptions) -> Result<LoadedFrame, FrameLoadError> {
+    let frame = seq.load(id)?;
+    let image = GrayImage::read(&frame.color_path)?;
     if (image.width as usize, image.height as usize) != (frame.depth.width, frame.depth.height) {
-        return Err(format!("{}: colour and depth sizes differ", frame.color_path.display()));
+        return Err(FrameLoadError::SizesDiffer(frame.color_path.clone()));
     }
     let t = Instant::now();
-    let features = extract_features(&image, &options.sift, options.backend).map_err(|e| e.to_string())?;
+    let features = extract_features(&image, &options.sift, options.backend)?;
     Ok(LoadedFrame {
         frame,
         features,
@@ -129,7 +138,7 @@ fn load_frame(seq: &dyn RgbdSequence, id: u32, options: &BuildSetOptions) -> Res
     })
 }
 
-/// GT quality of a record from the two frames' depth maps (DESIGN.md §5).
+/// GT quality of a record from the two frames' depth maps (docs/architecture.md §5).
 pub fn gt_quality_of(record: &ReconstructionRecord, a: &RgbdFrame, b: &RgbdFrame) -> Option<GtQualityRecord> {
     let nan = f64::NAN;
     let gt1: Vec<f64> = record
@@ -188,7 +197,7 @@ pub fn reconstruct_features(
     let matches = matches_between(a, b, &found);
     Ok(
         reconstruct_two_view(&matches, ImageSize::new(a.width, a.height), two_view).map(|recon| {
-            let mut record = ReconstructionRecord::new(sequence, frames, &matches, &recon);
+            let mut record = recon.to_record(sequence, frames, &matches);
             record.timings_ms.matching = matching_ms;
             record
         }),
@@ -214,7 +223,7 @@ fn process_sequence(seq: &dyn RgbdSequence, options: &BuildSetOptions, on_pair: 
                         slot.insert(f);
                     }
                     Err(e) => {
-                        report.error = Some(e);
+                        report.error = Some(e.to_string());
                         return report;
                     }
                 }

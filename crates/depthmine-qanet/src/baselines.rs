@@ -1,6 +1,6 @@
 //! The hand-made rankings of paper §4.1 (Table 2), from a record's cues alone.
 
-use depthmine_geometry::ReconstructionRecord;
+use depthmine_dataset::ReconstructionRecord;
 use serde::Serialize;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

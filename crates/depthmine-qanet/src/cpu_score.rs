@@ -112,9 +112,7 @@ impl CpuQaNet {
             let mut row = 0;
             for c in chunk {
                 for p in &c.points {
-                    for (d, v) in x.row_mut(row).iter_mut().enumerate() {
-                        *v = (p[d] - s.point_mean[d]) / s.point_std[d] * pmask[d];
-                    }
+                    x.row_mut(row).copy_from_slice(&s.point(p, &pmask));
                     row += 1;
                 }
                 row += usize::from(c.points.is_empty());
@@ -141,9 +139,7 @@ impl CpuQaNet {
             }
             let mut r = Rows::zeros(chunk.len(), RECON_DIM);
             for (i, c) in chunk.iter().enumerate() {
-                for (d, v) in r.row_mut(i).iter_mut().enumerate() {
-                    *v = (c.recon[d] - s.recon_mean[d]) / s.recon_std[d] * rmask[d];
-                }
+                r.row_mut(i).copy_from_slice(&s.recon(&c.recon, &rmask));
             }
             let recon = mlp(&self.recon, r, true);
             for i in 0..chunk.len() {

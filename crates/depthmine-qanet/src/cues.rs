@@ -1,7 +1,7 @@
-//! A record's QANet input: per-point and per-reconstruction cues (DESIGN.md §4), with the
+//! A record's QANet input: per-point and per-reconstruction cues (docs/architecture.md §5), with the
 //! fixed transforms (logs) applied here and the learned standardisation stored in the model.
 
-use depthmine_geometry::ReconstructionRecord;
+use depthmine_dataset::ReconstructionRecord;
 use serde::{Deserialize, Serialize};
 
 /// Per-point cues: x1, y1, x2, y2 in [−1, 1], ln(1 + Sampson px), ln(1 + triangulation angle °).
@@ -113,6 +113,17 @@ impl Standardization {
             recon_mean,
             recon_std,
         }
+    }
+
+    /// One point's cues standardised and ablated (`mask` 0 removes a cue): the one formula
+    /// training, the burn network and the CPU scorer all use.
+    pub fn point(&self, cues: &[f32; POINT_DIM], mask: &[f32; POINT_DIM]) -> [f32; POINT_DIM] {
+        std::array::from_fn(|d| (cues[d] - self.point_mean[d]) / self.point_std[d] * mask[d])
+    }
+
+    /// A reconstruction's cues standardised and ablated, as [`Standardization::point`].
+    pub fn recon(&self, cues: &[f32; RECON_DIM], mask: &[f32; RECON_DIM]) -> [f32; RECON_DIM] {
+        std::array::from_fn(|d| (cues[d] - self.recon_mean[d]) / self.recon_std[d] * mask[d])
     }
 
     pub fn identity() -> Self {

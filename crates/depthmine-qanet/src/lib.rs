@@ -1,6 +1,6 @@
 //! # depthmine-qanet
 //!
-//! The Quality Assessment Network and its evaluation (paper §3.2, §4.1; DESIGN.md §6–§7):
+//! The Quality Assessment Network and its evaluation (paper §3.2, §4.1; docs/architecture.md §5):
 //!
 //! ```text
 //! ReconstructionRecord ─► cues (canonical point order, logs) ─► standardise ─► QANet (burn) ─► score
@@ -26,7 +26,7 @@ pub use model::{Batch, QaNet};
 pub use model_file::{LoadedModel, ModelFileError};
 pub use ranking::{choose_threshold, evaluate_ranking, ranking_curve, RankingReport, ThresholdChoice};
 pub use shipped::shipped_model;
-pub use train::{score, train, EpochReport, TrainOptions, Trained};
+pub use train::{score, train, EpochReport, ReadBackError, TrainOptions, Trained};
 
 /// The CPU device QANet trains and scores on by default (burn's `flex` backend).
 pub fn default_device(autodiff: bool) -> burn::tensor::Device {

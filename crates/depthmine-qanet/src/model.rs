@@ -1,4 +1,4 @@
-//! The QANet network (paper §3.2, DESIGN.md §6): a shared MLP over each point's cues,
+//! The QANet network (paper §3.2, docs/architecture.md §5): a shared MLP over each point's cues,
 //! max-pooled over the points (padding masked so it never wins), an MLP over the two
 //! reconstruction cues, both concatenated into fully connected layers giving one score.
 //!
@@ -62,13 +62,10 @@ impl Batch {
         for (i, c) in cues.iter().enumerate() {
             for (k, p) in c.points.iter().enumerate() {
                 padding[i * n + k] = false;
-                for d in 0..POINT_DIM {
-                    points[(i * n + k) * POINT_DIM + d] = (p[d] - s.point_mean[d]) / s.point_std[d] * pmask[d];
-                }
+                let at = (i * n + k) * POINT_DIM;
+                points[at..at + POINT_DIM].copy_from_slice(&s.point(p, &pmask));
             }
-            for d in 0..RECON_DIM {
-                recon[i * RECON_DIM + d] = (c.recon[d] - s.recon_mean[d]) / s.recon_std[d] * rmask[d];
-            }
+            recon[i * RECON_DIM..(i + 1) * RECON_DIM].copy_from_slice(&s.recon(&c.recon, &rmask));
         }
         Self {
             points: Tensor::from_data(TensorData::new(points, [b, n, POINT_DIM]), device),

@@ -9,13 +9,12 @@ use burn::nn::Linear;
 use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
-use depthmine_geometry::ReconstructionRecord;
-use sha2::{Digest, Sha256};
+use depthmine_dataset::ReconstructionRecord;
 
 use crate::cpu_score::{CpuQaNet, DenseLayer};
 use crate::cues::{Ablation, RecordCues, Standardization, MAX_POINTS};
 use crate::model::{QaNet, HEAD_WIDTHS, POINT_WIDTHS, RECON_WIDTHS};
-use crate::train::score;
+use crate::train::{read_back, score, ReadBackError};
 
 pub const FORMAT: &str = "depthmine-qanet";
 pub const VERSION: u32 = 1;
@@ -80,25 +79,28 @@ impl LoadedModel {
     }
 
     /// The same scores through the burn network on `device` (the GPU backends; a check of the CPU path).
-    pub fn score_records_burn(&self, records: &[ReconstructionRecord], device: &Device) -> Vec<f64> {
+    pub fn score_records_burn(
+        &self,
+        records: &[ReconstructionRecord],
+        device: &Device,
+    ) -> Result<Vec<f64>, ReadBackError> {
         let cues: Vec<RecordCues> = records.iter().map(|r| RecordCues::from_record(r, MAX_POINTS)).collect();
         score(&self.model, &cues, &self.standardization, &self.ablation, device)
     }
 }
 
-fn layer_file(l: &Linear) -> LayerFile {
+fn layer_file(l: &Linear) -> Result<LayerFile, ReadBackError> {
     let w = l.weight.val();
     let [d_input, d_output] = w.dims();
-    LayerFile {
+    Ok(LayerFile {
         d_input,
         d_output,
-        weight: w.into_data().try_to_vec::<f32>().unwrap_or_default(),
-        bias: l
-            .bias
-            .as_ref()
-            .map(|b| b.val().into_data().try_to_vec::<f32>().unwrap_or_default())
-            .unwrap_or_default(),
-    }
+        weight: read_back(w.into_data())?,
+        bias: match &l.bias {
+            Some(b) => read_back(b.val().into_data())?,
+            None => Vec::new(),
+        },
+    })
 }
 
 /// Serialises a model to JSON.
@@ -107,7 +109,7 @@ pub fn to_json(
     standardization: &Standardization,
     ablation: &Ablation,
     training: serde_json::Value,
-) -> String {
+) -> Result<String, ReadBackError> {
     let file = ModelFile {
         format: FORMAT.into(),
         version: VERSION,
@@ -116,12 +118,13 @@ pub fn to_json(
         head_widths: HEAD_WIDTHS.to_vec(),
         standardization: standardization.clone(),
         ablation: *ablation,
-        point: model.point.iter().map(layer_file).collect(),
-        recon: model.recon.iter().map(layer_file).collect(),
-        head: model.head.iter().map(layer_file).collect(),
+        point: model.point.iter().map(layer_file).collect::<Result<_, _>>()?,
+        recon: model.recon.iter().map(layer_file).collect::<Result<_, _>>()?,
+        head: model.head.iter().map(layer_file).collect::<Result<_, _>>()?,
         training,
     };
-    serde_json::to_string(&file).unwrap_or_default()
+    // Plain structs of numbers and strings: serialising them cannot fail.
+    Ok(serde_json::to_string(&file).unwrap_or_default())
 }
 
 fn dense_layers(layers: &[LayerFile]) -> Vec<DenseLayer> {
@@ -173,15 +176,19 @@ fn load_layers(
 
 /// Every mean finite, every standard deviation finite and positive: a zero deviation made
 /// every score NaN, and NaN ≥ τ is false, so every reconstruction was rejected silently.
-fn check_standardization(s: &Standardization) -> Result<(), String> {
+fn check_standardization(s: &Standardization, origin: &str) -> Result<(), ModelFileError> {
+    let bad = |message: String| ModelFileError::Format {
+        path: origin.into(),
+        message,
+    };
     if !s.point_mean.iter().chain(&s.recon_mean).all(|m| m.is_finite()) {
-        return Err("a cue mean is not finite".into());
+        return Err(bad("a cue mean is not finite".into()));
     }
     let mut stds = s.point_std.iter().chain(&s.recon_std);
-    if let Some(bad) = stds.find(|d| !(d.is_finite() && **d >= MIN_STD)) {
-        return Err(format!(
-            "a cue standard deviation is {bad} (must be finite and at least {MIN_STD})"
-        ));
+    if let Some(d) = stds.find(|d| !(d.is_finite() && **d >= MIN_STD)) {
+        return Err(bad(format!(
+            "a cue standard deviation is {d} (must be finite and at least {MIN_STD})"
+        )));
     }
     Ok(())
 }
@@ -208,7 +215,7 @@ pub fn from_json(text: &str, origin: &str, device: &Device) -> Result<LoadedMode
     if file.point_widths != POINT_WIDTHS || file.recon_widths != RECON_WIDTHS || file.head_widths != HEAD_WIDTHS {
         return Err(bad("layer widths differ from this depthmine's QANet".into()));
     }
-    check_standardization(&file.standardization).map_err(bad)?;
+    check_standardization(&file.standardization, origin)?;
     let model = QaNet {
         point: load_layers(origin, &file.point, &POINT_WIDTHS, device)?,
         recon: load_layers(origin, &file.recon, &RECON_WIDTHS, device)?,
@@ -225,10 +232,7 @@ pub fn from_json(text: &str, origin: &str, device: &Device) -> Result<LoadedMode
         standardization: file.standardization,
         ablation: file.ablation,
         training: file.training,
-        sha256: Sha256::digest(text.as_bytes())
-            .iter()
-            .map(|b| format!("{b:02x}"))
-            .collect(),
+        sha256: depthmine_dataset::sha256_hex(text.as_bytes()),
     })
 }
 

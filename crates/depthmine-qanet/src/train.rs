@@ -1,4 +1,4 @@
-//! Ranking-loss training (DESIGN.md §6): pairs (a, b) of reconstructions in a batch whose
+//! Ranking-loss training (docs/architecture.md §5): pairs (a, b) of reconstructions in a batch whose
 //! GT qualities differ by more than δ, loss ln(1 + exp(−sign(q_a − q_b)·(s_a − s_b))), Adam.
 
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
@@ -67,20 +67,24 @@ pub fn score(
     standardization: &Standardization,
     ablation: &Ablation,
     device: &Device,
-) -> Vec<f64> {
+) -> Result<Vec<f64>, ReadBackError> {
     let mut out = Vec::with_capacity(cues.len());
     for chunk in cues.chunks(256) {
         let refs: Vec<&RecordCues> = chunk.iter().collect();
         let s = model.forward(&Batch::new(&refs, standardization, ablation, device));
-        out.extend(
-            s.into_data()
-                .try_to_vec::<f32>()
-                .unwrap_or_default()
-                .into_iter()
-                .map(f64::from),
-        );
+        out.extend(read_back(s.into_data())?.into_iter().map(f64::from));
     }
-    out
+    Ok(out)
+}
+
+/// A tensor's values could not be read back from the device.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("reading a tensor back failed: {0}")]
+pub struct ReadBackError(pub String);
+
+/// The values of `data` as `f32`.
+pub(crate) fn read_back(data: burn::tensor::TensorData) -> Result<Vec<f32>, ReadBackError> {
+    data.try_to_vec::<f32>().map_err(|e| ReadBackError(format!("{e:?}")))
 }
 
 /// Trains QANet on (`train`, quality) and keeps the epoch with the best validation AUC
@@ -91,7 +95,7 @@ pub fn train(
     options: &TrainOptions,
     device: &Device,
     mut on_epoch: impl FnMut(&EpochReport),
-) -> Trained {
+) -> Result<Trained, ReadBackError> {
     device.seed(options.seed);
     let cues: Vec<RecordCues> = train.iter().map(|(c, _)| c.clone()).collect();
     let standardization = Standardization::fit(&cues);
@@ -99,7 +103,7 @@ pub fn train(
     let mut optim: ModuleOptimizer = AdamConfig::new().init();
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
     let mut order: Vec<usize> = (0..train.len()).collect();
-    let mut best: Option<(f64, QaNet)> = None;
+    let mut best = depthmine_dataset::BestEpoch::new(depthmine_dataset::Goal::Maximize);
     let mut history = Vec::new();
     for epoch in 0..options.epochs {
         order.shuffle(&mut rng);
@@ -135,8 +139,10 @@ pub fn train(
         let val_auc = validation.map(|v| {
             let vc: Vec<RecordCues> = v.iter().map(|(c, _)| c.clone()).collect();
             let q: Vec<f64> = v.iter().map(|(_, q)| f64::from(*q)).collect();
-            evaluate_ranking(&score(&model, &vc, &standardization, &options.ablation, device), &q).auc
+            let scores = score(&model, &vc, &standardization, &options.ablation, device)?;
+            Ok::<f64, ReadBackError>(evaluate_ranking(&scores, &q).auc)
         });
+        let val_auc = val_auc.transpose()?;
         let report = EpochReport {
             epoch,
             mean_loss: loss_sum / batches.max(1) as f64,
@@ -144,16 +150,13 @@ pub fn train(
         };
         on_epoch(&report);
         history.push(report);
-        let key = val_auc.unwrap_or(epoch as f64);
-        if best.as_ref().is_none_or(|(b, _)| key > *b) {
-            best = Some((key, model.clone()));
-        }
+        best.offer(epoch, val_auc, || model.clone());
     }
-    let model = best.map_or(model, |(_, m)| m);
-    Trained {
+    let model = best.into_model_or(model);
+    Ok(Trained {
         model,
         standardization,
         ablation: options.ablation,
         history,
-    }
+    })
 }

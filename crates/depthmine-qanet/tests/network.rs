@@ -1,6 +1,6 @@
 //! QANet's invariances and a learning test on seeded synthetic records.
 
-use depthmine_geometry::{PointRecord, ReconstructionRecord, TimingsRecord};
+use depthmine_dataset::{PointRecord, ReconstructionRecord, TimingsRecord};
 use depthmine_qanet::{
     default_device, evaluate_ranking, score, train, Ablation, RecordCues, Standardization, TrainOptions,
 };
@@ -64,13 +64,13 @@ fn score_ignores_point_order_and_padding() {
     );
     let s = Standardization::identity();
     let ab = Ablation::default();
-    let alone = score(&model, std::slice::from_ref(&a), &s, &ab, &device)[0];
-    let permuted = score(&model, &[b], &s, &ab, &device)[0];
+    let alone = score(&model, std::slice::from_ref(&a), &s, &ab, &device).expect("scores")[0];
+    let permuted = score(&model, &[b], &s, &ab, &device).expect("scores")[0];
     assert!((alone - permuted).abs() < 1e-6, "{alone} vs {permuted}");
     // Batched with a record of many more points, this record is padded: its score must not move.
     let big = RecordCues::from_record(&toy_record(&mut rng, 0.2), 512);
     assert!(big.points.len() != a.points.len());
-    let padded = score(&model, &[big, a], &s, &ab, &device)[1];
+    let padded = score(&model, &[big, a], &s, &ab, &device).expect("scores")[1];
     assert!((alone - padded).abs() < 1e-5, "{alone} vs {padded}");
 }
 
@@ -83,7 +83,7 @@ fn training_learns_to_rank() {
         seed: 3,
         ..Default::default()
     };
-    let trained = train(&train_set, Some(&val_set), &options, &device, |_| {});
+    let trained = train(&train_set, Some(&val_set), &options, &device, |_| {}).expect("trains");
     let first = trained.history.first().expect("epochs");
     let last = trained.history.last().expect("epochs");
     assert!(
@@ -101,7 +101,8 @@ fn training_learns_to_rank() {
             &trained.standardization,
             &trained.ablation,
             &device,
-        ),
+        )
+        .expect("scores"),
         &q,
     );
     eprintln!(
@@ -110,9 +111,9 @@ fn training_learns_to_rank() {
     );
     assert!(r.gap_share > 0.5, "gap share {}", r.gap_share);
     // Same seed, same model.
-    let again = train(&train_set, Some(&val_set), &options, &device, |_| {});
+    let again = train(&train_set, Some(&val_set), &options, &device, |_| {}).expect("trains");
     let r2 = evaluate_ranking(
-        &score(&again.model, &cues, &again.standardization, &again.ablation, &device),
+        &score(&again.model, &cues, &again.standardization, &again.ablation, &device).expect("scores"),
         &q,
     );
     assert_eq!(r.auc, r2.auc);
@@ -122,16 +123,18 @@ fn training_learns_to_rank() {
         &trained.standardization,
         &trained.ablation,
         serde_json::json!({"test": true}),
-    );
+    )
+    .expect("json");
     let loaded = depthmine_qanet::model_file::from_json(&json, "test", &device).expect("load");
-    let s3 = score(&loaded.model, &cues, &loaded.standardization, &loaded.ablation, &device);
+    let s3 = score(&loaded.model, &cues, &loaded.standardization, &loaded.ablation, &device).expect("scores");
     let s1 = score(
         &trained.model,
         &cues,
         &trained.standardization,
         &trained.ablation,
         &device,
-    );
+    )
+    .expect("scores");
     assert_eq!(s1, s3);
     let other = json.replace("\"version\":1", "\"version\":99");
     let err = depthmine_qanet::model_file::from_json(&other, "old.json", &device)
@@ -152,7 +155,7 @@ fn cpu_scoring_equals_the_burn_network() {
     records[3].points.clear();
     records[70].points.truncate(1);
     let cpu = model.score_records(&records);
-    let burn = model.score_records_burn(&records, &device);
+    let burn = model.score_records_burn(&records, &device).expect("scores");
     assert_eq!(cpu.len(), records.len());
     for (i, (a, b)) in cpu.iter().zip(&burn).enumerate() {
         assert!(

@@ -1,7 +1,7 @@
 //! # depthmine-synth
 //!
 //! Synthetic RGB-D videos with exact ground truth, made to provoke every way
-//! two-view SfM fails on Internet video (DESIGN.md §1, training data flow):
+//! two-view SfM fails on Internet video (docs/architecture.md §1, training data flow):
 //!
 //! ```text
 //! seed ─► scenario + room of textured quads, boxes, spheres + camera path + photometry

@@ -1,6 +1,6 @@
 //! # depthmine-video
 //!
-//! Where frames come from (DESIGN.md §1, "video ─► frames ─► shots"):
+//! Where frames come from (docs/architecture.md §1, "video ─► frames ─► shots"):
 //!
 //! ```text
 //! video file (FFmpeg, in process) ─┐

@@ -4,7 +4,9 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use depthmine_mine::{merge_datasets, report::write_report, Layout, RunInfo};
+use depthmine_dataset::{merge_datasets, DatasetError, Layout, RunInfo};
+
+use crate::report::write_report;
 
 use crate::exit::{CliError, ExitStatus};
 use crate::output::print_line;
@@ -21,7 +23,7 @@ pub struct MergeArgs {
 
 pub fn run(args: &MergeArgs) -> Result<ExitStatus> {
     let outcome = merge_datasets(&args.inputs, &args.out).map_err(|e| match e {
-        depthmine_mine::MineError::Io { .. } => anyhow::Error::from(e),
+        DatasetError::Io { .. } => anyhow::Error::from(e),
         other => CliError::bad_input(other.into()).into(),
     })?;
     let (manifests, summary) = (&outcome.manifests, &outcome.summary);

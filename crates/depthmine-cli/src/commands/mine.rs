@@ -6,8 +6,10 @@ use std::sync::Mutex;
 
 use anyhow::{Context, Result};
 use clap::Args;
+use depthmine_dataset::{DatasetError, Layout};
 use depthmine_mine::{
-    mine, select_shard, ExternalRecords, FrameChoice, MineEvent, MineOptions, MineSummary, Reconstructor, Scorer, Shard,
+    select_shard, ExternalRecords, FrameChoice, MineError, MineEvent, MineOptions, MineSummary, Miner, Reconstructor,
+    Scorer, Shard,
 };
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -283,21 +285,25 @@ pub fn run_miner(
             if let Some(reason) = &manifest.reason {
                 tracing::warn!("{}: {reason}", manifest.input);
             }
+            for warning in &manifest.warnings {
+                tracing::warn!("{}: {warning}", manifest.input);
+            }
         }
     };
+    let miner = Miner::new(Layout::new(out), options, &scorer, reconstructor);
     let summary = pool
-        .install(|| mine(inputs, out, options, &scorer, reconstructor, force_resume, &on_event))
+        .install(|| miner.run(inputs, force_resume, &on_event))
         .map_err(|e| match e {
             // A folder mined with other options, invalid options, a folder another process is
             // writing, ambiguous records: the user's to fix.
-            depthmine_mine::MineError::OptionsChanged { .. }
-            | depthmine_mine::MineError::Options(_)
-            | depthmine_mine::MineError::Format { .. }
-            | depthmine_mine::MineError::Dataset(depthmine_dataset::DatasetError::Locked { .. }) => {
+            MineError::Options(_)
+            | MineError::Format { .. }
+            | MineError::Dataset(DatasetError::OptionsChanged { .. } | DatasetError::Locked { .. }) => {
                 CliError::bad_input(e.into()).into()
             }
             other => anyhow::Error::from(other),
         })?;
+    crate::report::write_report(&miner.layout, &summary.manifests, options.threshold)?;
     videos.finish_and_clear();
     pairs.finish_and_clear();
     Ok(summary)

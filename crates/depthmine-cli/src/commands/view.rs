@@ -4,7 +4,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
-use depthmine_mine::{draw_pairs, read_npy_f32};
+use depthmine_dataset::read_npy_f32;
+use depthmine_mine::draw_pairs;
 
 use crate::exit::{CliError, ExitStatus};
 use crate::output::print_line;
@@ -57,7 +58,7 @@ pub fn run(args: &ViewArgs) -> Result<ExitStatus> {
     let mut bytes = std::io::Cursor::new(Vec::new());
     let format = image::ImageFormat::from_path(&args.out).unwrap_or(image::ImageFormat::Png);
     drawn.write_to(&mut bytes, format)?;
-    crate::atomic::write_atomically(&args.out, bytes.get_ref())?;
+    depthmine_dataset::write_atomically(&args.out, bytes.get_ref())?;
     print_line(&format!(
         "{} pairs of {} drawn -> {}",
         annotation.shape.get(1).copied().unwrap_or(0).min(args.max_pairs),

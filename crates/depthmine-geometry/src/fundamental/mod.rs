@@ -1,5 +1,5 @@
 //! Fundamental matrix estimation with an outlier-free inlier set
-//! (DESIGN.md §3 steps 1–2):
+//! (docs/architecture.md §4 steps 1–2):
 //!
 //! ```text
 //! matches ─► LO-RANSAC (7-point minimal, 8-point LO, Sampson px threshold)
@@ -20,6 +20,7 @@ pub use seven_point::{real_cubic_roots, seven_point};
 use nalgebra::{Matrix3, Point2};
 use serde::{Deserialize, Serialize};
 
+use crate::error::{InputError, Rejection, TwoViewError};
 use crate::ransac::{run_lo_ransac, Estimator, RansacError, RansacOptions};
 use crate::types::Match;
 
@@ -89,21 +90,6 @@ pub struct FundamentalEstimate {
     pub ransac_inliers: usize,
     /// Refit rounds until the inlier set was a fixed point.
     pub fixed_point_iterations: usize,
-}
-
-/// Why no fundamental matrix was accepted.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum FundamentalError {
-    #[error("{found} matches, at least {required} needed")]
-    TooFewMatches { found: usize, required: usize },
-    #[error("RANSAC found no fundamental matrix ({trials} trials)")]
-    RansacFailed { trials: usize },
-    #[error("{found} inliers, at least {required} needed")]
-    TooFewInliers { found: usize, required: usize },
-    #[error("{outliers} of {total} matches are outliers (strict policy)")]
-    OutliersPresent { outliers: usize, total: usize },
-    #[error("invalid options: {0}")]
-    InvalidOptions(&'static str),
 }
 
 /// The RANSAC view of the correspondences.
@@ -256,77 +242,87 @@ fn inliers_of(f: &Matrix3<f64>, points1: &[Point2<f64>], points2: &[Point2<f64>]
         .collect()
 }
 
-/// Estimates F from `matches` under `options.outlier_policy`.
-pub fn estimate_fundamental(
-    matches: &[Match],
+/// Refits F on its inliers and re-classifies every match until the inlier set is a fixed
+/// point; if that has not happened after `max_fixed_point_iterations` rounds (oscillation),
+/// the set may only shrink, which must terminate. Returns F, the set and the rounds, or the
+/// size of the set when it fell below `min_inliers` (or F could not be refitted).
+fn fixed_point_inliers(
+    points1: &[Point2<f64>],
+    points2: &[Point2<f64>],
+    start: Matrix3<f64>,
+    start_inliers: &[usize],
     options: &FundamentalOptions,
-) -> Result<FundamentalEstimate, FundamentalError> {
-    const MIN_MATCHES: usize = 8;
-    if options.min_inliers < MIN_MATCHES {
-        return Err(FundamentalError::InvalidOptions("min_inliers must be at least 8"));
-    }
-    if matches.len() < MIN_MATCHES {
-        return Err(FundamentalError::TooFewMatches {
-            found: matches.len(),
-            required: MIN_MATCHES,
-        });
-    }
-    let points1: Vec<_> = matches.iter().map(|m| m.point_in_image1).collect();
-    let points2: Vec<_> = matches.iter().map(|m| m.point_in_image2).collect();
-    let estimator = FundamentalEstimator::new(&points1, &points2, options.minimal_solver);
-    let ransac = run_lo_ransac(&estimator, &options.ransac).map_err(|e| match e {
-        RansacError::TooFewData { found, required } => FundamentalError::TooFewMatches { found, required },
-        RansacError::InvalidOptions(why) => FundamentalError::InvalidOptions(why),
-        RansacError::NoModel { trials } => FundamentalError::RansacFailed { trials },
-    })?;
+) -> Result<(Matrix3<f64>, Vec<usize>, usize), usize> {
     let threshold_sq = options.ransac.threshold * options.ransac.threshold;
-    let too_few = |found: usize| FundamentalError::TooFewInliers {
-        found,
-        required: options.min_inliers,
-    };
-
-    let mut kept = ransac.inliers.clone();
-    let mut fundamental = ransac.model;
+    let mut kept = start_inliers.to_vec();
+    let mut fundamental = start;
     let mut rounds = 0;
-    // Refit and re-classify over all matches (the set may grow or shrink) until the set is a
-    // fixed point; if that has not happened after `max_fixed_point_iterations` rounds
-    // (oscillation), only let it shrink, which must terminate.
     let mut shrink_only = false;
     loop {
         if kept.len() < options.min_inliers {
-            return Err(too_few(kept.len()));
+            return Err(kept.len());
         }
         rounds += 1;
-        fundamental = refit(
-            &points1,
-            &points2,
-            &kept,
-            Some(&fundamental),
-            options.reweight_iterations,
-        )
-        .ok_or_else(|| too_few(kept.len()))?;
+        fundamental =
+            refit(points1, points2, &kept, Some(&fundamental), options.reweight_iterations).ok_or(kept.len())?;
         let next: Vec<usize> = if shrink_only {
             kept.iter()
                 .copied()
                 .filter(|&i| sampson_distance_sq(&fundamental, &points1[i], &points2[i]) < threshold_sq)
                 .collect()
         } else {
-            inliers_of(&fundamental, &points1, &points2, threshold_sq)
+            inliers_of(&fundamental, points1, points2, threshold_sq)
         };
         if next == kept {
-            break;
+            return Ok((fundamental, kept, rounds));
         }
         shrink_only |= rounds >= options.max_fixed_point_iterations;
         kept = next;
     }
+}
+
+/// Estimates F from `matches` under `options.outlier_policy`.
+pub fn estimate_fundamental(
+    matches: &[Match],
+    options: &FundamentalOptions,
+) -> Result<FundamentalEstimate, TwoViewError> {
+    const MIN_MATCHES: usize = 8;
+    if options.min_inliers < MIN_MATCHES {
+        return Err(InputError::InvalidOptions("min_inliers must be at least 8").into());
+    }
+    if matches.len() < MIN_MATCHES {
+        return Err(Rejection::TooFewMatches {
+            found: matches.len(),
+            required: MIN_MATCHES,
+        }
+        .into());
+    }
+    let points1: Vec<_> = matches.iter().map(|m| m.point_in_image1).collect();
+    let points2: Vec<_> = matches.iter().map(|m| m.point_in_image2).collect();
+    let estimator = FundamentalEstimator::new(&points1, &points2, options.minimal_solver);
+    let ransac = run_lo_ransac(&estimator, &options.ransac).map_err(|e| match e {
+        RansacError::TooFewData { found, required } => Rejection::TooFewMatches { found, required }.into(),
+        RansacError::InvalidOptions(why) => TwoViewError::from(InputError::InvalidOptions(why)),
+        RansacError::NoModel { trials } => Rejection::RansacFailed { trials }.into(),
+    })?;
+    let too_few = |found: usize| {
+        TwoViewError::from(Rejection::TooFewInliers {
+            found,
+            required: options.min_inliers,
+        })
+    };
+
+    let (fundamental, kept, rounds) =
+        fixed_point_inliers(&points1, &points2, ransac.model, &ransac.inliers, options).map_err(too_few)?;
     if kept.len() < options.min_inliers {
         return Err(too_few(kept.len()));
     }
     if options.outlier_policy == OutlierPolicy::Strict && kept.len() != matches.len() {
-        return Err(FundamentalError::OutliersPresent {
+        return Err(Rejection::OutliersPresent {
             outliers: matches.len() - kept.len(),
             total: matches.len(),
-        });
+        }
+        .into());
     }
     Ok(FundamentalEstimate {
         fundamental,

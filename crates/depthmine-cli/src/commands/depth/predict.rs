@@ -45,9 +45,10 @@ pub fn run(args: &PredictArgs) -> Result<ExitStatus> {
         .with_context(|| format!("cannot read the image {}", args.image.display()))
         .map_err(CliError::bad_input)?
         .to_rgb8();
-    let (depth, w, h) = predict(&model, &photo, &device);
+    let map = predict(&model, &photo, &device)?;
+    let (depth, w, h) = (&map.depth, map.size.width, map.size.height);
     // The network's output is only ordinal: map its 2nd–98th percentiles to the ramp.
-    let mut sorted = depth.clone();
+    let mut sorted = depth.to_vec();
     sorted.sort_by(f32::total_cmp);
     let (lo, hi) = (sorted[sorted.len() / 50], sorted[sorted.len() - 1 - sorted.len() / 50]);
     let span = (hi - lo).max(1e-6);
@@ -62,7 +63,7 @@ pub fn run(args: &PredictArgs) -> Result<ExitStatus> {
     );
     let mut bytes = std::io::Cursor::new(Vec::new());
     out.write_to(&mut bytes, image::ImageFormat::Png)?;
-    crate::atomic::write_atomically(&args.out, bytes.get_ref())?;
+    depthmine_dataset::write_atomically(&args.out, bytes.get_ref())?;
     print_line(&format!("depth of {} -> {}", args.image.display(), args.out.display()))?;
     Ok(ExitStatus::Success)
 }

@@ -5,7 +5,9 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use depthmine_depth::{device_named, load_model, save_model, train, DepthTrainOptions, HourglassConfig, Sample};
+use depthmine_depth::{
+    device_named, load_model, save_model, train, DepthTrainOptions, HourglassConfig, InputSize, Sample,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::commands::depth::read_samples;
@@ -78,7 +80,10 @@ pub fn run(args: &DepthTrainArgs) -> Result<ExitStatus> {
         None => split_by_video(all),
     };
     let options = DepthTrainOptions {
-        size: (h as usize, w as usize),
+        size: InputSize {
+            width: w as usize,
+            height: h as usize,
+        },
         network: HourglassConfig {
             width: args.width,
             depth: args.depth,
@@ -102,7 +107,7 @@ pub fn run(args: &DepthTrainArgs) -> Result<ExitStatus> {
         let m = load_model(from, &device).map_err(|e| CliError::bad_input(e.into()))?;
         if m.config != options.network || m.size != options.size {
             return Err(CliError::bad_input(anyhow::anyhow!(
-                "{}: the model is {:?} at {:?}, not the requested {:?} at {:?}",
+                "{}: the model is {:?} at {}, not the requested {:?} at {}",
                 from.display(),
                 m.config,
                 m.size,

@@ -66,9 +66,9 @@ pub fn run(args: &AblateArgs) -> Result<ExitStatus> {
             ablation: ablation_of(removed),
             ..Default::default()
         };
-        let (json, _, seconds) = train_to_json(&tr, &va, &options, &args.train, !args.no_progress);
+        let (json, _, seconds) = train_to_json(&tr, &va, &options, &args.train, !args.no_progress)?;
         let name = format!("qanet{}.json", label.replace('-', "-no").to_lowercase());
-        crate::atomic::write_atomically(&args.report.join(&name), json.as_bytes())?;
+        depthmine_dataset::write_atomically(&args.report.join(&name), json.as_bytes())?;
         let model = model_file::from_json(&json, &name, &device)?;
         let aucs: Vec<f64> = tests
             .iter()
@@ -115,8 +115,8 @@ pub fn run(args: &AblateArgs) -> Result<ExitStatus> {
         "random": bounds.iter().map(|b| b.1).collect::<Vec<_>>(),
         "epochs": args.epochs, "seed": args.seed, "train_records": tr.len(),
     });
-    crate::atomic::write_atomically(&args.report.join("table.md"), md.as_bytes())?;
-    crate::atomic::write_atomically(
+    depthmine_dataset::write_atomically(&args.report.join("table.md"), md.as_bytes())?;
+    depthmine_dataset::write_atomically(
         &args.report.join("table.json"),
         serde_json::to_string_pretty(&table)?.as_bytes(),
     )?;

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use depthmine_geometry::ReconstructionRecord;
+use depthmine_dataset::ReconstructionRecord;
 
 use crate::exit::{CliError, ExitStatus};
 use crate::output::print_line;

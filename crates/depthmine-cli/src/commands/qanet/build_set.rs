@@ -157,7 +157,7 @@ fn write_outputs(args: &BuildSetArgs, set: &TrainingSet, unreadable: &[(String, 
         text.push_str(&serde_json::to_string(r)?);
         text.push('\n');
     }
-    crate::atomic::write_atomically(&args.out, text.as_bytes())?;
+    depthmine_dataset::write_atomically(&args.out, text.as_bytes())?;
     let qualities: Vec<f64> = set.records().filter_map(|r| r.gt_quality.map(|q| q.mean)).collect();
     let bins = histogram(&qualities, 20, 0.0, 1.0);
     let mut per_scenario: BTreeMap<String, (usize, f64)> = BTreeMap::new();
@@ -193,7 +193,7 @@ fn write_outputs(args: &BuildSetArgs, set: &TrainingSet, unreadable: &[(String, 
     });
     let stem = args.out.with_extension("");
     let summary_path = PathBuf::from(format!("{}.summary.json", stem.display()));
-    crate::atomic::write_atomically(&summary_path, serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    depthmine_dataset::write_atomically(&summary_path, serde_json::to_string_pretty(&summary)?.as_bytes())?;
     let svg_path = PathBuf::from(format!("{}.quality.svg", stem.display()));
     let chart = histogram_chart(
         "GT quality of the reconstructions",
@@ -203,8 +203,8 @@ fn write_outputs(args: &BuildSetArgs, set: &TrainingSet, unreadable: &[(String, 
         Some((0.0, 1.0)),
         None,
     )?;
-    crate::atomic::write_atomically(&svg_path, chart.svg.as_bytes())?;
-    crate::atomic::write_atomically(&svg_path.with_extension("png"), &chart.png)?;
+    depthmine_dataset::write_atomically(&svg_path, chart.svg.as_bytes())?;
+    depthmine_dataset::write_atomically(&svg_path.with_extension("png"), &chart.png)?;
     let max = bins.iter().map(|b| b.2).max().unwrap_or(1).max(1);
     let mut out = format!(
         "{} reconstructions from {attempted} pairs of {} sequences in {seconds:.1} s -> {}\nrejected: {:?}\nGT quality: {:.1} % below 0.8, {:.1} % above 0.95\n",

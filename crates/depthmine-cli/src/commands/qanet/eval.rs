@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use depthmine_geometry::ReconstructionRecord;
+use depthmine_dataset::ReconstructionRecord;
 use depthmine_qanet::{default_device, evaluate_ranking, Baseline};
 
 use crate::commands::qanet::baselines::read_set;
@@ -126,8 +126,8 @@ fn write_report(
         "mean GT quality (%)",
         &series,
     )?;
-    crate::atomic::write_atomically(&dir.join("curves.svg"), chart.svg.as_bytes())?;
-    crate::atomic::write_atomically(&dir.join("curves.png"), &chart.png)?;
+    depthmine_dataset::write_atomically(&dir.join("curves.svg"), chart.svg.as_bytes())?;
+    depthmine_dataset::write_atomically(&dir.join("curves.png"), &chart.png)?;
     let mut md = format!(
         "| ranking | AUC % |\n|---|---|\n| QANet | {:.2} |\n| Upperbound | {:.2} |\n| Random | {:.2} |\n",
         qanet.auc, qanet.auc_upper, qanet.auc_random
@@ -139,7 +139,7 @@ fn write_report(
         "\nQANet: {:.3} of the random→upper gap; mean GT quality of the top 10 % {:.3}, top 20 % {:.3}.\n",
         qanet.gap_share, qanet.top10, qanet.top20
     ));
-    crate::atomic::write_atomically(&dir.join("table.md"), md.as_bytes())?;
-    crate::atomic::write_atomically(&dir.join("table.json"), serde_json::to_string_pretty(table)?.as_bytes())?;
+    depthmine_dataset::write_atomically(&dir.join("table.md"), md.as_bytes())?;
+    depthmine_dataset::write_atomically(&dir.join("table.json"), serde_json::to_string_pretty(table)?.as_bytes())?;
     Ok(())
 }

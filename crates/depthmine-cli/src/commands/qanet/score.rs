@@ -22,7 +22,7 @@ pub struct ScoreArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Score each record on at most this many of its points (evenly spaced in canonical
-    /// order): 32 is 10× faster than 512 for −0.6 AUC (README).
+    /// order): 32 is 10× faster than 512 for −0.6 AUC (docs/benchmarks.md).
     #[arg(long, default_value_t = depthmine_qanet::MAX_POINTS)]
     pub max_points: usize,
 }
@@ -41,7 +41,7 @@ pub fn run(args: &ScoreArgs) -> Result<ExitStatus> {
         text.push_str(&serde_json::to_string(&v)?);
         text.push('\n');
     }
-    crate::atomic::write_atomically(&args.out, text.as_bytes())?;
+    depthmine_dataset::write_atomically(&args.out, text.as_bytes())?;
     print_line(&format!(
         "scored {} reconstructions in {secs:.2} s ({:.0}/s) -> {}",
         records.len(),

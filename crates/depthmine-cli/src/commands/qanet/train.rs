@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use anyhow::Result;
 use clap::{Args, ValueEnum};
-use depthmine_geometry::ReconstructionRecord;
+use depthmine_dataset::ReconstructionRecord;
 use depthmine_qanet::{default_device, train, Ablation, RecordCues, TrainOptions, MAX_POINTS};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -104,7 +104,7 @@ pub fn train_to_json(
     options: &TrainOptions,
     train_path: &std::path::Path,
     progress: bool,
-) -> (String, depthmine_qanet::Trained, f64) {
+) -> Result<(String, depthmine_qanet::Trained, f64)> {
     let bar = if progress {
         ProgressBar::new(options.epochs as u64)
     } else {
@@ -123,7 +123,7 @@ pub fn train_to_json(
             e.val_auc.map_or("-".into(), |a| format!("{a:.2}"))
         ));
         bar.inc(1);
-    });
+    })?;
     bar.finish_and_clear();
     let seconds = t.elapsed().as_secs_f64();
     let training = serde_json::json!({
@@ -137,8 +137,8 @@ pub fn train_to_json(
         "depthmine": env!("CARGO_PKG_VERSION"),
     });
     let json =
-        depthmine_qanet::model_file::to_json(&trained.model, &trained.standardization, &trained.ablation, training);
-    (json, trained, seconds)
+        depthmine_qanet::model_file::to_json(&trained.model, &trained.standardization, &trained.ablation, training)?;
+    Ok((json, trained, seconds))
 }
 
 pub fn run(args: &TrainArgs) -> Result<ExitStatus> {
@@ -149,8 +149,8 @@ pub fn run(args: &TrainArgs) -> Result<ExitStatus> {
         ablation: ablation_of(&args.ablate),
         ..Default::default()
     };
-    let (json, trained, seconds) = train_to_json(&tr, &va, &options, &args.train, !args.no_progress);
-    crate::atomic::write_atomically(&args.out, json.as_bytes())?;
+    let (json, trained, seconds) = train_to_json(&tr, &va, &options, &args.train, !args.no_progress)?;
+    depthmine_dataset::write_atomically(&args.out, json.as_bytes())?;
     let best = trained
         .history
         .iter()

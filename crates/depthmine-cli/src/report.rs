@@ -1,0 +1,252 @@
+//! `report.html`: counts per stage and per rejection reason, the score histogram with τ, time
+//! per stage, a per-video table, the failures, and a gallery of kept frames with their pairs.
+//! Written by `mine`, `merge` and `demo` from the folder's manifests.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use anyhow::{Context, Result};
+use depthmine_dataset::manifest::{ImageRecord, StageTimings, VideoManifest, VideoStatus};
+use depthmine_dataset::{read_npy_f32, write_atomically, Layout, PairRejection};
+use depthmine_mine::draw_pairs;
+
+const GALLERY: usize = 24;
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn add_timings(total: &mut StageTimings, t: &StageTimings) {
+    total.shots += t.shots;
+    total.decode += t.decode;
+    total.features += t.features;
+    total.matching += t.matching;
+    total.two_view += t.two_view;
+    total.scoring += t.scoring;
+    total.writing += t.writing;
+    total.total += t.total;
+}
+
+/// The folder's totals over its manifests.
+#[derive(Default)]
+struct Totals {
+    frames: usize,
+    shots: usize,
+    planned: usize,
+    reconstructed: usize,
+    kept: usize,
+    images: usize,
+    pairs: usize,
+    failed: usize,
+    scores: Vec<f64>,
+    rejections: BTreeMap<PairRejection, usize>,
+    timings: StageTimings,
+}
+
+fn totals(manifests: &[VideoManifest]) -> Totals {
+    let mut t = Totals::default();
+    for m in manifests {
+        let s = &m.stats;
+        t.frames += s.frames_decoded;
+        t.shots += s.shots.len();
+        t.planned += s.pairs_planned;
+        t.reconstructed += s.reconstructions;
+        t.kept += s.kept;
+        t.images += s.images;
+        t.pairs += s.point_pairs;
+        t.failed += usize::from(m.status == VideoStatus::Failed);
+        t.scores.extend_from_slice(&s.scores);
+        for (k, v) in &s.rejections {
+            *t.rejections.entry(*k).or_insert(0) += v;
+        }
+        add_timings(&mut t.timings, &s.timings_ms);
+    }
+    t
+}
+
+const HEAD: &str = "<!doctype html><html><head><meta charset=\"utf-8\"><title>depthmine report</title><style>\
+     body{font-family:sans-serif;margin:2em;max-width:1200px}table{border-collapse:collapse;margin:1em 0}\
+     td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}td:first-child,th:first-child{text-align:left}\
+     .g{display:flex;flex-wrap:wrap;gap:8px}.g figure{margin:0;font-size:12px}.g img{max-width:280px}</style></head><body>";
+
+/// Writes `report.html` (and its gallery images under `report/`).
+pub fn write_report(layout: &Layout, manifests: &[VideoManifest], tau: Option<f64>) -> Result<()> {
+    let t = totals(manifests);
+    let mut html = String::from(HEAD);
+    let _ = write!(
+        html,
+        "<h1>depthmine report</h1><p>Filter: {}. Closer point of each pair red, farther blue.</p>",
+        tau.map_or("none (every reconstruction kept)".to_string(), |t| format!(
+            "QANet score ≥ τ = {t}"
+        ))
+    );
+    counts_section(&mut html, manifests.len(), &t);
+    scores_section(&mut html, layout, &t.scores, tau)?;
+    timings_section(&mut html, &t.timings);
+    inputs_section(&mut html, manifests);
+    gallery_section(&mut html, layout, manifests)?;
+    html.push_str("</body></html>\n");
+    Ok(write_atomically(&layout.report(), html.as_bytes())?)
+}
+
+fn counts_section(html: &mut String, inputs: usize, t: &Totals) {
+    html.push_str("<h2>Counts per stage</h2><table><tr><th>stage</th><th>count</th></tr>");
+    for (name, v) in [
+        ("inputs", inputs),
+        ("inputs failed", t.failed),
+        ("frames decoded", t.frames),
+        ("shots", t.shots),
+        ("frame pairs planned", t.planned),
+        ("reconstructions", t.reconstructed),
+        ("kept by the filter", t.kept),
+        ("images written", t.images),
+        ("relative-depth pairs", t.pairs),
+    ] {
+        let _ = write!(html, "<tr><td>{name}</td><td>{v}</td></tr>");
+    }
+    html.push_str(
+        "</table><h2>Rejected pairs per reason</h2><table><tr><th>reason</th><th>code</th><th>pairs</th></tr>",
+    );
+    for (k, v) in &t.rejections {
+        let _ = write!(
+            html,
+            "<tr><td>{}</td><td>{}</td><td>{v}</td></tr>",
+            k.description(),
+            k.code()
+        );
+    }
+    if t.kept < t.reconstructed {
+        let _ = write!(
+            html,
+            "<tr><td>below τ (QANet)</td><td></td><td>{}</td></tr>",
+            t.reconstructed - t.kept
+        );
+    }
+    html.push_str("</table>");
+}
+
+fn scores_section(html: &mut String, layout: &Layout, scores: &[f64], tau: Option<f64>) -> Result<()> {
+    html.push_str("<h2>QANet scores</h2>");
+    if scores.is_empty() {
+        html.push_str("<p>No reconstruction was scored.</p>");
+        return Ok(());
+    }
+    let label = tau.map(|t| format!("τ = {t:.3}"));
+    let chart = depthmine_plot::histogram_chart(
+        "QANet scores of all reconstructions",
+        "QANet score",
+        scores,
+        40,
+        None,
+        tau.zip(label.as_deref()),
+    )
+    .with_context(|| format!("{}: score histogram", layout.report().display()))?;
+    write_atomically(&layout.path("report/scores.png"), &chart.png)?;
+    html.push_str(&chart.svg);
+    Ok(())
+}
+
+fn timings_section(html: &mut String, t: &StageTimings) {
+    html.push_str("<h2>Time per stage</h2><table><tr><th>stage</th><th>seconds</th></tr>");
+    for (name, v) in [
+        ("pass 1: decode + shots (wall)", t.shots),
+        ("pass 2: decode (wall)", t.decode),
+        ("SIFT (CPU, summed over frames)", t.features),
+        ("matching (CPU, summed over pairs)", t.matching),
+        ("two-view geometry (CPU, summed)", t.two_view),
+        ("QANet scoring (wall)", t.scoring),
+        ("writing (wall)", t.writing),
+        ("total (wall, summed over videos)", t.total),
+    ] {
+        let _ = write!(html, "<tr><td>{name}</td><td>{:.2}</td></tr>", v / 1e3);
+    }
+    html.push_str("</table>");
+}
+
+fn inputs_section(html: &mut String, manifests: &[VideoManifest]) {
+    html.push_str("<h2>Inputs</h2><table><tr><th>input</th><th>status</th><th>frames</th><th>shots</th><th>pairs</th><th>reconstructed</th><th>kept</th><th>images</th><th>note</th></tr>");
+    for m in manifests {
+        let s = &m.stats;
+        let mut note: Vec<&str> = m.reason.iter().map(String::as_str).collect();
+        note.extend(m.warnings.iter().map(String::as_str));
+        let _ = write!(
+            html,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td style=\"text-align:left\">{}</td></tr>",
+            esc(&m.input),
+            if m.status == VideoStatus::Done { "done" } else { "failed" },
+            s.frames_decoded,
+            s.shots.len(),
+            s.pairs_planned,
+            s.reconstructions,
+            s.kept,
+            s.images,
+            esc(&note.join("; "))
+        );
+    }
+    html.push_str("</table>");
+}
+
+/// The best image of each video first, then the next best, and so on, up to [`GALLERY`].
+fn gallery_images(manifests: &[VideoManifest]) -> Vec<&ImageRecord> {
+    let mut per_video: Vec<Vec<&ImageRecord>> = manifests
+        .iter()
+        .map(|m| {
+            let mut v: Vec<_> = m.images.iter().collect();
+            v.sort_by(|a, b| b.score.total_cmp(&a.score).then(a.frame.cmp(&b.frame)));
+            v
+        })
+        .collect();
+    let mut gallery = Vec::new();
+    for round in 0.. {
+        let before = gallery.len();
+        for v in &mut per_video {
+            if let Some(r) = v.get(round) {
+                gallery.push(*r);
+                if gallery.len() == GALLERY {
+                    return gallery;
+                }
+            }
+        }
+        if gallery.len() == before {
+            break;
+        }
+    }
+    gallery
+}
+
+fn gallery_section(html: &mut String, layout: &Layout, manifests: &[VideoManifest]) -> Result<()> {
+    html.push_str("<h2>Kept frames</h2><div class=\"g\">");
+    for r in gallery_images(manifests) {
+        let rel = format!("report/{}_{:06}.jpg", r.video_id, r.frame);
+        // A gallery image that cannot be read or drawn is left out (the dataset is what counts).
+        let (Ok(img), Ok(ann)) = (
+            image::open(layout.path(&r.image_path)),
+            read_npy_f32(&layout.path(&r.annotation_path)),
+        ) else {
+            continue;
+        };
+        let Ok(drawn) = draw_pairs(&img.to_rgb8(), &ann, 80) else {
+            continue;
+        };
+        let mut bytes = Vec::new();
+        let enc = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, 85);
+        if drawn.write_with_encoder(enc).is_ok() {
+            write_atomically(&layout.path(&rel), &bytes)?;
+            let _ = write!(
+                html,
+                "<figure><img src=\"{}\"><figcaption>{} frame {} (with {}) score {:.3}, {} pairs</figcaption></figure>",
+                esc(&rel),
+                esc(&r.video_id),
+                r.frame,
+                r.paired_frame,
+                r.score,
+                r.num_pairs
+            );
+        }
+    }
+    html.push_str("</div>");
+    Ok(())
+}

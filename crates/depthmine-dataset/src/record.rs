@@ -1,0 +1,96 @@
+//! The JSON record of one reconstruction, as training sets (`qanet build-set`) and the miner
+//! write it: enough to recompute every QANet cue and, with the depth maps, the GT quality.
+//! Written by the SfM side (`depthmine-geometry`'s `Reconstruction::to_record`), read by QANet,
+//! the miner's `--reconstructions` and the benchmarks.
+
+use serde::{Deserialize, Serialize};
+
+/// Wall-clock time of each two-view stage, milliseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct TwoViewTimings {
+    /// Fundamental matrix with its outlier-free inlier set.
+    pub fundamental_ms: f64,
+    /// Focal-length grid search and pose.
+    pub focal_search_ms: f64,
+    /// Triangulation and point errors.
+    pub triangulation_ms: f64,
+    /// The whole two-view step.
+    pub total_ms: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PointRecord {
+    pub x1: f64,
+    pub y1: f64,
+    pub x2: f64,
+    pub y2: f64,
+    /// Reconstructed depths (units of the baseline); `null` for a point behind a camera.
+    pub depth1: Option<f64>,
+    pub depth2: Option<f64>,
+    pub sampson_px: f64,
+    pub tri_angle_deg: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GtQualityRecord {
+    pub q1: f64,
+    pub q2: f64,
+    pub mean: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReconstructionRecord {
+    pub sequence: String,
+    /// The layout's own frame numbers.
+    pub frames: [u32; 2],
+    pub width: u32,
+    pub height: u32,
+    pub focal_px: f64,
+    pub focal_observable: bool,
+    pub mean_reproj_error_px: f64,
+    pub num_matches: usize,
+    pub points: Vec<PointRecord>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub gt_quality: Option<GtQualityRecord>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub scenario: Option<String>,
+    pub timings_ms: TimingsRecord,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct TimingsRecord {
+    pub features: f64,
+    pub matching: f64,
+    pub two_view: TwoViewTimings,
+}
+
+/// A line of a records file that is not a reconstruction record.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("line {line}: {message}")]
+pub struct RecordsLineError {
+    /// 1-based line number.
+    pub line: usize,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+/// Parses a JSON-lines file of records (blank lines skipped), with each record's line number;
+/// the first bad line is an error naming it.
+pub fn parse_records_jsonl(bytes: &[u8]) -> Result<Vec<(usize, ReconstructionRecord)>, RecordsLineError> {
+    let text = std::str::from_utf8(bytes).map_err(|e| RecordsLineError {
+        line: bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count() + 1,
+        message: "not UTF-8 text".into(),
+    })?;
+    let mut out = Vec::new();
+    for (k, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let record = serde_json::from_str(line).map_err(|e| RecordsLineError {
+            line: k + 1,
+            message: format!("not a reconstruction record: {e}"),
+        })?;
+        out.push((k + 1, record));
+    }
+    Ok(out)
+}

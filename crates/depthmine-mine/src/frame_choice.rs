@@ -1,0 +1,127 @@
+//! The choice per frame: of the kept reconstructions a frame is in, the one its relative-depth
+//! pairs come from ([`FrameChoice`]: the best score, or the most points).
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use depthmine_dataset::manifest::PairTimings;
+use depthmine_dataset::ReconstructionRecord;
+
+use crate::options::FrameChoice;
+use crate::plan::FramePair;
+
+/// The best kept reconstruction a frame is in so far.
+#[derive(Debug, Clone)]
+pub struct Candidate {
+    /// Its QANet score.
+    pub score: f64,
+    /// What [`FrameChoice`] ranks by: the score or the number of points.
+    pub rank: f64,
+    /// The reconstruction (shared by both frames of its pair).
+    pub record: Arc<ReconstructionRecord>,
+    /// Which view of the reconstruction the frame is: 0 (first) or 1 (second).
+    pub view: usize,
+    /// The other frame of the pair.
+    pub paired_frame: usize,
+    /// The pair's stage times.
+    pub timings: PairTimings,
+}
+
+/// The best candidate per frame.
+pub struct BestPerFrame {
+    choice: FrameChoice,
+    best: HashMap<usize, Candidate>,
+}
+
+impl BestPerFrame {
+    /// Empty, ranking by `choice`.
+    pub fn new(choice: FrameChoice) -> Self {
+        Self {
+            choice,
+            best: HashMap::new(),
+        }
+    }
+
+    /// Offers a kept reconstruction of `pair` to both its frames; each keeps it when it ranks
+    /// strictly higher than what the frame has (so the earlier pair wins a tie).
+    pub fn offer(&mut self, pair: FramePair, record: ReconstructionRecord, score: f64, timings: PairTimings) {
+        let rank = match self.choice {
+            FrameChoice::BestScore => score,
+            FrameChoice::MostPoints => record.points.len() as f64,
+        };
+        let record = Arc::new(record);
+        for (view, frame, other) in [(0, pair.first, pair.second), (1, pair.second, pair.first)] {
+            if self.best.get(&frame).is_none_or(|c| rank > c.rank) {
+                let candidate = Candidate {
+                    score,
+                    rank,
+                    record: Arc::clone(&record),
+                    view,
+                    paired_frame: other,
+                    timings,
+                };
+                self.best.insert(frame, candidate);
+            }
+        }
+    }
+
+    /// Takes the frame's candidate out (the frame is done).
+    pub fn take(&mut self, frame: usize) -> Option<Candidate> {
+        self.best.remove(&frame)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use depthmine_dataset::{PointRecord, TimingsRecord};
+
+    fn record(points: usize) -> ReconstructionRecord {
+        let p = PointRecord {
+            x1: 0.0,
+            y1: 0.0,
+            x2: 0.0,
+            y2: 0.0,
+            depth1: Some(1.0),
+            depth2: Some(1.0),
+            sampson_px: 0.0,
+            tri_angle_deg: 1.0,
+        };
+        ReconstructionRecord {
+            sequence: "s".into(),
+            frames: [0, 1],
+            width: 4,
+            height: 4,
+            focal_px: 4.0,
+            focal_observable: true,
+            mean_reproj_error_px: 0.1,
+            num_matches: points,
+            points: vec![p; points],
+            gt_quality: None,
+            scenario: None,
+            timings_ms: TimingsRecord::default(),
+        }
+    }
+
+    #[test]
+    fn each_frame_keeps_its_best_and_ties_go_to_the_first() {
+        let pair = |first, second| FramePair { first, second };
+        let mut by_score = BestPerFrame::new(FrameChoice::BestScore);
+        by_score.offer(pair(0, 5), record(10), 2.0, PairTimings::default());
+        by_score.offer(pair(5, 9), record(50), 3.0, PairTimings::default());
+        by_score.offer(pair(0, 9), record(90), 2.0, PairTimings::default());
+        let c = by_score.take(5).expect("frame 5");
+        assert_eq!((c.score, c.view, c.paired_frame), (3.0, 0, 9));
+        assert_eq!(
+            by_score.take(0).expect("frame 0").paired_frame,
+            5,
+            "a tie keeps the first"
+        );
+        assert_eq!(by_score.take(9).expect("frame 9").paired_frame, 5);
+        assert!(by_score.take(9).is_none(), "taken");
+        let mut by_points = BestPerFrame::new(FrameChoice::MostPoints);
+        by_points.offer(pair(0, 5), record(10), 9.0, PairTimings::default());
+        by_points.offer(pair(0, 9), record(90), 1.0, PairTimings::default());
+        assert_eq!(by_points.take(0).expect("frame 0").paired_frame, 9);
+    }
+}

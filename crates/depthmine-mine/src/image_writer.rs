@@ -1,0 +1,87 @@
+//! Writing one chosen frame: its relative-depth pairs sampled from the chosen reconstruction,
+//! the JPEG and the `.npy` annotation (each atomically), and its line of `records.jsonl`.
+
+use depthmine_dataset::manifest::ImageRecord;
+use depthmine_dataset::{seed, sha256_hex, write_atomically, write_npy_f32, Layout};
+
+use crate::error::MineError;
+use crate::frame_choice::Candidate;
+use crate::frame_window::HeldFrame;
+use crate::options::MineOptions;
+use crate::relative_depth::sample_relative_pairs;
+
+/// Which video a frame belongs to, and what every image of it records.
+pub struct VideoOutput<'a> {
+    /// The dataset folder.
+    pub layout: &'a Layout,
+    /// The video's id (its folder in `images/` and `annotations/`).
+    pub video_id: &'a str,
+    /// The input as given.
+    pub input: &'a str,
+    /// The video's seed.
+    pub video_seed: u64,
+    /// SHA-256 of the QANet model.
+    pub model_sha256: &'a str,
+}
+
+/// The annotation of `pairs` as a float32 5×N array: rows y_A, x_A, y_B, x_B, r.
+fn annotation(pairs: &[crate::relative_depth::RelativePair], width: u32, height: u32) -> Vec<u8> {
+    let n = pairs.len();
+    let mut data = vec![0f32; 5 * n];
+    for (k, p) in pairs.iter().enumerate() {
+        for (row, v) in p.normalized(width, height).into_iter().enumerate() {
+            data[row * n + k] = v;
+        }
+    }
+    write_npy_f32(&[5, n], &data)
+}
+
+/// Writes the frame's image and annotation, or nothing (`None`) when its reconstruction gives
+/// too few relative-depth pairs.
+pub fn write_image(
+    out: &VideoOutput,
+    held: &HeldFrame,
+    chosen: &Candidate,
+    options: &MineOptions,
+) -> Result<Option<ImageRecord>, MineError> {
+    let frame = &held.frame;
+    let seed = seed::frame_seed(out.video_seed, frame.index);
+    let pairs = sample_relative_pairs(&chosen.record, chosen.view, &options.relative, seed);
+    if pairs.len() < options.relative.min_pairs_per_image.max(1) {
+        return Ok(None);
+    }
+    let (w, h) = (frame.size.width, frame.size.height);
+    let npy = annotation(&pairs, w, h);
+    let image_path = Layout::image_rel(out.video_id, frame.index);
+    let annotation_path = Layout::annotation_rel(out.video_id, frame.index);
+    let mut jpeg = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, options.jpeg_quality)
+        .encode(&frame.rgb, w, h, image::ExtendedColorType::Rgb8)
+        .map_err(|e| MineError::Format {
+            path: out.layout.path(&image_path),
+            message: format!("JPEG encoding failed: {e}"),
+        })?;
+    write_atomically(&out.layout.path(&image_path), &jpeg)?;
+    write_atomically(&out.layout.path(&annotation_path), &npy)?;
+    let record = &chosen.record;
+    Ok(Some(ImageRecord {
+        image_path,
+        annotation_path,
+        video: out.input.to_string(),
+        video_id: out.video_id.to_string(),
+        frame: frame.index,
+        paired_frame: chosen.paired_frame,
+        score: chosen.score,
+        focal_px: record.focal_px,
+        focal_observable: record.focal_observable,
+        num_matches: record.num_matches,
+        num_inliers: record.points.len(),
+        num_pairs: pairs.len(),
+        width: w,
+        height: h,
+        timings_ms: chosen.timings,
+        annotation_sha256: sha256_hex(&npy),
+        depthmine_version: env!("CARGO_PKG_VERSION").to_string(),
+        model_sha256: out.model_sha256.to_string(),
+    }))
+}

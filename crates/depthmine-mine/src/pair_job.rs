@@ -1,0 +1,126 @@
+//! One planned pair: its reconstruction from the held frames' features (or from an external
+//! records file), or the reason it has none.
+
+use std::path::Path;
+
+use depthmine_dataset::manifest::PairTimings;
+use depthmine_dataset::{seed, PairRejection, ReconstructionRecord};
+use depthmine_geometry::{Rejection, TwoViewError};
+use depthmine_pipeline::reconstruct_features;
+
+use crate::external::{ExternalRecords, Reconstructor};
+use crate::frame_window::FrameWindow;
+use crate::options::MineOptions;
+use crate::plan::FramePair;
+
+/// What every pair of one video shares.
+#[derive(Clone, Copy)]
+pub struct PairContext<'a> {
+    /// The input as given.
+    pub input: &'a Path,
+    /// Its video id (the records' sequence name for depthmine's own reconstructions).
+    pub video_id: &'a str,
+    /// The video's seed ([`seed::video_seed`]).
+    pub video_seed: u64,
+    /// The run's options.
+    pub options: &'a MineOptions,
+    /// Where reconstructions come from.
+    pub reconstructor: &'a Reconstructor,
+}
+
+/// A pair's reconstruction, or why it has none.
+pub enum PairOutcome {
+    /// No reconstruction.
+    Rejected(PairRejection),
+    /// A reconstruction, with the stage times it took.
+    Reconstructed(Box<ReconstructionRecord>, PairTimings),
+}
+
+/// The stages a reconstruction record carries (scoring is timed later, per batch).
+pub fn pair_timings(record: &ReconstructionRecord) -> PairTimings {
+    PairTimings {
+        features: record.timings_ms.features,
+        matching: record.timings_ms.matching,
+        two_view: record.timings_ms.two_view.total_ms,
+        scoring: 0.0,
+    }
+}
+
+/// The manifest's code of a two-view rejection.
+pub fn rejection_of(why: &Rejection) -> PairRejection {
+    match why {
+        Rejection::TooFewMatches { .. } => PairRejection::TooFewMatches,
+        Rejection::RansacFailed { .. } => PairRejection::RansacFailed,
+        Rejection::TooFewInliers { .. } => PairRejection::TooFewInliers,
+        Rejection::OutliersPresent { .. } => PairRejection::OutliersPresent,
+        Rejection::FocalSearchFailed => PairRejection::FocalSearchFailed,
+        Rejection::PointsBehindCameras { .. } => PairRejection::PointsBehindCameras,
+    }
+}
+
+/// A pair's record from an external file, checked against the frames it must describe.
+fn external_pair(pair: FramePair, window: &FrameWindow, input: &Path, records: &ExternalRecords) -> PairOutcome {
+    let Some(record) = records.get(input, pair.first, pair.second) else {
+        return PairOutcome::Rejected(PairRejection::NotInRecords);
+    };
+    let size = window.get(pair.first).map(|h| h.frame.size);
+    if size.is_none_or(|s| (s.width, s.height) != (record.width, record.height)) {
+        return PairOutcome::Rejected(PairRejection::RecordsSizeMismatch);
+    }
+    PairOutcome::Reconstructed(Box::new(record.clone()), pair_timings(record))
+}
+
+/// Reconstructs `pair` from the frames in `window`.
+pub fn reconstruct_pair(pair: FramePair, window: &FrameWindow, context: &PairContext) -> PairOutcome {
+    let (Some(a), Some(b)) = (window.get(pair.first), window.get(pair.second)) else {
+        return PairOutcome::Rejected(PairRejection::FrameUnavailable);
+    };
+    if let Reconstructor::Records(records) = context.reconstructor {
+        return external_pair(pair, window, context.input, records);
+    }
+    let (Some(fa), Some(fb)) = (&a.features, &b.features) else {
+        return PairOutcome::Rejected(PairRejection::FeaturesFailed);
+    };
+    let options = context.options;
+    let outcome = reconstruct_features(
+        fa,
+        fb,
+        context.video_id.to_string(),
+        [pair.first as u32, pair.second as u32],
+        &options.matching,
+        &options
+            .two_view
+            .with_seed(seed::pair_seed(context.video_seed, pair.first, pair.second)),
+        options.pairs.min_matches,
+    );
+    match outcome {
+        Err(_) => PairOutcome::Rejected(PairRejection::MatchingFailed),
+        Ok(Ok(mut record)) => {
+            record.timings_ms.features = a.features_ms + b.features_ms;
+            let timings = pair_timings(&record);
+            PairOutcome::Reconstructed(Box::new(record), timings)
+        }
+        Ok(Err(TwoViewError::Rejected(why))) => PairOutcome::Rejected(rejection_of(&why)),
+        Ok(Err(TwoViewError::Input(_))) => PairOutcome::Rejected(PairRejection::InvalidInput),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_view_rejections_keep_their_codes() {
+        let all = [
+            Rejection::TooFewMatches { found: 1, required: 2 },
+            Rejection::RansacFailed { trials: 1 },
+            Rejection::TooFewInliers { found: 1, required: 2 },
+            Rejection::OutliersPresent { outliers: 1, total: 2 },
+            Rejection::FocalSearchFailed,
+            Rejection::PointsBehindCameras { found: 1, required: 2 },
+        ];
+        for r in all {
+            assert_eq!(rejection_of(&r).code(), r.code());
+        }
+    }
+}

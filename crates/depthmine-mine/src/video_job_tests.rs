@@ -1,0 +1,189 @@
+//! `Miner::mine_source` on synthetic frame sources: rendered scenes with known geometry, and
+//! streams that break, so what the manifest reports can be checked against what happened.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use depthmine_dataset::manifest::{VideoManifest, VideoStatus};
+use depthmine_dataset::{Layout, PairRejection};
+use depthmine_features::Backend;
+use depthmine_synth::{draw_scene, render_frame, Scenario};
+use depthmine_video::{Frame, FrameSize, FrameSource, VideoError};
+
+use crate::{MineOptions, Miner, Reconstructor, Scorer};
+
+/// Frames from a list, failing with a decode error at `break_at` (if any).
+struct ListSource {
+    path: PathBuf,
+    frames: Vec<Frame>,
+    next: usize,
+    break_at: Option<usize>,
+}
+
+impl FrameSource for ListSource {
+    fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn size(&self) -> FrameSize {
+        self.frames[0].size
+    }
+
+    fn next_frame(&mut self) -> Result<Option<Frame>, VideoError> {
+        if Some(self.next) == self.break_at {
+            return Err(VideoError::Decode {
+                path: self.path.clone(),
+                frame: self.next,
+                message: "synthetic break".into(),
+            });
+        }
+        let f = self.frames.get(self.next).cloned();
+        self.next += 1;
+        Ok(f)
+    }
+}
+
+/// `count` frames of a rendered handheld scene, 320×240.
+fn rendered(count: usize) -> Vec<Frame> {
+    let spec = draw_scene(11, Some(Scenario::General), (50.0, 70.0), &[]);
+    (0..count)
+        .map(|k| {
+            let r = render_frame(&spec, k, 320, 240, 11);
+            Frame {
+                index: k,
+                size: FrameSize {
+                    width: 320,
+                    height: 240,
+                },
+                rgb: r.rgb.iter().flatten().copied().collect(),
+                time_s: None,
+            }
+        })
+        .collect()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("depthmine-video-job-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("scratch folder");
+    d
+}
+
+/// Mines `frames` with the shipped model, breaking pass `k` (1 or 2) at `break_at[k - 1]`.
+fn mine(name: &str, frames: &[Frame], break_at: [Option<usize>; 2]) -> (VideoManifest, PathBuf) {
+    let out = scratch(name);
+    let backend = Backend::default_available().expect("a SIFT backend");
+    let options = MineOptions::new(backend);
+    let device = depthmine_qanet::default_device(false);
+    let scorer = Scorer::new(depthmine_qanet::shipped_model(&device).expect("shipped model"), device);
+    let reconstructor = Reconstructor::TwoView;
+    let miner = Miner::new(Layout::new(&out), &options, &scorer, &reconstructor);
+    let opens = AtomicUsize::new(0);
+    let input = out.join(format!("{name}.mp4"));
+    let open = || -> Result<Box<dyn FrameSource>, VideoError> {
+        let pass = opens.fetch_add(1, Ordering::SeqCst);
+        Ok(Box::new(ListSource {
+            path: input.clone(),
+            frames: frames.to_vec(),
+            next: 0,
+            break_at: break_at[pass.min(1)],
+        }))
+    };
+    let manifest = miner.mine_source(&input, &open, &|_| {}).expect("mines");
+    let passes = if manifest.status == VideoStatus::Done { 2 } else { 1 };
+    assert_eq!(opens.load(Ordering::SeqCst), passes, "one open per pass");
+    (manifest, out)
+}
+
+#[test]
+fn a_rendered_scene_gives_images_whose_files_exist() {
+    let frames = rendered(36);
+    let (m, out) = mine("rendered", &frames, [None, None]);
+    assert_eq!(m.status, VideoStatus::Done, "{:?}", m.reason);
+    assert!(m.warnings.is_empty(), "{:?}", m.warnings);
+    assert_eq!(m.stats.frames_decoded, 36);
+    assert!(
+        m.stats.pairs_planned > 0 && m.stats.reconstructions > 0,
+        "{:?}",
+        m.stats
+    );
+    assert!(
+        m.stats.images > 0,
+        "a textured handheld scene keeps images: {:?}",
+        m.stats
+    );
+    let pairs_accounted: usize = m.stats.rejections.values().sum::<usize>() + m.stats.reconstructions;
+    assert_eq!(
+        pairs_accounted, m.stats.pairs_planned,
+        "every planned pair is rejected or reconstructed"
+    );
+    for r in &m.images {
+        assert!(out.join(&r.image_path).is_file() && out.join(&r.annotation_path).is_file());
+        assert!(r.frame < 36 && r.paired_frame < 36 && r.frame != r.paired_frame);
+    }
+    let _ = std::fs::remove_dir_all(out);
+}
+
+#[test]
+fn a_stream_that_breaks_in_both_passes_is_reported_once_and_mined_up_to_the_break() {
+    let frames = rendered(30);
+    let (m, out) = mine("both", &frames, [Some(20), Some(20)]);
+    assert_eq!(m.status, VideoStatus::Done);
+    assert_eq!(m.stats.frames_decoded, 20);
+    assert_eq!(m.warnings.len(), 1, "{:?}", m.warnings);
+    assert!(m.warnings[0].contains("pass 1") && m.warnings[0].contains("synthetic break"));
+    assert!(m.stats.pairs.iter().all(|p| p.second < 20));
+    let _ = std::fs::remove_dir_all(out);
+}
+
+#[test]
+fn a_break_in_pass_two_only_is_reported_and_its_pairs_are_rejected() {
+    let frames = rendered(30);
+    let (m, out) = mine("second", &frames, [None, Some(12)]);
+    assert_eq!(m.warnings.len(), 1, "{:?}", m.warnings);
+    assert!(
+        m.warnings[0].contains("pass 2: decoding stopped after 12 of 30 frames"),
+        "{:?}",
+        m.warnings
+    );
+    let late = m.stats.pairs.iter().filter(|p| p.second >= 12).count();
+    assert!(late > 0);
+    assert_eq!(m.stats.rejections.get(&PairRejection::FrameUnavailable), Some(&late));
+    assert!(m.images.iter().all(|r| r.frame < 12 && r.paired_frame < 12));
+    let _ = std::fs::remove_dir_all(out);
+}
+
+#[test]
+fn frames_sift_cannot_use_are_warned_about_and_a_broken_first_frame_fails_the_video() {
+    // 12×12 frames are below SIFT's minimum size; 300 of them plan 40 pairs over > 20 frames.
+    let tiny: Vec<Frame> = (0..300)
+        .map(|k| Frame {
+            index: k,
+            size: FrameSize { width: 12, height: 12 },
+            rgb: vec![128; 12 * 12 * 3],
+            time_s: None,
+        })
+        .collect();
+    let (m, out) = mine("tiny", &tiny, [None, None]);
+    assert_eq!(m.stats.frames_with_features, 0);
+    assert!(m.warnings.iter().any(|w| w.contains("SIFT failed")), "{:?}", m.warnings);
+    assert!(m.warnings.len() <= super::MAX_WARNINGS + 1);
+    assert!(
+        m.warnings.last().is_some_and(|w| w.contains("more warnings")),
+        "{:?}",
+        m.warnings
+    );
+    assert_eq!(
+        m.stats.rejections.get(&PairRejection::FeaturesFailed),
+        Some(&m.stats.pairs_planned)
+    );
+    let _ = std::fs::remove_dir_all(out);
+    let (m, out) = mine("first", &tiny, [Some(0), None]);
+    assert_eq!(m.status, VideoStatus::Failed);
+    assert!(
+        m.reason.as_deref().is_some_and(|r| r.contains("synthetic break")),
+        "{:?}",
+        m.reason
+    );
+    let _ = std::fs::remove_dir_all(out);
+}
