@@ -34,7 +34,9 @@ def make_synthetic_clip(bin_dir, work):
     subprocess.check_call([str(bin_dir / "depthmine"), "-q", "synth", "--out", str(seq), "--seed", "77",
                            "--frames", "150", "--size", "640x360", "--scenario", "general"], stdout=subprocess.DEVNULL)
     subprocess.check_call(["ffmpeg", "-v", "error", "-y", "-framerate", "30", "-i", str(seq / "rgb" / "%04d.png"),
-                           "-c:v", "libx264", "-crf", "18", "-pix_fmt", "yuv420p", str(clip)])
+                           "-c:v", "libx264", "-crf", "18", "-pix_fmt", "yuv420p",
+                           # bit-exact RGB→YUV: the same clip on every CPU
+                           "-sws_flags", "bitexact+accurate_rnd+full_chroma_int", str(clip)])
     return clip
 
 

@@ -83,7 +83,7 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), DatasetError> {
     sync_dir(parent)
 }
 
-/// Removes every temporary file ([`temporary_path`]'s `.NAME.….tmp`) below `root` and returns
+/// Removes every temporary file (`temporary_path`'s `.NAME.….tmp`) below `root` and returns
 /// how many. Call it only while holding the folder's lock: then no live writer owns them.
 pub fn clean_temporaries(root: &Path) -> Result<usize, DatasetError> {
     let mut removed = 0;

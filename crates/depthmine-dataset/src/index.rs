@@ -11,9 +11,13 @@ use crate::manifest::{VideoManifest, VideoStatus};
 /// Totals of a dataset folder.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct DatasetSummary {
+    /// Videos with a manifest.
     pub videos: usize,
+    /// Of them, failed.
     pub failed: usize,
+    /// Images written.
     pub images: usize,
+    /// Relative-depth pairs written.
     pub point_pairs: usize,
     /// Manifests left out of the index (unreadable, or with unsafe paths), each with why.
     pub refused: Vec<String>,

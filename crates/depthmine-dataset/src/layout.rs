@@ -17,10 +17,12 @@ use crate::manifest::VideoManifest;
 /// Paths inside a dataset folder.
 #[derive(Debug, Clone)]
 pub struct Layout {
+    /// The dataset folder.
     pub root: PathBuf,
 }
 
 impl Layout {
+    /// The layout of the folder `root`.
     pub fn new(root: impl Into<PathBuf>) -> Self {
         Self { root: root.into() }
     }
@@ -55,42 +57,52 @@ impl Layout {
         format!("{}-{}", if stem.is_empty() { "input" } else { &stem }, &hash[..8])
     }
 
+    /// Where frame `frame` of a video goes, relative to the folder.
     pub fn image_rel(video_id: &str, frame: usize) -> String {
         format!("images/{video_id}/{frame:06}.jpg")
     }
 
+    /// Where its annotation goes, relative to the folder.
     pub fn annotation_rel(video_id: &str, frame: usize) -> String {
         format!("annotations/{video_id}/{frame:06}.npy")
     }
 
+    /// `rel` inside the folder.
     pub fn path(&self, rel: &str) -> PathBuf {
         self.root.join(rel)
     }
 
+    /// The folder of the per-video manifests.
     pub fn manifests_dir(&self) -> PathBuf {
         self.root.join("manifests")
     }
 
+    /// The manifest of one video.
     pub fn manifest(&self, video_id: &str) -> PathBuf {
         self.manifests_dir().join(format!("{video_id}.json"))
     }
 
+    /// `run.json`.
     pub fn run_info(&self) -> PathBuf {
         self.root.join("run.json")
     }
 
+    /// `index.csv`.
     pub fn index_csv(&self) -> PathBuf {
         self.root.join("index.csv")
     }
 
+    /// `records.jsonl`.
     pub fn records(&self) -> PathBuf {
         self.root.join("records.jsonl")
     }
 
+    /// `failures.jsonl`.
     pub fn failures(&self) -> PathBuf {
         self.root.join("failures.jsonl")
     }
 
+    /// `report.html`.
     pub fn report(&self) -> PathBuf {
         self.root.join("report.html")
     }
@@ -160,7 +172,9 @@ impl Layout {
 /// dataset folder).
 #[derive(Debug, Clone, PartialEq)]
 pub struct BadManifest {
+    /// The manifest file.
     pub path: PathBuf,
+    /// Why it was refused.
     pub message: String,
 }
 
@@ -173,6 +187,8 @@ impl std::fmt::Display for BadManifest {
 /// The manifests of a folder: the usable ones, sorted by video id, and the refused ones.
 #[derive(Debug, Clone, Default)]
 pub struct ManifestScan {
+    /// The usable manifests, sorted by video id.
     pub manifests: Vec<VideoManifest>,
+    /// The refused ones.
     pub bad: Vec<BadManifest>,
 }

@@ -3,35 +3,37 @@
 //! The on-disk pieces of a depthmine dataset that its writer (the miner) and its readers (the
 //! depth network, merge, view) share, with no dependency on either side:
 //!
-//! - [`npy`]: NumPy `.npy` float32 arrays (the YouTube3D annotation format), with every size
+//! - `npy`: NumPy `.npy` float32 arrays (the YouTube3D annotation format), with every size
 //!   in the header checked against the bytes present before anything is allocated;
 //! - [`safe_path`]: the one check that a path read from a dataset file (manifest, `index.csv`,
 //!   `records.jsonl`) is relative, has no `..` and stays inside its root, and that a video id
 //!   is a plain file name;
-//! - [`atomic`]: write to a temporary name unique per host and process, fsync, rename, fsync
+//! - `atomic`: write to a temporary name unique per host and process, fsync, rename, fsync
 //!   the folder; clean the temporaries a killed run left;
-//! - [`lock`]: an exclusive lock on an output folder, so two writers never share one;
-//! - [`hash`]: SHA-256 and a stable string salt; [`seed`]: the one seed derivation;
-//! - [`record`]: the JSON record of one two-view reconstruction (what QANet scores);
-//! - [`layout`], [`manifest`], [`run_info`], [`index`], [`merge`]: the YouTube3D-format folder
+//! - `lock`: an exclusive lock on an output folder, so two writers never share one;
+//! - `hash`: SHA-256 and a stable string salt; [`seed`]: the one seed derivation;
+//! - `record`: the JSON record of one two-view reconstruction (what QANet scores);
+//! - `layout`, [`manifest`], `run_info`, `index`, `merge`: the YouTube3D-format folder
 //!   the miner writes — where each file goes, the per-video manifests, `run.json`, the global
 //!   `index.csv`/`records.jsonl` rebuilt from the manifests, and merging shard folders;
-//! - [`best_epoch`]: which epoch a trainer on such data keeps (QANet's and the depth net's).
+//! - `best_epoch`: which epoch a trainer on such data keeps (QANet's and the depth net's).
+
+#![warn(missing_docs)]
 
 mod error;
 
-pub mod atomic;
-pub mod best_epoch;
-pub mod hash;
-pub mod index;
-pub mod layout;
-pub mod lock;
+mod atomic;
+mod best_epoch;
+mod hash;
+mod index;
+mod layout;
+mod lock;
 pub mod manifest;
-pub mod merge;
-pub mod npy;
-pub mod record;
-pub mod rejection;
-pub mod run_info;
+mod merge;
+mod npy;
+mod record;
+mod rejection;
+mod run_info;
 pub mod safe_path;
 pub mod seed;
 

@@ -28,6 +28,7 @@ pub struct FramePair {
     pub second: usize,
 }
 
+/// Whether a video was processed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum VideoStatus {
@@ -40,9 +41,13 @@ pub enum VideoStatus {
 /// Milliseconds per stage of one pair (features of both frames, matching, geometry, scoring).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct PairTimings {
+    /// SIFT of both frames.
     pub features: f64,
+    /// Descriptor matching.
     pub matching: f64,
+    /// The two-view reconstruction.
     pub two_view: f64,
+    /// The QANet score (its share of the batch).
     pub scoring: f64,
 }
 
@@ -57,31 +62,46 @@ pub struct StageTimings {
     pub features: f64,
     /// CPU time summed over pairs.
     pub matching: f64,
+    /// Two-view reconstructions (summed over pairs).
     pub two_view: f64,
+    /// QANet scoring.
     pub scoring: f64,
+    /// Writing images and annotations.
     pub writing: f64,
+    /// The whole video (wall clock).
     pub total: f64,
 }
 
 /// Per-stage counts of one video.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct VideoStats {
+    /// Frames decoded in pass 1.
     pub frames_decoded: usize,
+    /// Working width, pixels.
     pub width: u32,
+    /// Working height, pixels.
     pub height: u32,
+    /// The shots found.
     pub shots: Vec<ShotRange>,
+    /// Frame pairs planned.
     pub pairs_planned: usize,
     /// The planned frame pairs (what a comparison with another pipeline needs to redo).
     pub pairs: Vec<FramePair>,
+    /// Frames SIFT succeeded on.
     pub frames_with_features: usize,
     /// Pairs rejected before or by the two-view engine, per reason.
     pub rejections: BTreeMap<PairRejection, usize>,
+    /// Pairs reconstructed (and scored).
     pub reconstructions: usize,
     /// QANet scores of every reconstruction, in pair order (the report's histogram).
     pub scores: Vec<f64>,
+    /// Reconstructions kept by the filter.
     pub kept: usize,
+    /// Images written.
     pub images: usize,
+    /// Relative-depth pairs written.
     pub point_pairs: usize,
+    /// Milliseconds per stage.
     pub timings_ms: StageTimings,
 }
 
@@ -90,34 +110,50 @@ pub struct VideoStats {
 pub struct ImageRecord {
     /// As written in `index.csv` (relative to the dataset folder).
     pub image_path: String,
+    /// The annotation, as written in `index.csv`.
     pub annotation_path: String,
     /// The input path as given.
     pub video: String,
+    /// The video's id (its folder name).
     pub video_id: String,
     /// 0-based index of the decoded frame in the video.
     pub frame: usize,
     /// The other frame of the reconstruction the pairs come from.
     pub paired_frame: usize,
+    /// The QANet score of the reconstruction.
     pub score: f64,
+    /// Its focal length, pixels.
     pub focal_px: f64,
+    /// Whether the focal length was observable.
     pub focal_observable: bool,
+    /// Matches of the pair.
     pub num_matches: usize,
+    /// Reconstructed points (the inliers).
     pub num_inliers: usize,
     /// Relative-depth pairs in the annotation.
     pub num_pairs: usize,
+    /// Image width, pixels.
     pub width: u32,
+    /// Image height, pixels.
     pub height: u32,
+    /// Milliseconds per stage of the pair.
     pub timings_ms: PairTimings,
+    /// SHA-256 of the annotation file.
     pub annotation_sha256: String,
+    /// The depthmine version that wrote it.
     pub depthmine_version: String,
+    /// SHA-256 of the QANet model.
     pub model_sha256: String,
 }
 
 /// `manifests/<video_id>.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct VideoManifest {
+    /// The input as given.
     pub input: String,
+    /// Its video id.
     pub video_id: String,
+    /// Done or failed.
     pub status: VideoStatus,
     /// Why a video failed, or why a processed one gave no image.
     pub reason: Option<String>,
@@ -125,11 +161,14 @@ pub struct VideoManifest {
     /// SIFT failing on a frame): absent when nothing did.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
+    /// Counts and times per stage.
     pub stats: VideoStats,
+    /// The images written, by frame.
     pub images: Vec<ImageRecord>,
 }
 
 impl VideoManifest {
+    /// An empty manifest of a video about to be processed.
     pub fn new(input: String, video_id: String) -> Self {
         Self {
             input,
@@ -142,6 +181,7 @@ impl VideoManifest {
         }
     }
 
+    /// This manifest marked failed, with the reason.
     pub fn failed(mut self, reason: impl Into<String>) -> Self {
         self.status = VideoStatus::Failed;
         self.reason = Some(reason.into());

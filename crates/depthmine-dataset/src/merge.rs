@@ -31,8 +31,11 @@ fn copy_file(from: &Layout, to: &Layout, rel: &str) -> Result<(), DatasetError> 
 /// refused (unreadable, or with paths that would leave the folder; nothing of theirs is copied).
 #[derive(Debug, Clone, Default)]
 pub struct MergeOutcome {
+    /// The merged folder's manifests, sorted by video id.
     pub manifests: Vec<VideoManifest>,
+    /// The merged folder's totals.
     pub summary: DatasetSummary,
+    /// Input manifests that were refused.
     pub refused: Vec<BadManifest>,
 }
 

@@ -18,49 +18,77 @@ pub struct TwoViewTimings {
     pub total_ms: f64,
 }
 
+/// One reconstructed point: where it is in both images, its depths and cues.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PointRecord {
+    /// x in image 1, pixels.
     pub x1: f64,
+    /// y in image 1, pixels.
     pub y1: f64,
+    /// x in image 2, pixels.
     pub x2: f64,
+    /// y in image 2, pixels.
     pub y2: f64,
     /// Reconstructed depths (units of the baseline); `null` for a point behind a camera.
     pub depth1: Option<f64>,
+    /// See `depth1`.
     pub depth2: Option<f64>,
+    /// Sampson distance under the final F, pixels.
     pub sampson_px: f64,
+    /// Triangulation angle, degrees.
     pub tri_angle_deg: f64,
 }
 
+/// GT quality of a reconstruction: the share of point pairs whose depth order agrees with the GT.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GtQualityRecord {
+    /// In view 1.
     pub q1: f64,
+    /// In view 2.
     pub q2: f64,
+    /// The mean of the two.
     pub mean: f64,
 }
 
+/// One two-view reconstruction of a frame pair: every QANet cue, and the GT quality when known.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ReconstructionRecord {
+    /// The sequence (a video id, an input path or an RGB-D sequence name).
     pub sequence: String,
     /// The layout's own frame numbers.
     pub frames: [u32; 2],
+    /// Image width, pixels.
     pub width: u32,
+    /// Image height, pixels.
     pub height: u32,
+    /// The estimated focal length, pixels.
     pub focal_px: f64,
+    /// Whether the focal search pinned the focal length.
     pub focal_observable: bool,
+    /// Mean reprojection error over both views, pixels.
     pub mean_reproj_error_px: f64,
+    /// Matches the reconstruction was made from.
     pub num_matches: usize,
+    /// The reconstructed points (the outlier-free inliers).
     pub points: Vec<PointRecord>,
+    /// Against the GT depth maps, when the frames have them.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub gt_quality: Option<GtQualityRecord>,
+    /// The synthetic scenario, for sets made by `depthmine synth`.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub scenario: Option<String>,
+    /// Milliseconds per stage.
     pub timings_ms: TimingsRecord,
 }
 
+/// Milliseconds per stage of one reconstruction.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct TimingsRecord {
+    /// SIFT of both frames.
     pub features: f64,
+    /// Descriptor matching.
     pub matching: f64,
+    /// The two-view stages.
     pub two_view: TwoViewTimings,
 }
 

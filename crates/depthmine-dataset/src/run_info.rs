@@ -12,15 +12,20 @@ use crate::layout::Layout;
 /// The options, model and version a dataset folder was mined with (`run.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunInfo {
+    /// The depthmine version that mined the folder.
     pub depthmine_version: String,
     /// SHA-256 of `options` (the miner's options as text).
     pub options_sha256: String,
+    /// The options as text.
     pub options: String,
+    /// SHA-256 of the QANet model.
     pub model_sha256: String,
+    /// τ (`None`: unfiltered).
     pub threshold: Option<f64>,
 }
 
 impl RunInfo {
+    /// Reads the folder's `run.json` (`None` when there is none).
     pub fn read(layout: &Layout) -> Result<Option<RunInfo>, DatasetError> {
         let path = layout.run_info();
         if !path.is_file() {
@@ -32,6 +37,7 @@ impl RunInfo {
             .map_err(|e| DatasetError::format(path, e.to_string()))
     }
 
+    /// Writes it atomically.
     pub fn write(&self, layout: &Layout) -> Result<(), DatasetError> {
         let text =
             serde_json::to_string_pretty(self).map_err(|e| DatasetError::format(layout.run_info(), e.to_string()))?;

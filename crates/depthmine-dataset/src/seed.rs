@@ -17,9 +17,15 @@ pub fn video_seed(run_seed: u64, file_name: &str) -> u64 {
     run_seed ^ salt(file_name)
 }
 
+/// The seed of item `index` of a sequence of seeded items (frames, shots): `seed` mixed
+/// with the index by the golden-ratio increment.
+pub fn indexed(seed: u64, index: u64) -> u64 {
+    seed ^ index.wrapping_mul(GOLDEN)
+}
+
 /// The seed of the pair plan of the shot starting at `shot_start`.
 pub fn shot_seed(video_seed: u64, shot_start: usize) -> u64 {
-    video_seed ^ (shot_start as u64).wrapping_mul(GOLDEN)
+    indexed(video_seed, shot_start as u64)
 }
 
 /// The seed of the two-view RANSAC of frames `first` and `second`.
@@ -30,6 +36,16 @@ pub fn pair_seed(video_seed: u64, first: usize, second: usize) -> u64 {
 /// The seed of the relative-depth sampling of frame `frame`.
 pub fn frame_seed(video_seed: u64, frame: usize) -> u64 {
     video_seed ^ (frame as u64).wrapping_mul(GOLDEN).rotate_left(17)
+}
+
+/// The seed of the frame-pair sampling of one RGB-D sequence in a QANet training set, from its
+/// name. FNV-1a, not SHA-256 as [`video_seed`]: the shipped model's training sets were drawn
+/// with it, and `scripts/train-default-qanet.sh` must reproduce them.
+pub fn sequence_seed(run_seed: u64, sequence: &str) -> u64 {
+    let fnv = sequence.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x1000_0000_01b3)
+    });
+    run_seed ^ fnv
 }
 
 /// The seed of item `index` of a named stream (a sequence's pair sampling, a split): the
@@ -62,5 +78,10 @@ mod tests {
         assert_eq!(pair_seed(0, 1, 2), PAIR_MULTIPLIER ^ 2);
         assert_eq!(frame_seed(0, 1), GOLDEN.rotate_left(17));
         assert_ne!(stream_seed(0, "a", 0), stream_seed(0, "b", 0));
+        assert_eq!(sequence_seed(0, ""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(
+            sequence_seed(0, "a"),
+            (0xcbf2_9ce4_8422_2325u64 ^ 0x61).wrapping_mul(0x1000_0000_01b3)
+        );
     }
 }

@@ -30,6 +30,7 @@ impl Default for AugmentOptions {
 }
 
 impl AugmentOptions {
+    /// No augmentation: a plain resize.
     pub fn none() -> Self {
         Self {
             max_zoom: 1.0,
@@ -43,9 +44,13 @@ impl AugmentOptions {
 /// output's normalised coordinates (pairs that left the image are dropped).
 #[derive(Debug, Clone)]
 pub struct PreparedSample {
+    /// Width, pixels.
     pub width: usize,
+    /// Height, pixels.
     pub height: usize,
+    /// Channel-major RGB in [0, 1], `3 × height × width`.
     pub rgb: Vec<f32>,
+    /// The pairs in the prepared image's coordinates ([0, 1]).
     pub pairs: Vec<PointPair>,
 }
 

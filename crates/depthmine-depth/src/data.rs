@@ -12,17 +12,24 @@ use crate::error::DepthError;
 /// +1 when A is farther than B, −1 when closer, 0 when equal.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PointPair {
+    /// Row of point A in [0, 1].
     pub y_a: f32,
+    /// Column of point A in [0, 1].
     pub x_a: f32,
+    /// Row of point B in [0, 1].
     pub y_b: f32,
+    /// Column of point B in [0, 1].
     pub x_b: f32,
+    /// +1 when A is farther than B, −1 when closer, 0 for equal depth.
     pub relation: i8,
 }
 
 /// An image and its pairs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sample {
+    /// The image file.
     pub image: PathBuf,
+    /// Its labelled point pairs.
     pub pairs: Vec<PointPair>,
 }
 

@@ -10,19 +10,21 @@
 //!   ─► ranking loss on the pairs ─► Adam;   z ─► WHDR
 //! ```
 
-pub mod augment;
-pub mod data;
-pub mod error;
-pub mod loss;
-pub mod model;
-pub mod model_file;
-pub mod train;
-pub mod whdr;
+#![warn(missing_docs)]
+
+mod augment;
+mod data;
+mod error;
+mod loss;
+mod model;
+mod model_file;
+mod train;
+mod whdr;
 
 pub use augment::{augment_sample, AugmentOptions, PreparedSample};
 pub use data::{parse_diw_csv, read_diw_csv, read_youtube3d_index, PointPair, Sample};
 pub use error::DepthError;
-pub use loss::{ranking_loss, ranking_loss_reference};
+pub use loss::{ranking_loss, ranking_loss_reference, PairIndices};
 pub use model::{Hourglass, HourglassConfig, InputSize};
 pub use model_file::{load_model, model_from_bytes, save_model, DepthModel};
 pub use train::{evaluate, predict, train, DepthMap, DepthTrainOptions, EpochReport, TrainedDepth};

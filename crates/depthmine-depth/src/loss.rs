@@ -7,16 +7,21 @@ use burn::tensor::{Int, Tensor, TensorData};
 /// Pairs of a batch as flat pixel indices into `[B·H·W]` and relations.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct PairIndices {
+    /// Flat pixel index of point A of each pair in the batch's output.
     pub a: Vec<i64>,
+    /// Flat pixel index of point B.
     pub b: Vec<i64>,
+    /// The relation r of each pair.
     pub relation: Vec<f32>,
 }
 
 impl PairIndices {
+    /// Number of pairs.
     pub fn len(&self) -> usize {
         self.a.len()
     }
 
+    /// Whether there is no pair.
     pub fn is_empty(&self) -> bool {
         self.a.is_empty()
     }

@@ -46,11 +46,12 @@ impl std::fmt::Display for InputSize {
 }
 
 impl HourglassConfig {
+    /// Channels at level `level` (0 is the top): the width, doubling per level up to 4×.
     pub fn channels(&self, level: usize) -> usize {
         self.width << level.min(2)
     }
 
-    /// Checks the width and depth ([`DepthError::Options`] says what is wrong).
+    /// Checks the width and depth ([`crate::DepthError::Options`] says what is wrong).
     pub fn validate(&self) -> Result<(), crate::error::DepthError> {
         if self.width == 0 || !self.width.is_multiple_of(4) || self.width > 256 {
             return Err(crate::error::DepthError::Options(format!(
@@ -103,6 +104,7 @@ impl Block {
     }
 }
 
+/// The hourglass network (Chen et al. 2016): one depth-like value per pixel, larger is farther.
 #[derive(Module, Debug)]
 pub struct Hourglass {
     stem: Block,
@@ -115,6 +117,7 @@ pub struct Hourglass {
 }
 
 impl Hourglass {
+    /// A freshly initialised network of `config` on `device`.
     pub fn new(config: &HourglassConfig, device: &Device) -> Self {
         let c = |l| config.channels(l);
         Self {

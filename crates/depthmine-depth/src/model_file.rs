@@ -12,6 +12,7 @@ use crate::error::DepthError;
 use crate::model::{Hourglass, HourglassConfig, InputSize};
 
 const MAGIC: &str = "depthmine-depth-model";
+/// The model file format's version.
 pub const VERSION: u32 = 1;
 /// Largest training side a model file may declare (predict resizes every photo to it).
 pub const MAX_SIDE: usize = 4096;
@@ -19,10 +20,13 @@ pub const MAX_SIDE: usize = 4096;
 /// A network with what it needs to run.
 #[derive(Debug, Clone)]
 pub struct DepthModel {
+    /// The network.
     pub net: Hourglass,
+    /// Its configuration.
     pub config: HourglassConfig,
     /// Training size: images are resized to it.
     pub size: InputSize,
+    /// Provenance: the training options and history.
     pub training: serde_json::Value,
 }
 

@@ -24,6 +24,7 @@ use depthmine_dataset::{BestEpoch, Goal};
 pub struct DepthTrainOptions {
     /// Training size, multiples of 2^depth. Default 128 × 96.
     pub size: InputSize,
+    /// The network's width and depth.
     pub network: HourglassConfig,
     /// Default 10.
     pub epochs: usize,
@@ -35,7 +36,9 @@ pub struct DepthTrainOptions {
     pub pairs_per_image: usize,
     /// Adam learning rate. Default 1e-3.
     pub learning_rate: f64,
+    /// Seed of the shuffles, augmentation and initialisation. Default 0.
     pub seed: u64,
+    /// Augmentation of the training images.
     #[serde(skip)]
     pub augment: AugmentOptions,
 }
@@ -57,6 +60,7 @@ impl Default for DepthTrainOptions {
 }
 
 impl DepthTrainOptions {
+    /// Checks the options.
     pub fn validate(&self) -> Result<(), DepthError> {
         self.network.validate()?;
         let m = 1 << self.network.depth;
@@ -74,17 +78,26 @@ impl DepthTrainOptions {
     }
 }
 
+/// What one epoch did.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct EpochReport {
+    /// 0-based epoch.
     pub epoch: usize,
+    /// Mean ranking loss over its steps.
     pub mean_loss: f64,
+    /// Optimiser steps.
     pub steps: usize,
+    /// WHDR on the validation set, % (`None` without one).
     pub val_whdr: Option<f64>,
+    /// Seconds since training started.
     pub seconds: f64,
 }
 
+/// A trained network and its history.
 pub struct TrainedDepth {
+    /// The model of the best epoch.
     pub model: DepthModel,
+    /// Every epoch.
     pub history: Vec<EpochReport>,
 }
 

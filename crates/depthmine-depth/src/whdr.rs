@@ -7,6 +7,7 @@ use serde::Serialize;
 use crate::data::PointPair;
 use crate::loss::pixel;
 
+/// WHDR of a set of ordinal pairs.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct WhdrReport {
     /// In %.

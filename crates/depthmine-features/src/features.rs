@@ -7,34 +7,43 @@ pub const DESCRIPTOR_LEN: usize = 128;
 /// A keypoint in pixels (docs/architecture.md §3: (0, 0) is the centre of the top-left pixel).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Keypoint {
+    /// x, pixels ((0, 0) is the centre of the top-left pixel).
     pub x: f32,
+    /// y, pixels.
     pub y: f32,
     /// Diameter of the described neighbourhood, px.
     pub size: f32,
     /// Orientation, radians, clockwise from +x (image y points down).
     pub angle_rad: f32,
+    /// Detector response (contrast of the extremum).
     pub response: f32,
 }
 
 /// The features of one image.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Features {
+    /// Image width, pixels.
     pub width: u32,
+    /// Image height, pixels.
     pub height: u32,
+    /// Keypoints in canonical order.
     pub keypoints: Vec<Keypoint>,
     /// `keypoints.len() × 128`, row-major, each row of unit L2 norm.
     pub descriptors: Vec<f32>,
 }
 
 impl Features {
+    /// Number of keypoints.
     pub fn len(&self) -> usize {
         self.keypoints.len()
     }
 
+    /// Whether there are none.
     pub fn is_empty(&self) -> bool {
         self.keypoints.is_empty()
     }
 
+    /// Descriptor of keypoint `i` (128 values, unit norm).
     pub fn descriptor(&self, i: usize) -> &[f32] {
         &self.descriptors[i * DESCRIPTOR_LEN..(i + 1) * DESCRIPTOR_LEN]
     }

@@ -14,8 +14,11 @@ pub const MAX_SIDE: u32 = 1 << 14;
 /// A grey-scale image, row-major, values in [0, 1].
 #[derive(Debug, Clone, PartialEq)]
 pub struct GrayImage {
+    /// Width, pixels.
     pub width: u32,
+    /// Height, pixels.
     pub height: u32,
+    /// Row-major intensities in [0, 1].
     pub pixels: Vec<f32>,
 }
 

@@ -11,15 +11,17 @@
 //! The default backend is OpenCV's SIFT (cargo feature `opencv`); the pure-Rust
 //! kornia backend (feature `kornia`) lets depthmine build without OpenCV.
 
+#![warn(missing_docs)]
+
 mod backend;
-pub mod error;
-pub mod features;
-pub mod gray_image;
-pub mod matching;
-pub mod options;
+mod error;
+mod features;
+mod gray_image;
+mod matching;
+mod options;
 
 pub use error::FeatureError;
-pub use features::{normalize_descriptor, Features, Keypoint, DESCRIPTOR_LEN};
+pub use features::{normalize_descriptor, Features, Keypoint, DESCRIPTOR_LEN, DESCRIPTOR_STEPS};
 pub use gray_image::GrayImage;
 pub use matching::{match_features, FeatureMatch};
 pub use options::{Backend, MatchOptions, SiftOptions};

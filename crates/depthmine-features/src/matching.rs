@@ -19,7 +19,9 @@ use crate::options::MatchOptions;
 /// One match between keypoint `index1` of image 1 and `index2` of image 2.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FeatureMatch {
+    /// Keypoint index in the first image.
     pub index1: usize,
+    /// Keypoint index in the second image.
     pub index2: usize,
     /// L2 distance between the unit-norm descriptors.
     pub distance: f32,

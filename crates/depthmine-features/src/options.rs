@@ -15,6 +15,7 @@ pub enum Backend {
 }
 
 impl Backend {
+    /// The name used on the command line (`opencv`, `kornia`).
     pub fn name(&self) -> &'static str {
         match self {
             Backend::OpenCv => "opencv",
@@ -90,6 +91,7 @@ impl Default for SiftOptions {
 }
 
 impl SiftOptions {
+    /// Checks the options (an error says which one is out of range).
     pub fn validate(&self) -> Result<(), FeatureError> {
         let bad = |m: &str| Err(FeatureError::InvalidOptions(m.to_string()));
         if self.max_features == 0 {
@@ -136,6 +138,7 @@ impl Default for MatchOptions {
 }
 
 impl MatchOptions {
+    /// Checks the options (an error says which one is out of range).
     pub fn validate(&self) -> Result<(), FeatureError> {
         if self.ratio.is_nan() || self.ratio <= 0.0 || self.ratio > 1.0 {
             return Err(FeatureError::InvalidOptions("ratio must be in (0, 1]".into()));

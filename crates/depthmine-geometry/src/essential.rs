@@ -8,12 +8,16 @@ use crate::types::{ImageSize, RigidTransform};
 /// Calibration of a pinhole camera with square pixels, zero skew and a centred principal point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CentredIntrinsics {
+    /// Focal length, pixels.
     pub focal_px: f64,
+    /// Principal point x, pixels.
     pub principal_x_px: f64,
+    /// Principal point y, pixels.
     pub principal_y_px: f64,
 }
 
 impl CentredIntrinsics {
+    /// The intrinsics of a centred principal point for `size`.
     pub fn new(focal_px: f64, size: ImageSize) -> Self {
         let pp = size.principal_point();
         Self {
@@ -54,11 +58,10 @@ pub fn essential_from_fundamental(fundamental: &Matrix3<f64>, intrinsics: &Centr
 /// The closest essential matrix (singular values 1, 1, 0) with its SVD factors, both proper rotations.
 #[derive(Debug, Clone, Copy)]
 pub struct ProjectedEssential {
+    /// E, projected onto the essential manifold.
     pub essential: Matrix3<f64>,
     u: Matrix3<f64>,
     v_t: Matrix3<f64>,
-    /// σ2/σ1 of the unprojected matrix: 1 for a true essential matrix, smaller the further off.
-    pub singular_ratio: f64,
 }
 
 /// Projects `e` onto the essential manifold; `None` if the SVD fails or `e` is zero.
@@ -77,12 +80,7 @@ pub fn project_to_essential(e: &Matrix3<f64>) -> Option<ProjectedEssential> {
         v_t.row_mut(2).neg_mut();
     }
     let essential = u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 0.0)) * v_t;
-    Some(ProjectedEssential {
-        essential,
-        u,
-        v_t,
-        singular_ratio: s[1] / s[0],
-    })
+    Some(ProjectedEssential { essential, u, v_t })
 }
 
 impl ProjectedEssential {
@@ -113,12 +111,12 @@ impl ProjectedEssential {
     }
 }
 
-/// [t]ₓ, so that `skew(t) · v = t × v`.
+/// `[t]ₓ`, so that `skew(t) · v = t × v`.
 pub fn skew(t: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -t.z, t.y, t.z, 0.0, -t.x, -t.y, t.x, 0.0)
 }
 
-/// E of a pose: [t]ₓ R.
+/// E of a pose: `[t]ₓ R`.
 pub fn essential_from_pose(cam2_from_cam1: &RigidTransform) -> Matrix3<f64> {
     skew(&cam2_from_cam1.translation) * cam2_from_cam1.rotation
 }
@@ -136,7 +134,17 @@ mod tests {
         let pose = RigidTransform { rotation, translation };
         let e = essential_from_pose(&pose) * 3.7;
         let projected = project_to_essential(&e).expect("svd");
-        assert!((projected.singular_ratio - 1.0).abs() < 1e-9);
+        let s = SVD::new(projected.essential, false, false).singular_values;
+        let mut s: Vec<f64> = s.iter().copied().collect();
+        s.sort_by(|a, b| b.total_cmp(a));
+        assert!(
+            (s[0] - 1.0).abs() < 1e-9 && (s[1] - 1.0).abs() < 1e-9 && s[2].abs() < 1e-9,
+            "{s:?}"
+        );
+        assert!(
+            (projected.essential.normalize() - e.normalize()).norm() < 1e-9,
+            "a true E is kept"
+        );
         let found = projected.candidate_poses().iter().any(|c| {
             rotation_angle_between_rad(&c.rotation, &rotation) < 1e-9 && (c.translation - translation).norm() < 1e-9
         });

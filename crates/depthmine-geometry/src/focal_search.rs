@@ -61,6 +61,7 @@ impl Default for FocalSearchOptions {
 }
 
 impl FocalSearchOptions {
+    /// Checks the options (the error says which is out of range).
     pub fn validate(&self) -> Result<(), &'static str> {
         if !(self.min_hfov_deg > 0.0 && self.min_hfov_deg < self.max_hfov_deg && self.max_hfov_deg < 180.0) {
             return Err("need 0 < min_hfov_deg < max_hfov_deg < 180");
@@ -92,7 +93,9 @@ impl FocalSearchOptions {
 /// One point of the score curve.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FocalSample {
+    /// The focal length, pixels.
     pub focal_px: f64,
+    /// Its score: mean reprojection error over both views, pixels.
     pub mean_reproj_error_px: f64,
 }
 
@@ -112,11 +115,14 @@ pub struct FocalObservability {
 /// The result of scoring one focal length.
 #[derive(Debug, Clone)]
 pub struct FocalEvaluation {
+    /// The focal length, pixels.
     pub focal_px: f64,
+    /// Mean reprojection error over both views, pixels.
     pub mean_reproj_error_px: f64,
+    /// The pose chosen by cheirality.
     pub cam2_from_cam1: RigidTransform,
+    /// E = KᵀFK projected onto the essential manifold.
     pub essential: Matrix3<f64>,
-    pub num_in_front: usize,
 }
 
 /// Inlier correspondences relative to the principal point, px, as structure of arrays
@@ -164,7 +170,7 @@ impl CentredMatches {
     }
 }
 
-/// Sum of per-point errors (px) and the number of points in front, for one pose.
+/// Sum of per-point errors (px) for one pose (a point behind a camera counts `penalty_px`).
 ///
 /// Each observation pair is moved onto E's epipolar constraint by `corrections` Sampson
 /// corrections ([`FocalSearchOptions::corrections`], as the final triangulation does);
@@ -178,7 +184,7 @@ fn score_pose(
     pts: &CentredMatches,
     penalty_px: f64,
     corrections: usize,
-) -> (f64, usize) {
+) -> f64 {
     let inv_f = 1.0 / focal_px;
     let rt = pose.rotation.transpose();
     let c = -(rt * pose.translation);
@@ -194,7 +200,6 @@ fn score_pose(
         e[(2, 2)],
     );
     let mut sum = 0.0;
-    let mut front = 0usize;
     for i in 0..pts.len() {
         let (n1x, n1y, n2x, n2y) = (
             pts.x1[i] * inv_f,
@@ -235,9 +240,8 @@ fn score_pose(
                 + ((c2x - n2x) * (c2x - n2x) + (c2y - n2y) * (c2y - n2y)).sqrt());
         let err = if err.is_nan() { penalty_px } else { err.min(penalty_px) };
         sum += if in_front { err } else { penalty_px };
-        front += usize::from(in_front);
     }
-    (sum, front)
+    sum
 }
 
 /// Whether point `i` triangulates in front of both cameras (signs of the midpoint ray
@@ -280,7 +284,7 @@ pub(crate) fn evaluate_focal(
         }
     }
     let pose = best_pose?;
-    let (sum, num_in_front) = score_pose(
+    let sum = score_pose(
         &projected.essential,
         &pose,
         focal_px,
@@ -293,7 +297,6 @@ pub(crate) fn evaluate_focal(
         mean_reproj_error_px: sum / pts.len().max(1) as f64,
         cam2_from_cam1: pose,
         essential: projected.essential,
-        num_in_front,
     })
 }
 
@@ -309,11 +312,10 @@ pub(crate) fn point_error_px(p: &TriangulatedPoint, focal_px: f64, options: &Foc
 /// Result of the search.
 #[derive(Debug, Clone)]
 pub struct FocalSearchResult {
+    /// The best focal length found.
     pub best: FocalEvaluation,
     /// The grid curve, ascending in f.
     pub curve: Vec<FocalSample>,
-    /// Focal evaluations performed (grid + refinement).
-    pub evaluations: usize,
 }
 
 /// Evenly spaced subset of `0..n` with at most `max` elements.
@@ -350,7 +352,6 @@ pub(crate) fn search_focal(
         });
     }
     let best_k = best_k?;
-    let mut evaluations = grid.len();
     // Golden-section search in log f over the cell around the best grid value.
     let lo = grid[best_k.saturating_sub(1)].ln();
     let hi = grid[(best_k + 1).min(grid.len() - 1)].ln();
@@ -363,7 +364,6 @@ pub(crate) fn search_focal(
     let mut c = b - inv_phi * (b - a);
     let mut d = a + inv_phi * (b - a);
     let (mut fc, mut fd) = (score(c), score(d));
-    evaluations += 2;
     for _ in 0..options.refine_iterations {
         if fc < fd {
             b = d;
@@ -378,7 +378,6 @@ pub(crate) fn search_focal(
             d = a + inv_phi * (b - a);
             fd = score(d);
         }
-        evaluations += 1;
     }
     let (u_best, err_best) = if fc < fd { (c, fc) } else { (d, fd) };
     let focal_px = if err_best <= best_err {
@@ -387,12 +386,7 @@ pub(crate) fn search_focal(
         grid[best_k]
     };
     let best = evaluate_focal(fundamental, size, focal_px, pts, options)?;
-    evaluations += 1;
-    Some(FocalSearchResult {
-        best,
-        curve,
-        evaluations,
-    })
+    Some(FocalSearchResult { best, curve })
 }
 
 /// Derives the observability measure from the grid curve and the parallax at f*.

@@ -18,21 +18,24 @@
 //! assert!((recon.focal_px / scene.focal_px - 1.0).abs() < 1e-3);
 //! ```
 
-pub mod error;
-pub mod essential;
-pub mod focal_search;
+#![warn(missing_docs)]
+
+mod error;
+mod essential;
+mod focal_search;
 pub mod fundamental;
-pub mod matches_file;
-pub mod ransac;
-pub mod record;
+mod matches_file;
+mod ransac;
+mod record;
 pub mod synthetic;
-pub mod triangulation;
-pub mod two_view;
-pub mod types;
+mod triangulation;
+mod two_view;
+mod types;
 
 pub use focal_search::{FocalObservability, FocalSample, FocalSearchOptions};
 pub use fundamental::{estimate_fundamental, FundamentalEstimate, FundamentalOptions, MinimalSolver, OutlierPolicy};
 pub use matches_file::{MatchesFile, MatchesFileError, IMAGE_MARGIN_PX, MIN_MATCHES};
+pub use ransac::{RansacError, RansacOptions};
 pub use two_view::{
     reconstruct_from_fundamental, reconstruct_two_view, validate_input, InputError, ReconstructedPoint, Reconstruction,
     Rejection, TwoViewError, TwoViewOptions, TwoViewTimings,

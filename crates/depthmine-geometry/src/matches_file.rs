@@ -27,41 +27,74 @@ fn outside_pixel_area(x: f64, y: f64, width: u32, height: u32) -> bool {
     x < -0.5 || y < -0.5 || x > f64::from(width) - 0.5 || y > f64::from(height) - 0.5
 }
 
+/// A matches file: the image size and the matches `[x1, y1, x2, y2]` in pixels.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MatchesFile {
+    /// Image width, pixels.
     pub width: u32,
+    /// Image height, pixels.
     pub height: u32,
+    /// Matches `[x1, y1, x2, y2]`, pixels ((0, 0) is the centre of the top-left pixel).
     pub matches: Vec<[f64; 4]>,
 }
 
+/// Why a matches file was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum MatchesFileError {
+    /// Not the JSON of a matches file.
     #[error("not a valid matches file: {0}")]
     Json(#[from] serde_json::Error),
+    /// The image size is zero.
     #[error("image size {width}×{height} is empty")]
-    EmptyImage { width: u32, height: u32 },
-    #[error("image size {width}×{height} is absurd (at most {MAX_IMAGE_SIDE} per side)")]
-    AbsurdImage { width: u32, height: u32 },
-    #[error("{count} matches have a non-finite coordinate (first: match {index}); {far_outside} lie more than {IMAGE_MARGIN_PX} px outside the image")]
-    NonFinite {
-        count: usize,
-        index: usize,
-        far_outside: usize,
-    },
-    #[error("{count} matches lie more than {IMAGE_MARGIN_PX} px outside the {width}×{height} image (first: match {index} {coords:?})")]
-    OutsideImage {
-        count: usize,
-        index: usize,
-        coords: [f64; 4],
+    EmptyImage {
+        /// Width, pixels.
         width: u32,
+        /// Height, pixels.
         height: u32,
     },
+    /// The image size is larger than any real image.
+    #[error("image size {width}×{height} is absurd (at most {MAX_IMAGE_SIDE} per side)")]
+    AbsurdImage {
+        /// Width, pixels.
+        width: u32,
+        /// Height, pixels.
+        height: u32,
+    },
+    /// Matches with a NaN or infinite coordinate.
+    #[error("{count} matches have a non-finite coordinate (first: match {index}); {far_outside} lie more than {IMAGE_MARGIN_PX} px outside the image")]
+    NonFinite {
+        /// How many.
+        count: usize,
+        /// Index of the first.
+        index: usize,
+        /// How many others lie far outside the image.
+        far_outside: usize,
+    },
+    /// Matches more than `IMAGE_MARGIN_PX` outside the image.
+    #[error("{count} matches lie more than {IMAGE_MARGIN_PX} px outside the {width}×{height} image (first: match {index} {coords:?})")]
+    OutsideImage {
+        /// How many.
+        count: usize,
+        /// Index of the first.
+        index: usize,
+        /// Its coordinates `[x1, y1, x2, y2]`.
+        coords: [f64; 4],
+        /// Image width, pixels.
+        width: u32,
+        /// Image height, pixels.
+        height: u32,
+    },
+    /// Fewer matches than any reconstruction needs.
     #[error("{found} matches, at least {MIN_MATCHES} needed")]
-    TooFewMatches { found: usize },
+    TooFewMatches {
+        /// How many there are.
+        found: usize,
+    },
 }
 
 impl MatchesFile {
+    /// The file of `matches` on an image of `size`.
     pub fn from_matches(size: ImageSize, matches: &[Match]) -> Self {
         Self {
             width: size.width,
@@ -80,10 +113,12 @@ impl MatchesFile {
         }
     }
 
+    /// The image size.
     pub fn size(&self) -> ImageSize {
         ImageSize::new(self.width, self.height)
     }
 
+    /// The matches, as the two-view engine takes them.
     pub fn to_matches(&self) -> Vec<Match> {
         self.matches
             .iter()

@@ -1,6 +1,6 @@
 //! A reconstruction as the record format of `depthmine-dataset` writes it.
 
-use depthmine_dataset::record::{PointRecord, ReconstructionRecord, TimingsRecord};
+use depthmine_dataset::{PointRecord, ReconstructionRecord, TimingsRecord};
 
 use crate::two_view::Reconstruction;
 use crate::types::Match;

@@ -25,6 +25,7 @@ pub enum Motion {
 }
 
 impl Motion {
+    /// Every motion.
     pub const ALL: [Motion; 4] = [
         Motion::General,
         Motion::Forward,
@@ -32,6 +33,7 @@ impl Motion {
         Motion::NearPureRotation,
     ];
 
+    /// Its name in benchmark tables.
     pub fn name(&self) -> &'static str {
         match self {
             Motion::General => "general",
@@ -45,19 +47,25 @@ impl Motion {
 /// What to generate.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SceneOptions {
+    /// Image size.
     pub size: ImageSize,
+    /// Horizontal field of view, degrees.
     pub hfov_deg: f64,
+    /// Matches to generate (before outliers are mixed in).
     pub num_matches: usize,
     /// Fraction of matches replaced by outliers, in [0, 1).
     pub outlier_ratio: f64,
     /// Standard deviation of the pixel noise added to every coordinate of the inliers.
     pub noise_px: f64,
+    /// Camera motion.
     pub motion: Motion,
     /// Depth range of the points in camera 1 (scene units).
     pub min_depth: f64,
+    /// See `min_depth`.
     pub max_depth: f64,
     /// Baseline as a fraction of the mean depth (ignored for near-pure rotation).
     pub baseline_fraction: f64,
+    /// Seed of every random choice.
     pub seed: u64,
 }
 
@@ -81,14 +89,19 @@ impl Default for SceneOptions {
 /// A generated scene with its ground truth.
 #[derive(Debug, Clone)]
 pub struct SyntheticScene {
+    /// The options it was made with.
     pub options: SceneOptions,
+    /// The true focal length, pixels.
     pub focal_px: f64,
+    /// The true pose.
     pub cam2_from_cam1: RigidTransform,
+    /// The matches (inliers and outliers, shuffled).
     pub matches: Vec<Match>,
     /// `true` for matches replaced by outliers.
     pub is_outlier: Vec<bool>,
     /// Ground-truth depth in camera 1 and 2 of each inlier (NaN for outliers).
     pub depth_in_cam1: Vec<f64>,
+    /// True depth of each match's point in camera 2 (NaN for an outlier).
     pub depth_in_cam2: Vec<f64>,
 }
 

@@ -11,8 +11,11 @@ use crate::types::RigidTransform;
 /// A triangulated point and what we know of it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TriangulatedPoint {
+    /// The point in camera-1 coordinates.
     pub point_in_cam1: Vector3<f64>,
+    /// Its depth (z) in camera 1.
     pub depth_in_cam1: f64,
+    /// Its depth (z) in camera 2.
     pub depth_in_cam2: f64,
     /// Angle at the point between the rays to the two camera centres (NaN unless asked for).
     pub tri_angle_rad: f64,

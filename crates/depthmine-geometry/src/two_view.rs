@@ -22,7 +22,9 @@ use crate::types::{ImageSize, Match, RigidTransform};
 /// Options of [`reconstruct_two_view`]; every field has a documented default.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TwoViewOptions {
+    /// The fundamental-matrix stage.
     pub fundamental: FundamentalOptions,
+    /// The focal-length search and triangulation.
     pub focal: FocalSearchOptions,
     /// Fewest points in front of both cameras for a reconstruction to be returned. Default 8.
     pub min_points_in_front: usize,
@@ -51,26 +53,34 @@ impl TwoViewOptions {
 pub struct ReconstructedPoint {
     /// Index of the match in the input.
     pub match_index: usize,
+    /// The point in camera-1 coordinates (units of the baseline).
     pub point_in_cam1: Vector3<f64>,
     /// Depth (z) in camera 1 and camera 2, in units of the baseline (‖t‖ = 1). Non-positive or NaN when behind.
     pub depth_in_cam1: f64,
+    /// See `depth_in_cam1`.
     pub depth_in_cam2: f64,
     /// Sampson distance under the final F, px.
     pub sampson_px: f64,
+    /// Triangulation angle, radians.
     pub tri_angle_rad: f64,
     /// Mean of the two views' reprojection errors, px (the penalty if behind a camera).
     pub reproj_error_px: f64,
+    /// Whether the point lies in front of both cameras.
     pub in_front: bool,
 }
 
-pub use depthmine_dataset::record::TwoViewTimings;
+pub use depthmine_dataset::TwoViewTimings;
 
 /// A two-view reconstruction.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Reconstruction {
+    /// The image size.
     pub image_size: ImageSize,
+    /// The estimated focal length, pixels.
     pub focal_px: f64,
+    /// The score curve of the grid search, `(f, error)` per grid value.
     pub focal_curve: Vec<FocalSample>,
+    /// Whether the curve pins the focal length, and the measures behind it.
     pub focal_observability: FocalObservability,
     /// ‖translation‖ = 1.
     pub cam2_from_cam1: RigidTransform,
@@ -80,9 +90,13 @@ pub struct Reconstruction {
     pub inliers: Vec<usize>,
     /// One per inlier, in the order of `inliers`.
     pub points: Vec<ReconstructedPoint>,
+    /// Mean reprojection error over both views, pixels.
     pub mean_reproj_error_px: f64,
+    /// Points in front of both cameras.
     pub num_in_front: usize,
+    /// RANSAC trials run for F.
     pub ransac_trials: usize,
+    /// Milliseconds per stage.
     pub timings: TwoViewTimings,
 }
 

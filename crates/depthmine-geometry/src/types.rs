@@ -10,11 +10,14 @@ use serde::{Deserialize, Serialize};
 /// Size of an image in pixels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ImageSize {
+    /// Width, pixels.
     pub width: u32,
+    /// Height, pixels.
     pub height: u32,
 }
 
 impl ImageSize {
+    /// A size of `width × height` pixels.
     pub fn new(width: u32, height: u32) -> Self {
         Self { width, height }
     }
@@ -41,11 +44,14 @@ impl ImageSize {
 /// One correspondence between frame 1 and frame 2, in pixels.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Match {
+    /// The point in image 1, pixels.
     pub point_in_image1: Point2<f64>,
+    /// The corresponding point in image 2, pixels.
     pub point_in_image2: Point2<f64>,
 }
 
 impl Match {
+    /// A match from `(x1, y1)` in image 1 to `(x2, y2)` in image 2, pixels.
     pub fn new(x1: f64, y1: f64, x2: f64, y2: f64) -> Self {
         Self {
             point_in_image1: Point2::new(x1, y1),
@@ -53,6 +59,7 @@ impl Match {
         }
     }
 
+    /// Whether every coordinate is finite.
     pub fn is_finite(&self) -> bool {
         self.point_in_image1.iter().all(|v| v.is_finite()) && self.point_in_image2.iter().all(|v| v.is_finite())
     }
@@ -61,11 +68,14 @@ impl Match {
 /// A rigid transform `target_from_source`: `x_target = rotation · x_source + translation`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RigidTransform {
+    /// Rotation (orthonormal, determinant +1).
     pub rotation: Matrix3<f64>,
+    /// Translation.
     pub translation: Vector3<f64>,
 }
 
 impl RigidTransform {
+    /// The identity.
     pub fn identity() -> Self {
         Self {
             rotation: Matrix3::identity(),
@@ -73,10 +83,12 @@ impl RigidTransform {
         }
     }
 
+    /// `R · point + t`.
     pub fn transform_point(&self, point: &Vector3<f64>) -> Vector3<f64> {
         self.rotation * point + self.translation
     }
 
+    /// The inverse transform.
     pub fn inverse(&self) -> Self {
         let rotation = self.rotation.transpose();
         Self {

@@ -7,8 +7,11 @@ use crate::error::GroundTruthError;
 /// A depth map in metres, row-major; invalid pixels are NaN.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DepthMap {
+    /// Columns.
     pub width: usize,
+    /// Rows.
     pub height: usize,
+    /// Row-major depth in metres (or the layout's unit), NaN where invalid.
     pub depth_m: Vec<f32>,
 }
 
@@ -28,6 +31,7 @@ impl DepthMap {
 /// Largest side of a depth image accepted.
 const MAX_SIDE: u32 = 1 << 14;
 
+/// Reads a 16-bit depth PNG: `metres_per_unit` per step, the values in `invalid` (and 0) as NaN.
 pub fn read_depth_u16(path: &Path, metres_per_unit: f32, invalid: &[u16]) -> Result<DepthMap, GroundTruthError> {
     let mut reader = image::ImageReader::open(path)
         .map_err(|e| GroundTruthError::io(path, e))?

@@ -2,17 +2,37 @@
 
 use std::path::PathBuf;
 
+/// What went wrong reading a ground-truth file, naming it.
 #[derive(Debug, thiserror::Error)]
 pub enum GroundTruthError {
+    /// Reading failed.
     #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The file's content is not what its format says.
     #[error("{path}: {message}")]
-    Format { path: PathBuf, message: String },
+    Format {
+        /// The file or folder.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// An image could not be decoded.
     #[error("{path}: cannot decode image: {source}")]
-    Image { path: PathBuf, source: image::ImageError },
+    Image {
+        /// The file or folder.
+        path: PathBuf,
+        /// The underlying error.
+        source: image::ImageError,
+    },
 }
 
 impl GroundTruthError {
+    /// A format error in `path`.
     pub fn format(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
         Self::Format {
             path: path.into(),
@@ -20,6 +40,7 @@ impl GroundTruthError {
         }
     }
 
+    /// An I/O error on `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Self::Io {
             path: path.into(),

@@ -17,16 +17,20 @@ use crate::intrinsics::PinholeIntrinsics;
 use crate::pfm::read_pfm;
 use crate::rgbd::{check_same_size, RgbdFrame, RgbdSequence};
 
+/// The intrinsics of FlyingThings3D's renders (960×540).
 pub const FLYINGTHINGS_INTRINSICS: PinholeIntrinsics = PinholeIntrinsics {
     fx: 1050.0,
     fy: 1050.0,
     cx: 479.5,
     cy: 269.5,
 };
+/// Its stereo baseline (scene units).
 pub const FLYINGTHINGS_BASELINE: f64 = 1.0;
 
+/// A FlyingThings3D sequence (frames, disparity, camera data).
 #[derive(Debug, Clone)]
 pub struct FlyingThingsSequence {
+    /// The sequence folder.
     pub root: PathBuf,
     frames: Vec<(u32, Isometry3<f64>)>,
 }
@@ -47,6 +51,7 @@ fn from_blender(path: &Path, v: &[f64]) -> Result<Isometry3<f64>, GroundTruthErr
 }
 
 impl FlyingThingsSequence {
+    /// Opens a sequence folder; an error names what is missing.
     pub fn open(root: &Path) -> Result<Self, GroundTruthError> {
         let path = root.join("camera_data.txt");
         let text = std::fs::read_to_string(&path).map_err(|e| GroundTruthError::io(&path, e))?;

@@ -27,11 +27,15 @@ impl OrdinalAgreement {
 /// The quality of a reconstruction from both views.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GtQuality {
+    /// Share of point pairs whose order agrees with the GT in view 1.
     pub q1: f64,
+    /// The same in view 2.
     pub q2: f64,
+    /// The mean of the two.
     pub mean: f64,
     /// Points with valid GT in each view.
     pub points1: usize,
+    /// See `points1`.
     pub points2: usize,
 }
 

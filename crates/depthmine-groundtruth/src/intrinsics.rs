@@ -3,15 +3,21 @@
 
 use nalgebra::{Point2, Vector3};
 
+/// Pinhole intrinsics, pixels.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PinholeIntrinsics {
+    /// Focal length along x.
     pub fx: f64,
+    /// Focal length along y (negative where the layout's y axis points up, as ICL-NUIM's).
     pub fy: f64,
+    /// Principal point x.
     pub cx: f64,
+    /// Principal point y.
     pub cy: f64,
 }
 
 impl PinholeIntrinsics {
+    /// Intrinsics from their four values.
     pub fn new(fx: f64, fy: f64, cx: f64, cy: f64) -> Self {
         Self { fx, fy, cx, cy }
     }

@@ -6,26 +6,28 @@
 //! intrinsics, the reprojection check of depth against poses, and the GT
 //! quality of a reconstruction (docs/architecture.md §5). Every error names the file.
 
-pub mod depth_map;
-pub mod error;
-pub mod flyingthings;
-pub mod gt_quality;
-pub mod intrinsics;
-pub mod middlebury;
-pub mod pfm;
-pub mod pose;
-pub mod rgbd;
-pub mod seven_scenes;
-pub mod shared_data;
-pub mod simple_layout;
-pub mod tum;
+#![warn(missing_docs)]
+
+mod depth_map;
+mod error;
+mod flyingthings;
+mod gt_quality;
+mod intrinsics;
+mod middlebury;
+mod pfm;
+mod pose;
+mod rgbd;
+mod seven_scenes;
+mod shared_data;
+mod simple_layout;
+mod tum;
 
 pub use depth_map::{read_depth_u16, DepthMap};
 pub use error::GroundTruthError;
 pub use flyingthings::FlyingThingsSequence;
 pub use gt_quality::{gt_quality, ordinal_agreement, GtQuality, OrdinalAgreement};
 pub use intrinsics::PinholeIntrinsics;
-pub use middlebury::MiddleburySequence;
+pub use middlebury::{read_calib, MiddleburyCalib, MiddleburySequence};
 pub use pfm::{parse_pfm, read_pfm, write_pfm, PfmError, PfmImage};
 pub use pose::{parse_pose_lines, read_pose_lines, rotation_from_matrix, world_from_cam_from_tum_line};
 pub use rgbd::{reprojection_check, ReprojectionCheck, RgbdFrame, RgbdSequence};

@@ -14,11 +14,16 @@ use crate::intrinsics::PinholeIntrinsics;
 use crate::pfm::read_pfm;
 use crate::rgbd::{RgbdFrame, RgbdSequence};
 
+/// A Middlebury `calib.txt`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MiddleburyCalib {
+    /// The left camera.
     pub cam0: PinholeIntrinsics,
+    /// The right camera.
     pub cam1: PinholeIntrinsics,
+    /// Disparity offset between the two principal points, pixels.
     pub doffs: f64,
+    /// Baseline, millimetres.
     pub baseline_mm: f64,
 }
 
@@ -58,13 +63,17 @@ pub fn read_calib(path: &Path) -> Result<MiddleburyCalib, GroundTruthError> {
     })
 }
 
+/// A Middlebury stereo pair (im0/im1 with disparities) as a two-frame sequence.
 #[derive(Debug, Clone)]
 pub struct MiddleburySequence {
+    /// The pair's folder.
     pub root: PathBuf,
+    /// Its calibration, when `calib.txt` is there.
     pub calib: Option<MiddleburyCalib>,
 }
 
 impl MiddleburySequence {
+    /// Opens a pair's folder.
     pub fn open(root: &Path) -> Result<Self, GroundTruthError> {
         for f in ["im0.png", "im1.png", "disp0.pfm"] {
             if !root.join(f).exists() {

@@ -10,9 +10,13 @@ use crate::error::GroundTruthError;
 /// A float image, row-major, top row first.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PfmImage {
+    /// Columns.
     pub width: usize,
+    /// Rows.
     pub height: usize,
+    /// 1 (greyscale) or 3 (colour).
     pub channels: usize,
+    /// Row-major values, top row first.
     pub data: Vec<f32>,
 }
 

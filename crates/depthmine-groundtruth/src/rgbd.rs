@@ -15,9 +15,11 @@ use crate::intrinsics::PinholeIntrinsics;
 pub struct RgbdFrame {
     /// The layout's own frame number.
     pub id: u32,
+    /// The colour image.
     pub color_path: PathBuf,
     /// Metres (or the layout's unit where it has no metric scale), NaN where invalid.
     pub depth: DepthMap,
+    /// The camera's intrinsics.
     pub intrinsics: PinholeIntrinsics,
     /// Camera-to-world, when the layout has poses.
     pub world_from_cam: Option<Isometry3<f64>>,
@@ -89,6 +91,7 @@ pub struct ReprojectionCheck {
 }
 
 impl ReprojectionCheck {
+    /// The share of compared pixels that agree.
     pub fn fraction(&self) -> f64 {
         self.agreeing as f64 / self.compared.max(1) as f64
     }

@@ -19,9 +19,12 @@ pub const SEVEN_SCENES_INTRINSICS: PinholeIntrinsics = PinholeIntrinsics {
     cy: 240.0,
 };
 
+/// A 7-Scenes or 3DMatch sequence (colour, depth in mm, 4×4 camera-to-world poses).
 #[derive(Debug, Clone)]
 pub struct SevenScenesSequence {
+    /// The sequence folder.
     pub root: PathBuf,
+    /// The intrinsics used.
     pub intrinsics: PinholeIntrinsics,
     frames: Vec<u32>,
 }
@@ -53,6 +56,7 @@ pub fn parse_pose_matrix(text: &str) -> Result<Isometry3<f64>, String> {
 }
 
 impl SevenScenesSequence {
+    /// Opens a sequence folder.
     pub fn open(root: &Path) -> Result<Self, GroundTruthError> {
         let entries = std::fs::read_dir(root).map_err(|e| GroundTruthError::io(root, e))?;
         let mut frames: Vec<u32> = entries

@@ -16,7 +16,9 @@ use crate::rgbd::{RgbdFrame, RgbdSequence};
 /// A sequence in the simple layout.
 #[derive(Debug, Clone)]
 pub struct SimpleSequence {
+    /// The sequence folder.
     pub root: PathBuf,
+    /// The intrinsics used.
     pub intrinsics: PinholeIntrinsics,
     /// Metres per depth unit (0.001 for NYU's millimetres, 1/5000 for ICL-NUIM).
     pub metres_per_unit: f32,

@@ -29,9 +29,12 @@ struct TumFrame {
     world_from_cam: Option<Isometry3<f64>>,
 }
 
+/// A TUM RGB-D sequence (rgb/, depth/ at 1/5000 m, groundtruth.txt).
 #[derive(Debug, Clone)]
 pub struct TumSequence {
+    /// The sequence folder.
     pub root: PathBuf,
+    /// The intrinsics used.
     pub intrinsics: PinholeIntrinsics,
     frames: Vec<TumFrame>,
 }
@@ -86,6 +89,7 @@ fn nearest<T>(list: &[(f64, T)], t: f64) -> Option<&T> {
 }
 
 impl TumSequence {
+    /// Opens a sequence folder, with `intrinsics.txt` or else `default_intrinsics`.
     pub fn open(root: &Path, default_intrinsics: Option<PinholeIntrinsics>) -> Result<Self, GroundTruthError> {
         let rgb = read_list(&root.join("rgb.txt"))?;
         let intrinsics = match read_intrinsics_sidecar(&root.join("intrinsics.txt")) {

@@ -18,7 +18,7 @@
 //! one from any [`depthmine_video::FrameSource`].
 //!
 //! `--reconstructions FILE` replaces the SIFT → two-view steps by records made elsewhere
-//! ([`external`]), so another SfM tool's reconstructions of the same pairs go through the same
+//! ([`ExternalRecords`]), so another SfM tool's reconstructions of the same pairs go through the same
 //! filter and sampler.
 //!
 //! A video is the unit of work: its manifest is written last (atomically), so a finished video
@@ -29,7 +29,7 @@
 
 mod draw;
 mod error;
-pub mod external;
+mod external;
 mod frame_choice;
 mod frame_window;
 mod image_writer;

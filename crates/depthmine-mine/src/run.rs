@@ -126,7 +126,7 @@ impl Miner<'_> {
 
     /// Mines `inputs` on the current rayon pool (several videos at once, and the frames and
     /// pairs of each in parallel). Videos with a usable manifest in the folder are skipped; see
-    /// [`Miner::check_resume`] for when an existing folder is refused. Holds the folder's lock
+    /// `check_resume` for when an existing folder is refused. Holds the folder's lock
     /// throughout, so a second writer fails at once ([`DatasetError::Locked`]).
     pub fn run(
         &self,

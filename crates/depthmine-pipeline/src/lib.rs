@@ -7,7 +7,9 @@
 //!               ─► matches ─► two-view reconstruction ─► GT quality ─► ReconstructionRecord
 //! ```
 
-pub mod training_set;
+#![warn(missing_docs)]
+
+mod training_set;
 
 pub use training_set::{
     build_training_set, matches_between, reconstruct_features, BuildSetOptions, SequenceReport, TrainingSet,

@@ -22,16 +22,22 @@ pub struct BuildSetOptions {
     pub pairs_per_sequence: usize,
     /// Temporal gap between the frames of a pair, in positions of the sequence's frame list. Default 1..=10.
     pub gap_min: usize,
+    /// See `gap_min`.
     pub gap_max: usize,
     /// Seed of the pair sampler (and of RANSAC). Default 0.
     pub seed: u64,
+    /// SIFT.
     pub sift: SiftOptions,
+    /// Descriptor matching.
     pub matching: MatchOptions,
+    /// The two-view engine (its seed is set from `seed`).
     pub two_view: TwoViewOptions,
+    /// The SIFT implementation.
     pub backend: Backend,
 }
 
 impl BuildSetOptions {
+    /// The defaults with the SIFT implementation `backend`.
     pub fn new(backend: Backend) -> Self {
         Self {
             pairs_per_sequence: 30,
@@ -49,26 +55,32 @@ impl BuildSetOptions {
 /// What one sequence gave.
 #[derive(Debug, Clone, Default)]
 pub struct SequenceReport {
+    /// The sequence's name.
     pub sequence: String,
+    /// Its reconstructions with GT quality.
     pub records: Vec<ReconstructionRecord>,
     /// Rejected pairs per reason code (plus `no_gt_quality` when no pair of points was comparable).
     pub rejections: BTreeMap<String, usize>,
     /// A sequence or frame that could not be read: the error, naming the file.
     pub error: Option<String>,
+    /// Frame pairs tried.
     pub pairs_attempted: usize,
 }
 
 /// The whole set.
 #[derive(Debug, Clone, Default)]
 pub struct TrainingSet {
+    /// One report per sequence.
     pub sequences: Vec<SequenceReport>,
 }
 
 impl TrainingSet {
+    /// Every record of every sequence.
     pub fn records(&self) -> impl Iterator<Item = &ReconstructionRecord> {
         self.sequences.iter().flat_map(|s| s.records.iter())
     }
 
+    /// Rejected pairs per reason, over every sequence.
     pub fn rejections(&self) -> BTreeMap<String, usize> {
         let mut total = BTreeMap::new();
         for s in &self.sequences {
@@ -82,10 +94,7 @@ impl TrainingSet {
 
 /// Frame pairs (positions in `ids`), seeded per sequence name, deduplicated, in sampling order.
 fn sample_pairs(ids: &[u32], name: &str, options: &BuildSetOptions) -> Vec<(usize, usize)> {
-    let salt = name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x1000_0000_01b3)
-    });
-    let mut rng = ChaCha8Rng::seed_from_u64(options.seed ^ salt);
+    let mut rng = ChaCha8Rng::seed_from_u64(depthmine_dataset::seed::sequence_seed(options.seed, name));
     let (lo, hi) = (options.gap_min.max(1), options.gap_max.max(options.gap_min.max(1)));
     if ids.len() <= lo {
         return Vec::new();

@@ -4,13 +4,18 @@
 //! the web and a PNG for papers and terminals. Everything takes plain numbers; nothing here
 //! knows about QANet or mining.
 
+#![warn(missing_docs)]
+
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+/// Why a chart could not be drawn.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
+    /// Drawing failed.
     #[error("plotting failed: {0}")]
     Draw(String),
+    /// Encoding the PNG failed.
     #[error("PNG encoding failed: {0}")]
     Png(String),
 }
@@ -22,15 +27,20 @@ fn draw_err<E: std::fmt::Display>(e: E) -> PlotError {
 /// One chart in both formats.
 #[derive(Debug, Clone)]
 pub struct Chart {
+    /// The chart as SVG.
     pub svg: String,
+    /// The chart as PNG bytes.
     pub png: Vec<u8>,
 }
 
 /// A named line, colour as RGB.
 #[derive(Debug, Clone)]
 pub struct Series {
+    /// Its legend label.
     pub name: String,
+    /// The points `(x, y)`.
     pub points: Vec<(f64, f64)>,
+    /// Its colour.
     pub rgb: (u8, u8, u8),
     /// Drawn thicker (the method being shown, against its baselines).
     pub bold: bool,

@@ -3,6 +3,7 @@
 use depthmine_dataset::ReconstructionRecord;
 use serde::Serialize;
 
+/// A hand-made ranking of reconstructions (paper §4.1, Table 2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Baseline {
@@ -17,6 +18,7 @@ pub enum Baseline {
 }
 
 impl Baseline {
+    /// Every hand-made ranking.
     pub const ALL: [Baseline; 4] = [
         Baseline::ReprojectionError,
         Baseline::InlierCount,
@@ -24,6 +26,7 @@ impl Baseline {
         Baseline::FocalObservability,
     ];
 
+    /// Its name in tables.
     pub fn name(&self) -> &'static str {
         match self {
             Baseline::ReprojectionError => "reprojection_error",

@@ -13,9 +13,13 @@ use crate::cues::{Ablation, RecordCues, Standardization, POINT_DIM, RECON_DIM};
 /// One fully connected layer: `y = x·W + b`, `W` is d_in × d_out, row-major.
 #[derive(Debug, Clone)]
 pub struct DenseLayer {
+    /// Inputs.
     pub d_in: usize,
+    /// Outputs.
     pub d_out: usize,
+    /// `d_in × d_out` weights, row-major.
     pub weight: Vec<f32>,
+    /// `d_out` biases.
     pub bias: Vec<f32>,
 }
 
@@ -83,8 +87,11 @@ impl DenseLayer {
 /// QANet for inference on the CPU.
 #[derive(Debug, Clone)]
 pub struct CpuQaNet {
+    /// The point MLP.
     pub point: Vec<DenseLayer>,
+    /// The reconstruction MLP.
     pub recon: Vec<DenseLayer>,
+    /// The head.
     pub head: Vec<DenseLayer>,
 }
 

@@ -14,10 +14,15 @@ pub const RECON_DIM: usize = 2;
 /// Which cues a model is trained without (paper Table 3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub struct Ablation {
+    /// Without the 2D coordinates.
     pub no_2d: bool,
+    /// Without the Sampson distance.
     pub no_sampson: bool,
+    /// Without the triangulation angle.
     pub no_angle: bool,
+    /// Without the focal length.
     pub no_focal: bool,
+    /// Without the mean reprojection error.
     pub no_reproj: bool,
 }
 
@@ -38,11 +43,14 @@ impl Ablation {
 /// the order the points were listed in.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordCues {
+    /// Per point: x1, y1, x2, y2, ln(1 + Sampson px), ln(1 + triangulation angle °).
     pub points: Vec<[f32; POINT_DIM]>,
+    /// ln(f / width), ln(1 + mean reprojection error px).
     pub recon: [f32; RECON_DIM],
 }
 
 impl RecordCues {
+    /// The cues of a record, on at most `max_points` of its points (evenly spaced in canonical order).
     pub fn from_record(r: &ReconstructionRecord, max_points: usize) -> Self {
         let (hw, hh) = (f64::from(r.width) / 2.0, f64::from(r.height) / 2.0);
         let (cx, cy) = ((f64::from(r.width) - 1.0) / 2.0, (f64::from(r.height) - 1.0) / 2.0);
@@ -82,9 +90,13 @@ impl RecordCues {
 /// Per-cue mean and standard deviation, fitted on a training set.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Standardization {
+    /// Mean of each point cue.
     pub point_mean: [f32; POINT_DIM],
+    /// Standard deviation of each point cue.
     pub point_std: [f32; POINT_DIM],
+    /// Mean of each reconstruction cue.
     pub recon_mean: [f32; RECON_DIM],
+    /// Standard deviation of each reconstruction cue.
     pub recon_std: [f32; RECON_DIM],
 }
 
@@ -104,6 +116,7 @@ fn mean_std<const D: usize>(rows: impl Iterator<Item = [f32; D]>) -> ([f32; D], 
 }
 
 impl Standardization {
+    /// Fits the means and deviations on a training set.
     pub fn fit(set: &[RecordCues]) -> Self {
         let (point_mean, point_std) = mean_std(set.iter().flat_map(|c| c.points.iter().copied()));
         let (recon_mean, recon_std) = mean_std(set.iter().map(|c| c.recon));
@@ -126,6 +139,7 @@ impl Standardization {
         std::array::from_fn(|d| (cues[d] - self.recon_mean[d]) / self.recon_std[d] * mask[d])
     }
 
+    /// No standardisation (means 0, deviations 1).
     pub fn identity() -> Self {
         Self {
             point_mean: [0.0; POINT_DIM],

@@ -10,17 +10,20 @@
 //! with the upper bound (ranked by GT), random (the overall mean) and the hand-made
 //! rankings a learned one must beat.
 
-pub mod baselines;
-pub mod cpu_score;
-pub mod cues;
-pub mod model;
+#![warn(missing_docs)]
+
+mod baselines;
+mod cpu_score;
+mod cues;
+mod model;
 pub mod model_file;
-pub mod ranking;
-pub mod shipped;
-pub mod train;
+mod ranking;
+mod shipped;
+mod train;
 
 pub use baselines::{baseline_scores, evaluate_baselines, Baseline};
 pub use burn::tensor::Device;
+pub use cpu_score::{CpuQaNet, DenseLayer};
 pub use cues::{Ablation, RecordCues, Standardization, MAX_POINTS};
 pub use model::{Batch, QaNet};
 pub use model_file::{LoadedModel, ModelFileError};

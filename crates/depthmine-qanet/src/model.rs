@@ -13,14 +13,21 @@ use burn::tensor::{Bool, Device, Tensor, TensorData};
 
 use crate::cues::{Ablation, RecordCues, Standardization, POINT_DIM, RECON_DIM};
 
+/// Widths of the point MLP.
 pub const POINT_WIDTHS: [usize; 4] = [POINT_DIM, 64, 128, 256];
+/// Widths of the reconstruction MLP.
 pub const RECON_WIDTHS: [usize; 2] = [RECON_DIM, 32];
+/// Widths of the head.
 pub const HEAD_WIDTHS: [usize; 3] = [256 + 32, 64, 1];
 
+/// QANet (paper §3.2): a point MLP max-pooled, a reconstruction MLP, a head to one score.
 #[derive(Module, Debug)]
 pub struct QaNet {
+    /// The point MLP's layers.
     pub point: Vec<Linear>,
+    /// The reconstruction MLP's layers.
     pub recon: Vec<Linear>,
+    /// The head's layers.
     pub head: Vec<Linear>,
 }
 
@@ -44,8 +51,11 @@ fn mlp<const D: usize>(layers: &[Linear], mut x: Tensor<D>, relu_last: bool) -> 
 
 /// A batch of records as tensors: points `[B, N, 6]` (zero-padded), padding mask `[B, N]`, recon `[B, 2]`.
 pub struct Batch {
+    /// Standardised point cues, zero-padded.
     pub points: Tensor<3>,
+    /// `true` where a point is padding.
     pub padding: Tensor<2, Bool>,
+    /// Standardised reconstruction cues.
     pub recon: Tensor<2>,
 }
 
@@ -76,6 +86,7 @@ impl Batch {
 }
 
 impl QaNet {
+    /// A freshly initialised network on `device`.
     pub fn new(device: &Device) -> Self {
         Self {
             point: layers(&POINT_WIDTHS, device),

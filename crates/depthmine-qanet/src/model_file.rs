@@ -16,15 +16,30 @@ use crate::cues::{Ablation, RecordCues, Standardization, MAX_POINTS};
 use crate::model::{QaNet, HEAD_WIDTHS, POINT_WIDTHS, RECON_WIDTHS};
 use crate::train::{read_back, score, ReadBackError};
 
+/// The `format` field of a model file.
 pub const FORMAT: &str = "depthmine-qanet";
+/// The model file format's version.
 pub const VERSION: u32 = 1;
 
+/// Why a model file could not be loaded.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelFileError {
+    /// Reading the file failed.
     #[error("{path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        /// The file or folder.
+        path: String,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// Its content is not a QANet model file.
     #[error("{path}: not a QANet model file: {message}")]
-    Format { path: String, message: String },
+    Format {
+        /// The file or folder.
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -54,9 +69,13 @@ struct ModelFile {
 /// A loaded model with what it needs to score.
 #[derive(Debug, Clone)]
 pub struct LoadedModel {
+    /// The network.
     pub model: QaNet,
+    /// The cue standardisation it was trained with.
     pub standardization: Standardization,
+    /// The cues it was trained without.
     pub ablation: Ablation,
+    /// Provenance: the training command and history.
     pub training: serde_json::Value,
     /// SHA-256 of the model file's bytes (hex): provenance of everything scored with it.
     pub sha256: String,
@@ -236,6 +255,7 @@ pub fn from_json(text: &str, origin: &str, device: &Device) -> Result<LoadedMode
     })
 }
 
+/// Loads a model file onto `device`.
 pub fn load(path: &Path, device: &Device) -> Result<LoadedModel, ModelFileError> {
     let text = std::fs::read_to_string(path).map_err(|e| ModelFileError::Io {
         path: path.display().to_string(),

@@ -33,15 +33,21 @@ pub fn auc_percent(curve: &[f64]) -> f64 {
 /// A ranking's numbers beside the upper bound and random.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RankingReport {
+    /// AUC of the quality-ranking curve, %.
     pub auc: f64,
+    /// AUC of the upper bound (ranked by GT quality), %.
     pub auc_upper: f64,
+    /// AUC of a random ranking (the mean quality), %.
     pub auc_random: f64,
     /// (auc − random) / (upper − random).
     pub gap_share: f64,
     /// Mean GT quality of the top 10 % and 20 %.
     pub top10: f64,
+    /// See `top10`.
     pub top20: f64,
+    /// The curve: mean GT quality of the top n %, n = 1..=100.
     pub curve: Vec<f64>,
+    /// The upper bound's curve.
     pub curve_upper: Vec<f64>,
 }
 
@@ -70,6 +76,7 @@ pub fn evaluate_ranking(score: &[f64], quality: &[f64]) -> RankingReport {
 /// that allows).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ThresholdChoice {
+    /// τ: the lowest score kept.
     pub threshold: f64,
     /// Share of the reconstructions kept at τ.
     pub kept_fraction: f64,

@@ -26,6 +26,7 @@ pub struct TrainOptions {
     pub learning_rate: f64,
     /// Default 0.
     pub seed: u64,
+    /// Cues left out (paper Table 3).
     pub ablation: Ablation,
 }
 
@@ -45,7 +46,9 @@ impl Default for TrainOptions {
 /// One epoch's numbers.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct EpochReport {
+    /// 0-based epoch.
     pub epoch: usize,
+    /// Mean ranking loss over its batches.
     pub mean_loss: f64,
     /// Validation AUC (%), when a validation set is given.
     pub val_auc: Option<f64>,
@@ -54,9 +57,13 @@ pub struct EpochReport {
 /// A trained network with the transform it expects.
 #[derive(Debug, Clone)]
 pub struct Trained {
+    /// The network of the best epoch.
     pub model: QaNet,
+    /// The cue standardisation fitted on the training set.
     pub standardization: Standardization,
+    /// The cues it was trained without.
     pub ablation: Ablation,
+    /// Every epoch.
     pub history: Vec<EpochReport>,
 }
 

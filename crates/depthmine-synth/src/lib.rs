@@ -12,10 +12,12 @@
 //!
 //! Deterministic per seed: the same options give byte-identical files.
 
+#![warn(missing_docs)]
+
 mod render;
-pub mod scenario;
-pub mod scene;
-pub mod texture;
+mod scenario;
+mod scene;
+mod texture;
 mod writer;
 
 use std::path::{Path, PathBuf};
@@ -23,17 +25,20 @@ use std::sync::Arc;
 
 pub use render::{render_frame, RenderedFrame};
 pub use scenario::{draw_scene, CameraPath, Photometry, Scenario, SceneSpec};
-pub use texture::Photo;
+pub use scene::{Object, Shape};
+pub use texture::{Photo, Texture};
 pub use writer::write_sequence;
 
 /// Options of one synthetic sequence.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SynthOptions {
+    /// Seed of every random choice.
     pub seed: u64,
     /// Frames. Default 30.
     pub frames: usize,
     /// Default 320×240.
     pub width: u32,
+    /// See `width`.
     pub height: u32,
     /// `None` (default): drawn from the seed, all scenarios equally likely.
     pub scenario: Option<Scenario>,
@@ -54,19 +59,35 @@ impl Default for SynthOptions {
     }
 }
 
+/// Why a sequence could not be generated.
 #[derive(Debug, thiserror::Error)]
 pub enum SynthError {
+    /// Reading or writing failed.
     #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// An image could not be read or written.
     #[error("{path}: {message}")]
-    Image { path: PathBuf, message: String },
+    Image {
+        /// The file or folder.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// Options that cannot work.
     #[error("invalid options: {0}")]
     InvalidOptions(String),
+    /// The output folder exists and is not empty.
     #[error("{0} exists and is not empty")]
     OutputExists(PathBuf),
 }
 
 impl SynthOptions {
+    /// Checks the options.
     pub fn validate(&self) -> Result<(), SynthError> {
         if self.frames < 2 || self.frames > 100_000 {
             return Err(SynthError::InvalidOptions("frames must be in 2..=100000".into()));
@@ -126,9 +147,14 @@ pub fn load_photos(dir: &Path) -> Result<Vec<Arc<Photo>>, SynthError> {
 /// What was generated.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct SynthSummary {
+    /// The scenario drawn.
     pub scenario: Scenario,
+    /// Horizontal field of view, degrees.
     pub hfov_deg: f64,
+    /// Focal length, pixels.
     pub focal_px: f64,
+    /// Frames written.
     pub frames: usize,
+    /// Objects that move.
     pub moving_objects: usize,
 }

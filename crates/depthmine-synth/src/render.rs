@@ -11,8 +11,11 @@ use crate::scene::FrameScene;
 /// One rendered frame, row-major.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RenderedFrame {
+    /// Columns.
     pub width: u32,
+    /// Rows.
     pub height: u32,
+    /// Colour, row-major.
     pub rgb: Vec<[u8; 3]>,
     /// z in the camera frame, metres; 0 where nothing was hit.
     pub depth_m: Vec<f32>,
@@ -75,7 +78,7 @@ pub fn render_frame(spec: &SceneSpec, k: usize, width: u32, height: u32, seed: u
     for _ in 0..p.blur_passes {
         box_blur(&mut colour, w, h);
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+    let mut rng = ChaCha8Rng::seed_from_u64(depthmine_dataset::seed::indexed(seed, k as u64));
     let rgb = colour
         .iter()
         .map(|c| {

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use crate::scene::{Object, Shape};
 use crate::texture::{Photo, Texture};
 
+/// What a sequence is made to provoke.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Hash, PartialOrd, Ord)]
 #[serde(rename_all = "snake_case")]
 pub enum Scenario {
@@ -37,6 +38,7 @@ pub enum Scenario {
 }
 
 impl Scenario {
+    /// Every scenario.
     pub const ALL: [Scenario; 10] = [
         Scenario::General,
         Scenario::Forward,
@@ -50,6 +52,7 @@ impl Scenario {
         Scenario::Photometric,
     ];
 
+    /// Its name on the command line.
     pub fn name(&self) -> &'static str {
         match self {
             Scenario::General => "general",
@@ -65,6 +68,7 @@ impl Scenario {
         }
     }
 
+    /// The scenario named `name`.
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.iter().copied().find(|s| s.name() == name)
     }
@@ -75,7 +79,9 @@ impl Scenario {
 pub struct Photometry {
     /// Exposure gain of frame k: 1 + amplitude·sin(k·rate + phase).
     pub gain_amplitude: f32,
+    /// See `gain_amplitude`.
     pub gain_rate: f32,
+    /// See `gain_amplitude`.
     pub gain_phase: f32,
     /// Standard deviation of additive Gaussian noise (intensity in [0, 1]).
     pub noise_sigma: f32,
@@ -84,6 +90,7 @@ pub struct Photometry {
 }
 
 impl Photometry {
+    /// No photometric change.
     pub const NONE: Photometry = Photometry {
         gain_amplitude: 0.0,
         gain_rate: 0.0,
@@ -96,10 +103,13 @@ impl Photometry {
 /// A camera trajectory: constant velocity and angular rates, plus a smooth wobble.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CameraPath {
+    /// Translation per frame, metres.
     pub velocity_m: [f64; 3],
     /// Yaw (about y), pitch (about x) and roll (about z) per frame, radians.
     pub rates_rad: [f64; 3],
+    /// Amplitude of a smooth positional wobble, metres.
     pub wobble_m: f64,
+    /// Amplitude of a smooth angular wobble, radians.
     pub wobble_rad: f64,
 }
 
@@ -123,10 +133,15 @@ impl CameraPath {
 /// Everything random about one sequence, drawn from its seed.
 #[derive(Debug, Clone)]
 pub struct SceneSpec {
+    /// The scenario.
     pub scenario: Scenario,
+    /// Horizontal field of view, degrees.
     pub hfov_deg: f64,
+    /// The room and what is in it.
     pub objects: Vec<Object>,
+    /// The camera's trajectory.
     pub path: CameraPath,
+    /// Exposure, noise and blur.
     pub photometry: Photometry,
 }
 

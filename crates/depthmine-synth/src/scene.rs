@@ -6,35 +6,49 @@ use nalgebra::Vector3;
 
 use crate::texture::Texture;
 
+/// The shape of an object.
 #[derive(Debug, Clone)]
 pub enum Shape {
     /// A rectangle: `origin` + s·`axis_u` + t·`axis_v`, s, t ∈ [0, 1].
     Quad {
+        /// A corner.
         origin: Vector3<f64>,
+        /// One edge from it.
         axis_u: Vector3<f64>,
+        /// The other edge.
         axis_v: Vector3<f64>,
     },
     /// A box of half extents `half` centred at `centre`, rotated by `yaw_rad` about the y axis.
     Cuboid {
+        /// Centre, metres.
         centre: Vector3<f64>,
+        /// Half extents, metres.
         half: Vector3<f64>,
+        /// Rotation about the vertical, radians.
         yaw_rad: f64,
     },
+    /// A sphere.
     Sphere {
+        /// Centre, metres.
         centre: Vector3<f64>,
+        /// Radius, metres.
         radius: f64,
     },
 }
 
+/// A textured object, possibly moving.
 #[derive(Debug, Clone)]
 pub struct Object {
+    /// Its shape at frame 0.
     pub shape: Shape,
+    /// Its surface.
     pub texture: Texture,
     /// World displacement per frame (zero for the static scene).
     pub velocity: Vector3<f64>,
 }
 
 impl Object {
+    /// Whether it moves.
     pub fn is_moving(&self) -> bool {
         self.velocity.norm() > 0.0
     }
@@ -64,9 +78,13 @@ impl Object {
 /// A ray hit: distance parameter along the ray and surface coordinates (metres) for texturing.
 #[derive(Debug, Clone, Copy)]
 pub struct Hit {
+    /// Distance along the ray (z = 1 units).
     pub t: f64,
+    /// Surface coordinate u, metres.
     pub u: f64,
+    /// Surface coordinate v, metres.
     pub v: f64,
+    /// Index of the object hit.
     pub object: usize,
 }
 
@@ -165,6 +183,7 @@ pub struct FrameScene<'a> {
 }
 
 impl<'a> FrameScene<'a> {
+    /// The scene at frame `frame` (moving objects moved).
     pub fn new(objects: &'a [Object], frame: usize) -> Self {
         Self {
             objects,
@@ -185,6 +204,7 @@ impl<'a> FrameScene<'a> {
         best
     }
 
+    /// Object `i`.
     pub fn object(&self, i: usize) -> &Object {
         &self.objects[i]
     }

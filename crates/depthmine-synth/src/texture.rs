@@ -8,8 +8,11 @@ use std::sync::Arc;
 /// An RGB photograph in linear [0, 1] floats, sampled with wrap-around.
 #[derive(Debug, Clone)]
 pub struct Photo {
+    /// Columns.
     pub width: usize,
+    /// Rows.
     pub height: usize,
+    /// Linear RGB, row-major.
     pub rgb: Vec<[f32; 3]>,
 }
 
@@ -32,30 +35,56 @@ impl Photo {
     }
 }
 
+/// How a surface is coloured.
 #[derive(Debug, Clone)]
 pub enum Texture {
     /// fBm value noise: `frequency` cycles per metre, `octaves`, two colours blended.
     Noise {
+        /// Seed of the noise.
         seed: u32,
+        /// Cycles per metre.
         frequency: f64,
+        /// Octaves.
         octaves: u32,
+        /// Colour at low noise values.
         dark: [f32; 3],
+        /// Colour at high noise values.
         light: [f32; 3],
     },
     /// A photograph, `pixels_per_metre` on the surface, shifted by `offset` pixels.
     Photo {
+        /// The photograph.
         photo: Arc<Photo>,
+        /// Its pixels per metre on the surface.
         pixels_per_metre: f64,
+        /// Shift, pixels.
         offset: [f64; 2],
     },
     /// Checkerboard of `period` metres: a repetitive texture.
-    Checker { period: f64, a: [f32; 3], b: [f32; 3] },
+    Checker {
+        /// Side of a square, metres.
+        period: f64,
+        /// Colour of the even squares (linear RGB, 0–1).
+        a: [f32; 3],
+        /// Colour of the odd squares.
+        b: [f32; 3],
+    },
     /// Stripes along u of `period` metres: repetitive along one direction, featureless along the other.
-    Stripes { period: f64, a: [f32; 3], b: [f32; 3] },
+    Stripes {
+        /// Width of a stripe pair, metres.
+        period: f64,
+        /// Colour of the first stripe (linear RGB, 0–1).
+        a: [f32; 3],
+        /// Colour of the second stripe.
+        b: [f32; 3],
+    },
     /// Almost uniform: a colour with faint noise of amplitude `amplitude`.
     LowTexture {
+        /// Seed of the noise.
         seed: u32,
+        /// The colour.
         colour: [f32; 3],
+        /// Amplitude of the noise.
         amplitude: f32,
     },
 }

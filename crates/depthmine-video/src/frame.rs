@@ -2,9 +2,12 @@
 
 use serde::{Deserialize, Serialize};
 
+/// A frame's size, pixels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct FrameSize {
+    /// Width, pixels.
     pub width: u32,
+    /// Height, pixels.
     pub height: u32,
 }
 
@@ -30,8 +33,11 @@ impl FrameSize {
 /// One frame: tightly packed RGB8 rows, `index` = 0-based position among the decoded frames.
 #[derive(Debug, Clone)]
 pub struct Frame {
+    /// 0-based position among the decoded frames.
     pub index: usize,
+    /// Working size.
     pub size: FrameSize,
+    /// Tightly packed RGB8 rows.
     pub rgb: Vec<u8>,
     /// Presentation time in seconds, where the container gives one.
     pub time_s: Option<f64>,

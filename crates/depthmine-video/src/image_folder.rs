@@ -11,6 +11,7 @@ use crate::source::{check_size, FrameSource, VideoOptions};
 
 const EXTENSIONS: [&str; 7] = ["png", "jpg", "jpeg", "ppm", "pgm", "tif", "tiff"];
 
+/// A folder of images read in name order as frames.
 pub struct ImageFolder {
     path: PathBuf,
     files: Vec<PathBuf>,
@@ -21,6 +22,7 @@ pub struct ImageFolder {
 }
 
 impl ImageFolder {
+    /// Opens a folder (its `rgb/` for the TUM layout); an error when it holds no image.
     pub fn open(path: &Path, options: &VideoOptions) -> Result<Self, VideoError> {
         let mut files = image_files(path)?;
         if files.is_empty() && path.join("rgb").is_dir() {

@@ -11,16 +11,18 @@
 //! Decoding is streaming: a [`FrameSource`] yields one frame at a time, so memory does not
 //! grow with the video's length.
 
-pub mod error;
-pub mod frame;
-pub mod image_folder;
-pub mod shots;
-pub mod source;
-pub mod video_file;
+#![warn(missing_docs)]
+
+mod error;
+mod frame;
+mod image_folder;
+mod shots;
+mod source;
+mod video_file;
 
 pub use error::VideoError;
 pub use frame::{Frame, FrameSize};
 pub use image_folder::ImageFolder;
 pub use shots::{detect_shots, Shot, ShotDetector, ShotOptions};
 pub use source::{open_input, FrameSource, InputKind, VideoOptions};
-pub use video_file::VideoFile;
+pub use video_file::{VideoFile, ALLOWED_DEMUXERS};

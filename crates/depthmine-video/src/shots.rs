@@ -37,15 +37,19 @@ impl Default for ShotOptions {
 /// Frames `start..end` (0-based, end exclusive) of one shot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Shot {
+    /// First frame.
     pub start: usize,
+    /// One past the last frame.
     pub end: usize,
 }
 
 impl Shot {
+    /// Frames in the shot.
     pub fn len(&self) -> usize {
         self.end - self.start
     }
 
+    /// Whether it has no frame.
     pub fn is_empty(&self) -> bool {
         self.end == self.start
     }
@@ -126,6 +130,7 @@ pub struct ShotDetector {
 }
 
 impl ShotDetector {
+    /// A detector with `options`; push frames in order, then [`ShotDetector::finish`].
     pub fn new(options: ShotOptions) -> Self {
         Self {
             options,

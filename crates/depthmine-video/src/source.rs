@@ -18,7 +18,7 @@ pub struct VideoOptions {
     /// Refuse frames larger than this many pixels (a corrupt header, not a video). Default 2²⁶.
     pub max_pixels: u64,
     /// Let FFmpeg open any container with any protocol. Default `false`: only local files, and
-    /// only the video containers of [`crate::video_file::ALLOWED_DEMUXERS`], so a "video" that is
+    /// only the video containers of [`crate::ALLOWED_DEMUXERS`], so a "video" that is
     /// an HLS or concat playlist cannot make FFmpeg read other files or URLs.
     pub allow_any_demuxer: bool,
 }
@@ -34,17 +34,22 @@ impl Default for VideoOptions {
     }
 }
 
+/// What an input path is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum InputKind {
+    /// A video file (FFmpeg decodes it).
     VideoFile,
+    /// A folder of images.
     ImageFolder,
 }
 
 /// A stream of frames in order; `next_frame` returns `Ok(None)` at the end.
 pub trait FrameSource {
+    /// The input.
     fn path(&self) -> &Path;
     /// The working size of the frames (after downscaling).
     fn size(&self) -> FrameSize;
+    /// The next frame, `Ok(None)` at the end.
     fn next_frame(&mut self) -> Result<Option<Frame>, VideoError>;
 }
 

@@ -18,6 +18,7 @@ use crate::source::{check_size, FrameSource, VideoOptions};
 pub const ALLOWED_DEMUXERS: &str = "mov,mp4,m4a,3gp,3g2,mj2,matroska,webm,avi,flv,mpegts,mpeg,mpegvideo,\
 h264,hevc,m4v,mjpeg,asf,ogg,nut,mxf,dv,gif,yuv4mpegpipe,ivf,obu";
 
+/// A video file decoded in process by FFmpeg, frames scaled to the working size.
 pub struct VideoFile {
     path: PathBuf,
     input: ffmpeg::format::context::Input,
@@ -43,6 +44,7 @@ fn init() {
 }
 
 impl VideoFile {
+    /// Opens a video file; an error when FFmpeg cannot open it or it has no video stream.
     pub fn open(path: &Path, options: &VideoOptions) -> Result<Self, VideoError> {
         init();
         let p = PathBuf::from(path);

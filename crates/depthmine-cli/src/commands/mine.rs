@@ -309,6 +309,32 @@ pub fn run_miner(
     Ok(summary)
 }
 
+/// The folder's planned pairs by outcome: reconstructed, kept, and rejected per stable code.
+fn print_pair_outcomes(manifests: &[depthmine_dataset::manifest::VideoManifest]) -> Result<()> {
+    let mut rejected: std::collections::BTreeMap<depthmine_dataset::PairRejection, usize> = Default::default();
+    let (mut planned, mut reconstructed, mut kept) = (0, 0, 0);
+    for m in manifests {
+        planned += m.stats.pairs_planned;
+        reconstructed += m.stats.reconstructions;
+        kept += m.stats.kept;
+        for (why, n) in &m.stats.rejections {
+            *rejected.entry(*why).or_insert(0) += n;
+        }
+    }
+    if planned == 0 {
+        return Ok(());
+    }
+    let rejections: Vec<String> = rejected.iter().map(|(why, n)| format!("{why} {n}")).collect();
+    print_line(&format!(
+        "  pairs: {planned} planned, {reconstructed} reconstructed, {kept} kept; rejected: {}",
+        if rejections.is_empty() {
+            "none".to_string()
+        } else {
+            rejections.join(", ")
+        }
+    ))
+}
+
 pub fn print_summary(summary: &MineSummary, out: &Path) -> Result<()> {
     print_line(&format!(
         "{} inputs mined ({} already done), {} failed; {} images, {} relative-depth pairs written",
@@ -343,6 +369,7 @@ pub fn print_summary(summary: &MineSummary, out: &Path) -> Result<()> {
     for bad in &summary.dataset.refused {
         print_line(&format!("  left out of the index: {bad}"))?;
     }
+    print_pair_outcomes(&summary.manifests)?;
     let d = &summary.dataset;
     print_line(&format!(
         "dataset {}: {} inputs ({} failed), {} images, {} pairs; index {}, report {}",

@@ -7,6 +7,7 @@ use nalgebra::{Matrix3, Point2};
 /// A similarity `normalized_from_pixel` and its inverse, for one image.
 #[derive(Debug, Clone, Copy)]
 pub struct Normalization {
+    /// The similarity taking pixels to normalised coordinates.
     pub normalized_from_pixel: Matrix3<f64>,
 }
 
@@ -41,6 +42,7 @@ impl Normalization {
         }
     }
 
+    /// Normalises one point.
     pub fn apply(&self, p: &Point2<f64>) -> Point2<f64> {
         let m = &self.normalized_from_pixel;
         Point2::new(m[(0, 0)] * p.x + m[(0, 2)], m[(1, 1)] * p.y + m[(1, 2)])

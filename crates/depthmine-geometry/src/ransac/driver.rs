@@ -41,26 +41,38 @@ impl Default for RansacOptions {
 /// What the loop found.
 #[derive(Debug, Clone)]
 pub struct RansacResult<M> {
+    /// The best model, refined by local optimisation.
     pub model: M,
     /// Indices of the data points within the threshold, ascending.
     pub inliers: Vec<usize>,
     /// Number of minimal samples drawn.
     pub num_trials: usize,
-    /// MSAC score (sum of truncated squared residuals; lower is better).
-    pub score: f64,
 }
 
+/// Why RANSAC returned no model.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RansacError {
+    /// Fewer data points than the minimal sample.
     #[error("{found} data points, at least {required} needed")]
-    TooFewData { found: usize, required: usize },
+    TooFewData {
+        /// How many there are.
+        found: usize,
+        /// How many are needed.
+        required: usize,
+    },
+    /// Options that cannot work.
     #[error("invalid RANSAC options: {0}")]
     InvalidOptions(&'static str),
+    /// No trial gave a model.
     #[error("no model was found in {trials} trials")]
-    NoModel { trials: usize },
+    NoModel {
+        /// RANSAC trials run.
+        trials: usize,
+    },
 }
 
 impl RansacOptions {
+    /// Checks the options.
     pub fn validate(&self) -> Result<(), RansacError> {
         if !(self.threshold.is_finite() && self.threshold > 0.0) {
             return Err(RansacError::InvalidOptions("threshold must be positive and finite"));
@@ -220,7 +232,6 @@ pub fn run_lo_ransac<E: Estimator>(
         model: best.model,
         inliers,
         num_trials: trials,
-        score: best.score,
     })
 }
 

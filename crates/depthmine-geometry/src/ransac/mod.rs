@@ -6,11 +6,12 @@
 mod driver;
 mod sampler;
 
-pub use driver::{run_lo_ransac, RansacError, RansacOptions, RansacResult};
+pub use driver::{run_lo_ransac, RansacError, RansacOptions};
 pub use sampler::UniformSampler;
 
 /// A model that RANSAC can estimate.
 pub trait Estimator {
+    /// What the estimator fits (e.g. a fundamental matrix).
     type Model: Clone;
 
     /// Number of data points (indices `0..num_data()`).

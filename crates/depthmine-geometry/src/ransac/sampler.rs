@@ -11,6 +11,7 @@ pub struct UniformSampler {
 }
 
 impl UniformSampler {
+    /// A sampler of `n` data points, seeded.
     pub fn new(n: usize, seed: u64) -> Self {
         Self {
             rng: ChaCha8Rng::seed_from_u64(seed),
