@@ -3,9 +3,12 @@
 depthmine's OpenCV and kornia backends beside cv2.SIFT and pycolmap's CPU SIFT; matching
 time per pair beside cv2.BFMatcher; and the number of *correct* matches on Middlebury
 Motorcycle and Cones (within 2 px of the GT disparity correspondence) beside cv2.SIFT +
-BFMatcher with the same ratio test. Same images, same run, medians.
+BFMatcher with the same ratio test and with cv2's default options; and, on large real frames
+(apple.mp4 1296×720, kitti07.mp4 1226×370), the fundamental-matrix inliers of `depthmine
+reconstruct` with its default keypoint cap against an uncapped run and the old cap (4096
+strongest). Same images, same run, medians.
 
-Usage: python3 bench/features/run.py [--reps R]
+Usage: python3 bench/features/run.py [--reps R] [--parts extraction,matching,correct,cap]
 """
 import argparse
 import json
@@ -40,9 +43,11 @@ def frames():
     return {"640x480": full, "640x360": crops}
 
 
-def cv_sift():
+def cv_sift(default=False):
     import cv2
 
+    if default:
+        return cv2.SIFT_create()
     return cv2.SIFT_create(nfeatures=MAX_FEATURES, contrastThreshold=CONTRAST)
 
 
@@ -105,12 +110,13 @@ def count_correct(x1, x2, disp):
     return int(known.sum()), int(ok.sum())
 
 
-def cv2_matches(img1, img2, mutual):
-    """cv2.SIFT + BFMatcher knn ratio test (optionally mutual), points in depthmine's pixel convention."""
+def cv2_matches(img1, img2, mutual, default=False):
+    """cv2.SIFT + BFMatcher knn ratio test (optionally mutual), points in depthmine's pixel
+    convention; `default`: cv2.SIFT_create() with its own defaults (no cap, contrast 0.04)."""
     import cv2
     import numpy as np
 
-    sift = cv_sift()
+    sift = cv_sift(default)
     g1, g2 = (cv2.imread(str(p), cv2.IMREAD_GRAYSCALE) for p in (img1, img2))
     k1, d1 = sift.detectAndCompute(g1, None)
     k2, d2 = sift.detectAndCompute(g2, None)
@@ -137,20 +143,26 @@ def time_cv2_matching(img1, img2, threads, reps):
     return t, (len(d1), len(d2))
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--reps", type=int, default=5)
-    args = ap.parse_args()
-    ensure_venv()
-    import numpy as np
+LARGE_PAIRS = [("apple", 0, 6), ("apple", 20, 28), ("apple", 35, 42), ("kitti07", 0, 3), ("kitti07", 60, 63),
+               ("kitti07", 120, 123)]
 
-    release = build("-p", "depthmine-bench", "-p", "depthmine", "--features", "depthmine-features/kornia")
-    bench, cli = release / "depthmine-bench", release / "depthmine"
+
+def video_frame(name, index):
+    """Frame `index` of shared/data/video/NAME.mp4 at full size, as PNG (bit-exact conversion)."""
+    out = OUT / "features_frames" / f"{name}_{index}.png"
+    if not out.exists():
+        out.parent.mkdir(parents=True, exist_ok=True)
+        subprocess.check_call(["ffmpeg", "-v", "error", "-y", "-i", str(DATA / "video" / f"{name}.mp4"),
+                               "-vf", f"select=eq(n\\,{index})", "-vframes", "1",
+                               "-sws_flags", "bitexact+accurate_rnd+full_chroma_int", str(out)])
+    return out
+
+
+def part_extraction(args, bench, result, lines):
     sets = frames()
-    lines = ["### SIFT time per frame (median over frames of the per-frame median of "
-             f"{args.reps} runs; contrast threshold {CONTRAST}, at most {MAX_FEATURES} keypoints)", "",
-             "| size | threads | method | ms / frame | × cv2.SIFT | keypoints |", "|---|---|---|---|---|---|"]
-    result = {"extraction": [], "matching": [], "correct": []}
+    lines += ["### SIFT time per frame (median over frames of the per-frame median of "
+              f"{args.reps} runs; contrast threshold {CONTRAST}, at most {MAX_FEATURES} keypoints)", "",
+              "| size | threads | method | ms / frame | × cv2.SIFT | keypoints |", "|---|---|---|---|---|---|"]
     for size, paths in sets.items():
         for threads in (1, 2):
             rows = {
@@ -165,37 +177,95 @@ def main():
                 kp = median([r["keypoints"] for r in rs])
                 result["extraction"].append({"size": size, "threads": threads, "method": name, "ms": t, "keypoints": kp})
                 lines.append(f"| {size} | {threads} | {name} | {t:.1f} | {t / base:.2f} | {kp:.0f} |")
-    lines += ["", "### Matching time per pair (ratio test + mutual check; both directions)", "",
+    lines.append("")
+
+
+PAIRS = {
+    "motorcycle": (DATA / "stereo/motorcycle/im0.png", DATA / "stereo/motorcycle/im1.png"),
+    "cones": (DATA / "stereo/cones/im0.png", DATA / "stereo/cones/im1.png"),
+    "nyu 1-2": (DATA / "rgbd/nyu_kinect_5/color/1.png", DATA / "rgbd/nyu_kinect_5/color/2.png"),
+}
+
+
+def part_matching(args, bench, result, lines):
+    lines += ["### Matching time per pair (ratio test + mutual check; both directions)", "",
               "| pair | threads | keypoints | depthmine ms | cv2.BFMatcher ms | × cv2 |", "|---|---|---|---|---|---|"]
-    pairs = {
-        "motorcycle": (DATA / "stereo/motorcycle/im0.png", DATA / "stereo/motorcycle/im1.png"),
-        "cones": (DATA / "stereo/cones/im0.png", DATA / "stereo/cones/im1.png"),
-        "nyu 1-2": (DATA / "rgbd/nyu_kinect_5/color/1.png", DATA / "rgbd/nyu_kinect_5/color/2.png"),
-    }
-    for name, (a, b) in pairs.items():
+    for name, (a, b) in PAIRS.items():
         for threads in (1, 2):
             ours = json.loads(subprocess.check_output([str(bench), "matching", str(threads), str(args.reps), str(a), str(b)]))
             theirs, kps = time_cv2_matching(a, b, threads, args.reps)
             result["matching"].append({"pair": name, "threads": threads, "depthmine_ms": ours["median_ms"], "cv2_ms": theirs})
             lines.append(f"| {name} | {threads} | {ours['keypoints'][0]}+{ours['keypoints'][1]} (cv2 {kps[0]}+{kps[1]}) | "
                          f"{ours['median_ms']:.1f} | {theirs:.1f} | {ours['median_ms'] / theirs:.2f} |")
-    lines += ["", f"### Correct matches (within 2 px of the GT disparity; ratio {RATIO})", "",
-              "| pair | method | matches | with GT | correct | % correct | correct × cv2 (ratio test) |", "|---|---|---|---|---|---|---|"]
+    lines.append("")
+
+
+def part_correct(args, cli, result, lines):
+    import numpy as np
+
+    lines += [f"### Correct matches (within 2 px of the GT disparity; ratio {RATIO})", "",
+              "| pair | method | matches | with GT | correct | % correct | correct × cv2 default |",
+              "|---|---|---|---|---|---|---|"]
     for name in ("motorcycle", "cones"):
-        a, b = pairs[name]
+        a, b = PAIRS[name]
         disp = read_pfm(DATA / "stereo" / name / "disp0.pfm")
         mfile = OUT / f"features_{name}_matches.json"
         subprocess.check_call([str(cli), "match", str(a), str(b), "--out", str(mfile)])
         m = np.array(json.loads(mfile.read_text())["matches"], dtype=float).reshape(-1, 4)
-        rows = {"depthmine (ratio + mutual + max distance)": (m[:, :2], m[:, 2:])}
+        rows = {"depthmine default (ratio + mutual + max distance)": (m[:, :2], m[:, 2:])}
         for mutual in (False, True):
             x1, x2, _ = cv2_matches(a, b, mutual)
-            rows["cv2.SIFT + BFMatcher ratio" + (" + mutual" if mutual else "")] = (x1, x2)
-        base = count_correct(*rows["cv2.SIFT + BFMatcher ratio"], disp)[1]
+            rows["cv2.SIFT (our parameters) + BFMatcher ratio" + (" + mutual" if mutual else "")] = (x1, x2)
+        x1, x2, _ = cv2_matches(a, b, False, default=True)
+        rows["cv2.SIFT default + BFMatcher ratio"] = (x1, x2)
+        base = count_correct(*rows["cv2.SIFT default + BFMatcher ratio"], disp)[1]
         for method, (x1, x2) in rows.items():
             known, ok = count_correct(x1, x2, disp)
             result["correct"].append({"pair": name, "method": method, "matches": len(x1), "with_gt": known, "correct": ok})
             lines.append(f"| {name} | {method} | {len(x1)} | {known} | {ok} | {100 * ok / max(known, 1):.1f} | {ok / base:.3f} |")
+    lines.append("")
+
+
+def part_cap(args, cli, result, lines):
+    lines += ["### Keypoint cap on large real frames (F inliers of `depthmine reconstruct`)", "",
+              "| pair | size | keypoints default | inliers default | inliers uncapped | default / uncapped | "
+              "inliers old cap (4096 strongest) | old / uncapped |", "|---|---|---|---|---|---|---|---|"]
+    variants = {"default": [], "uncapped": ["--max-features", "100000000"],
+                "old": ["--fixed-cap", "--cap-order", "strongest"]}
+    for name, i, j in LARGE_PAIRS:
+        a, b = video_frame(name, i), video_frame(name, j)
+        r = {}
+        for v, flags in variants.items():
+            out = subprocess.run([str(cli), "reconstruct", str(a), str(b), "--json", *flags], capture_output=True, text=True)
+            r[v] = json.loads(out.stdout) if out.stdout.strip() else {}
+        n = {v: len(x.get("inliers", [])) for v, x in r.items()}
+        size = f"{r['default'].get('width')}×{r['default'].get('height')}"
+        kps = "+".join(str(k) for k in r["default"].get("num_keypoints", []))
+        result.setdefault("cap", []).append({"pair": f"{name} {i}-{j}", "inliers": n, "keypoints": r["default"].get("num_keypoints")})
+        lines.append(f"| {name} {i}-{j} | {size} | {kps} | {n['default']} | {n['uncapped']} | "
+                     f"{n['default'] / max(n['uncapped'], 1):.3f} | {n['old']} | {n['old'] / max(n['uncapped'], 1):.3f} |")
+    lines.append("")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--reps", type=int, default=5)
+    ap.add_argument("--parts", default="extraction,matching,correct,cap")
+    args = ap.parse_args()
+    ensure_venv()
+    parts = args.parts.split(",")
+    release = build("-p", "depthmine-bench", "-p", "depthmine", "--features", "depthmine-features/kornia")
+    bench, cli = release / "depthmine-bench", release / "depthmine"
+    lines = []
+    result = {"extraction": [], "matching": [], "correct": []}
+    if "extraction" in parts:
+        part_extraction(args, bench, result, lines)
+    if "matching" in parts:
+        part_matching(args, bench, result, lines)
+    if "correct" in parts:
+        part_correct(args, cli, result, lines)
+    if "cap" in parts:
+        part_cap(args, cli, result, lines)
     md = "\n".join(lines)
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "features.md").write_text(md + "\n")

@@ -1,6 +1,8 @@
 //! Keypoints and descriptors of one image: computed once per frame, reused by
 //! every pair the frame is in.
 
+use crate::options::CapOrder;
+
 /// Descriptor length.
 pub const DESCRIPTOR_LEN: usize = 128;
 
@@ -49,16 +51,17 @@ impl Features {
     }
 
     /// Builds features from raw SIFT output: normalises descriptors (RootSIFT or L2), drops
-    /// duplicates and non-finite rows, keeps the `max_features` strongest, and sorts keypoints
-    /// into a canonical order (row, column, size, angle) so the result never depends on how a
-    /// backend's threads interleaved.
+    /// duplicates and non-finite rows, keeps at most `cap` keypoints in `order`, and sorts
+    /// keypoints into a canonical order (row, column, size, angle) so the result never depends
+    /// on how a backend's threads interleaved.
     pub fn from_raw(
         width: u32,
         height: u32,
         keypoints: Vec<Keypoint>,
         raw: &[f32],
         root_sift: bool,
-        max_features: usize,
+        cap: usize,
+        order: CapOrder,
     ) -> Self {
         let mut rows: Vec<(Keypoint, [f32; DESCRIPTOR_LEN])> = keypoints
             .into_iter()
@@ -70,9 +73,22 @@ impl Features {
             })
             .filter(|(kp, _)| kp.x.is_finite() && kp.y.is_finite())
             .collect();
-        if rows.len() > max_features {
-            rows.sort_by(|a, b| b.0.response.total_cmp(&a.0.response));
-            rows.truncate(max_features);
+        if rows.len() > cap {
+            // Ties fall back to the position, so the kept set does not depend on the order the
+            // backend listed keypoints in.
+            let by_position = |a: &Keypoint, b: &Keypoint| a.y.total_cmp(&b.y).then(a.x.total_cmp(&b.x));
+            match order {
+                CapOrder::Strongest => {
+                    rows.sort_by(|(a, _), (b, _)| b.response.total_cmp(&a.response).then(by_position(a, b)))
+                }
+                CapOrder::LargestScales => rows.sort_by(|(a, _), (b, _)| {
+                    b.size
+                        .total_cmp(&a.size)
+                        .then(b.response.total_cmp(&a.response))
+                        .then(by_position(a, b))
+                }),
+            }
+            rows.truncate(cap);
         }
         rows.sort_by(|a, b| {
             a.0.y
@@ -181,25 +197,56 @@ mod tests {
 
     #[test]
     fn from_raw_is_canonical_and_capped() {
-        let kp = |x: f32, y: f32, r: f32| Keypoint {
+        let kp = |x: f32, y: f32, size: f32, r: f32| Keypoint {
             x,
             y,
-            size: 2.0,
+            size,
             angle_rad: 0.0,
             response: r,
         };
-        let raw: Vec<f32> = (0..3 * 128).map(|i| 1.0 + (i % 5) as f32).collect();
-        let a = Features::from_raw(
-            100,
-            100,
-            vec![kp(5.0, 9.0, 1.0), kp(1.0, 2.0, 3.0), kp(7.0, 2.0, 2.0)],
-            &raw,
-            true,
-            2,
+        let raw: Vec<f32> = (0..4 * 128).map(|i| 1.0 + (i % 5) as f32).collect();
+        // Strong small keypoints and weak large ones.
+        let keypoints = vec![
+            kp(5.0, 9.0, 2.0, 1.0),
+            kp(1.0, 2.0, 2.0, 3.0),
+            kp(7.0, 2.0, 8.0, 0.5),
+            kp(3.0, 4.0, 16.0, 0.2),
+        ];
+        let strongest = Features::from_raw(100, 100, keypoints.clone(), &raw, true, 2, CapOrder::Strongest);
+        assert_eq!(strongest.len(), 2);
+        let xy = |f: &Features| f.keypoints.iter().map(|k| (k.x, k.y)).collect::<Vec<_>>();
+        assert_eq!(
+            xy(&strongest),
+            vec![(1.0, 2.0), (5.0, 9.0)],
+            "the two strongest, in canonical order"
         );
-        assert_eq!(a.len(), 2);
-        assert_eq!((a.keypoints[0].x, a.keypoints[0].y), (1.0, 2.0));
-        assert_eq!((a.keypoints[1].x, a.keypoints[1].y), (7.0, 2.0));
-        assert_eq!(a.descriptors.len(), 2 * 128);
+        assert_eq!(strongest.descriptors.len(), 2 * 128);
+        let largest = Features::from_raw(100, 100, keypoints.clone(), &raw, true, 2, CapOrder::LargestScales);
+        assert_eq!(
+            xy(&largest),
+            vec![(7.0, 2.0), (3.0, 4.0)],
+            "the two largest: the smallest scales go first"
+        );
+        // The order the backend listed them in does not matter.
+        let mut reversed = keypoints.clone();
+        reversed.reverse();
+        let raw_reversed: Vec<f32> = raw.chunks(128).rev().flatten().copied().collect();
+        let again = Features::from_raw(100, 100, reversed, &raw_reversed, true, 2, CapOrder::LargestScales);
+        assert_eq!(again, largest);
+        let all = Features::from_raw(100, 100, keypoints, &raw, true, 10, CapOrder::LargestScales);
+        assert_eq!(all.len(), 4, "a cap above the count keeps every keypoint");
+    }
+
+    #[test]
+    fn the_cap_grows_with_the_image_area() {
+        let o = crate::SiftOptions::default();
+        assert_eq!(o.cap_for(640, 480), 4096);
+        assert_eq!(o.cap_for(320, 240), 4096, "never below max_features");
+        assert_eq!(o.cap_for(1280, 960), 4 * 4096);
+        let fixed = crate::SiftOptions {
+            cap_scales_with_area: false,
+            ..o
+        };
+        assert_eq!(fixed.cap_for(1280, 960), 4096);
     }
 }

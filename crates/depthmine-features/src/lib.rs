@@ -24,7 +24,7 @@ pub use error::FeatureError;
 pub use features::{normalize_descriptor, Features, Keypoint, DESCRIPTOR_LEN, DESCRIPTOR_STEPS};
 pub use gray_image::GrayImage;
 pub use matching::{match_features, FeatureMatch};
-pub use options::{Backend, MatchOptions, SiftOptions};
+pub use options::{Backend, CapOrder, MatchOptions, SiftOptions, CAP_REFERENCE_PIXELS};
 
 /// Extracts SIFT features of `image` with `backend`.
 pub fn extract_features(image: &GrayImage, options: &SiftOptions, backend: Backend) -> Result<Features, FeatureError> {
@@ -43,7 +43,8 @@ pub fn extract_features(image: &GrayImage, options: &SiftOptions, backend: Backe
         keypoints,
         &raw,
         options.root_sift,
-        options.max_features,
+        options.cap_for(image.width, image.height),
+        options.cap_order,
     ))
 }
 

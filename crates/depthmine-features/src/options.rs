@@ -41,12 +41,37 @@ impl Backend {
     }
 }
 
+/// Which keypoints a cap keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum CapOrder {
+    /// The largest scales, dropping the smallest first (as COLMAP does); the strongest response
+    /// among equal sizes. Fine-scale keypoints are the most numerous and the least repeatable
+    /// between views, so this keeps the matchable ones (the default).
+    #[default]
+    LargestScales,
+    /// The strongest DoG responses (OpenCV's `nfeatures`): they cluster at the finest scales,
+    /// and on large frames few of them repeat in the other view.
+    Strongest,
+}
+
+/// Image area at which the keypoint cap is `max_features` (640 × 480 pixels).
+pub const CAP_REFERENCE_PIXELS: u64 = 640 * 480;
+
 /// SIFT extraction options. Defaults are `cv::SIFT::create`'s, except the contrast threshold
 /// (COLMAP's, which the paper used) and a keypoint cap.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SiftOptions {
-    /// Keep at most this many keypoints (the strongest). Default 4096.
+    /// Keep at most this many keypoints on a 640 × 480 image ([`CAP_REFERENCE_PIXELS`]); on a
+    /// larger one the cap grows with the area (`cap_scales_with_area`). Default 4096.
     pub max_features: usize,
+    /// Which keypoints the cap keeps. Default [`CapOrder::LargestScales`].
+    #[serde(default)]
+    pub cap_order: CapOrder,
+    /// Scale the cap with the image area (never below `max_features`): a frame of 4× the
+    /// pixels keeps up to 4× the keypoints. Default true.
+    #[serde(default = "portable_by_default")]
+    pub cap_scales_with_area: bool,
     /// −1: upsample the image 2× before the pyramid (OpenCV's, COLMAP's and VLFeat's default);
     /// 0: start at the input resolution (about 3× faster, roughly half the keypoints). Default −1.
     pub first_octave: i32,
@@ -79,6 +104,8 @@ impl Default for SiftOptions {
     fn default() -> Self {
         Self {
             max_features: 4096,
+            cap_order: CapOrder::LargestScales,
+            cap_scales_with_area: true,
             first_octave: -1,
             octave_layers: 3,
             contrast_threshold: 0.02,
@@ -91,6 +118,16 @@ impl Default for SiftOptions {
 }
 
 impl SiftOptions {
+    /// The keypoint cap for an image of `width × height`.
+    pub fn cap_for(&self, width: u32, height: u32) -> usize {
+        if !self.cap_scales_with_area {
+            return self.max_features;
+        }
+        let pixels = u64::from(width) * u64::from(height);
+        let scaled = (self.max_features as u128 * u128::from(pixels)).div_ceil(u128::from(CAP_REFERENCE_PIXELS));
+        usize::try_from(scaled).unwrap_or(usize::MAX).max(self.max_features)
+    }
+
     /// Checks the options (an error says which one is out of range).
     pub fn validate(&self) -> Result<(), FeatureError> {
         let bad = |m: &str| Err(FeatureError::InvalidOptions(m.to_string()));

@@ -1,7 +1,7 @@
 //! Feature-extraction and matching flags shared by `match` and `reconstruct`.
 
 use clap::{Args, ValueEnum};
-use depthmine_features::{Backend, MatchOptions, SiftOptions};
+use depthmine_features::{Backend, CapOrder, MatchOptions, SiftOptions};
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum BackendArg {
@@ -11,14 +11,31 @@ pub enum BackendArg {
     Kornia,
 }
 
+/// Which keypoints a cap keeps.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum CapOrderArg {
+    /// Drop the smallest scales first.
+    LargestScales,
+    /// Keep the strongest DoG responses.
+    Strongest,
+}
+
 #[derive(Debug, Args)]
 pub struct FeatureArgs {
     /// SIFT implementation.
     #[arg(long, value_enum)]
     pub backend: Option<BackendArg>,
-    /// Keep at most this many keypoints per image (the strongest).
+    /// Keep at most this many keypoints on a 640×480 image; the cap grows with the image area
+    /// (see --fixed-cap).
     #[arg(long, default_value_t = SiftOptions::default().max_features)]
     pub max_features: usize,
+    /// Which keypoints the cap keeps: the largest scales (COLMAP's rule) or the strongest
+    /// responses (OpenCV's nfeatures).
+    #[arg(long, value_enum, default_value_t = CapOrderArg::LargestScales)]
+    pub cap_order: CapOrderArg,
+    /// Apply --max-features as it is to every image size.
+    #[arg(long)]
+    pub fixed_cap: bool,
     /// −1 upsamples 2× first (OpenCV/COLMAP default; default of match/reconstruct); 0 starts at
     /// the input resolution (default of mine: 3.5× faster SIFT on 640-px frames).
     #[arg(long, allow_hyphen_values = true)]
@@ -59,6 +76,11 @@ impl FeatureArgs {
     pub fn sift_options(&self) -> SiftOptions {
         SiftOptions {
             max_features: self.max_features,
+            cap_order: match self.cap_order {
+                CapOrderArg::LargestScales => CapOrder::LargestScales,
+                CapOrderArg::Strongest => CapOrder::Strongest,
+            },
+            cap_scales_with_area: !self.fixed_cap,
             first_octave: self.first_octave.unwrap_or(SiftOptions::default().first_octave),
             contrast_threshold: self.contrast_threshold,
             edge_threshold: self.edge_threshold,
