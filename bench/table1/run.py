@@ -189,6 +189,12 @@ def table(rows, names, args, sessions):
         agreement = f"{agreement[0]:.2f} % of {agreement[1]}" if agreement else "—"
         md.append(f"| {r['training_set']} | {f'{paper:.2f} % ({label})' if paper else '—'} | {r['images']} | "
                   f"{agreement} | " + " | ".join(cells) + " |")
+    # The trivial rules on the same test pairs (`depth eval` reports them beside every model).
+    first = next((run for r in rows for run in r["runs"] if all("rules" in run.get(n, {}) for n in names)), None)
+    if first:
+        for rule in first[names[0]]["rules"]:
+            cells = [f"{first[n]['rules'][rule]:.2f} %" for n in names]
+            md.append(f"| rule: {rule.replace('_', ' ')} | — | — | — | " + " | ".join(cells) + " |")
     md.append("")
     done = "; ".join(f"seeds {r['seeds']} in a run of {r['seconds']:.0f} s" for r in sessions)
     md.append(f"Mean (min–max) over training seeds {args.seeds}; {args.clips} training clips, {args.test_clips} "

@@ -120,6 +120,11 @@ fn train_eval_predict_resume_and_bad_input() {
         ])))
         .expect("json");
         assert!(v["pairs"].as_u64().expect("pairs") > 0);
+        // The trivial rules on the same pairs: these toy labels are "the top point is farther",
+        // which is exactly "the lower point is closer"; a coin flip is near 50 %.
+        let rule = |name: &str| v["rules"][name].as_f64().unwrap_or_else(|| panic!("rule {name}: {v}"));
+        assert!(rule("lower_is_closer") < 5.0, "{v}");
+        assert!((20.0..80.0).contains(&rule("random")), "{v}");
         v["whdr"].as_f64().expect("whdr")
     };
     let (on_index, on_diw) = (whdr(&index), whdr(&diw));

@@ -18,6 +18,7 @@ mod error;
 mod loss;
 mod model;
 mod model_file;
+mod rules;
 mod train;
 mod whdr;
 
@@ -27,6 +28,7 @@ pub use error::DepthError;
 pub use loss::{ranking_loss, ranking_loss_reference, PairIndices};
 pub use model::{Hourglass, HourglassConfig, InputSize};
 pub use model_file::{load_model, model_from_bytes, save_model, DepthModel};
+pub use rules::{rule_whdr, DepthRule};
 pub use train::{evaluate, predict, train, DepthMap, DepthTrainOptions, EpochReport, TrainedDepth};
 pub use whdr::{whdr, WhdrReport};
 
