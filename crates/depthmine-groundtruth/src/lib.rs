@@ -29,7 +29,7 @@ pub use gt_quality::{gt_quality, ordinal_agreement, GtQuality, OrdinalAgreement}
 pub use intrinsics::PinholeIntrinsics;
 pub use middlebury::{read_calib, MiddleburyCalib, MiddleburySequence};
 pub use pfm::{parse_pfm, read_pfm, write_pfm, PfmError, PfmImage};
-pub use pose::{parse_pose_lines, read_pose_lines, rotation_from_matrix, world_from_cam_from_tum_line};
+pub use pose::{parse_pose_lines, read_pose_lines, rotation_from_matrix, world_from_cam_from_tum_line, PoseParseError};
 pub use rgbd::{reprojection_check, ReprojectionCheck, RgbdFrame, RgbdSequence};
 pub use seven_scenes::{parse_pose_matrix, SevenScenesSequence};
 pub use shared_data::locate_shared_data;

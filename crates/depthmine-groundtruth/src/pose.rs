@@ -22,22 +22,48 @@ pub fn world_from_cam_from_tum_line(values: &[f64; 7]) -> Option<Isometry3<f64>>
 /// How far a pose file's 3×3 block may be from a rotation (max |RᵀR − I|) before it is refused.
 const MAX_ORTHONORMALITY_ERROR: f64 = 0.05;
 
+/// Why a pose (a line, a matrix, a rotation block) could not be read; the message says what
+/// is wrong, the caller adds the file.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct PoseParseError(pub String);
+
+impl From<String> for PoseParseError {
+    fn from(message: String) -> Self {
+        Self(message)
+    }
+}
+
+impl From<&str> for PoseParseError {
+    fn from(message: &str) -> Self {
+        Self(message.to_string())
+    }
+}
+
+impl From<PoseParseError> for String {
+    fn from(e: PoseParseError) -> Self {
+        e.0
+    }
+}
+
 /// The rotation nearest to a 3×3 block read from a pose file, or why it is none: not finite,
 /// a reflection (determinant ≤ 0, e.g. `diag(1, 1, −1)`), or far from orthonormal.
 /// (nalgebra's `Rotation3::from_matrix` iterates without bound and never ends on a reflection.)
-pub fn rotation_from_matrix(r: &Matrix3<f64>) -> Result<UnitQuaternion<f64>, String> {
+pub fn rotation_from_matrix(r: &Matrix3<f64>) -> Result<UnitQuaternion<f64>, PoseParseError> {
     if !r.iter().all(|v| v.is_finite()) {
         return Err("rotation has non-finite entries".into());
     }
     let det = r.determinant();
     if det <= 0.0 {
-        return Err(format!(
+        return Err(PoseParseError(format!(
             "rotation block has determinant {det:.3} (a reflection, not a rotation)"
-        ));
+        )));
     }
     let off = (r.transpose() * r - Matrix3::identity()).amax();
     if off > MAX_ORTHONORMALITY_ERROR {
-        return Err(format!("rotation block is not orthonormal (|RᵀR − I| = {off:.3})"));
+        return Err(PoseParseError(format!(
+            "rotation block is not orthonormal (|RᵀR − I| = {off:.3})"
+        )));
     }
     // Bounded iterations: the block is near a rotation, so this converges in a few steps.
     let rot = Rotation3::from_matrix_eps(r, 1e-12, 100, Rotation3::identity());
@@ -51,7 +77,7 @@ pub fn read_pose_lines(path: &Path) -> Result<Vec<Isometry3<f64>>, GroundTruthEr
 }
 
 /// [`read_pose_lines`] on text; the error names the line.
-pub fn parse_pose_lines(text: &str) -> Result<Vec<Isometry3<f64>>, String> {
+pub fn parse_pose_lines(text: &str) -> Result<Vec<Isometry3<f64>>, PoseParseError> {
     let mut poses = Vec::new();
     for (n, line) in text.lines().enumerate() {
         let line = line.trim();

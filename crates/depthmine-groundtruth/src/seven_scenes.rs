@@ -9,6 +9,7 @@ use nalgebra::{Isometry3, Matrix3, Matrix4, Translation3};
 use crate::depth_map::read_depth_u16;
 use crate::error::GroundTruthError;
 use crate::intrinsics::PinholeIntrinsics;
+use crate::pose::PoseParseError;
 use crate::rgbd::{check_same_size, RgbdFrame, RgbdSequence};
 
 /// 7-Scenes' published Kinect intrinsics.
@@ -34,17 +35,17 @@ fn read_numbers(path: &Path) -> Result<Vec<f64>, GroundTruthError> {
     parse_numbers(&text).map_err(|m| GroundTruthError::format(path, m))
 }
 
-fn parse_numbers(text: &str) -> Result<Vec<f64>, String> {
+fn parse_numbers(text: &str) -> Result<Vec<f64>, PoseParseError> {
     text.split_whitespace()
-        .map(|t| t.parse().map_err(|_| format!("not a number: {t:?}")))
+        .map(|t| t.parse().map_err(|_| PoseParseError(format!("not a number: {t:?}"))))
         .collect()
 }
 
 /// A rigid transform from the text of a 4×4 matrix (a 7-Scenes / 3DMatch `pose.txt`).
-pub fn parse_pose_matrix(text: &str) -> Result<Isometry3<f64>, String> {
+pub fn parse_pose_matrix(text: &str) -> Result<Isometry3<f64>, PoseParseError> {
     let v = parse_numbers(text)?;
     if v.len() != 16 || !v.iter().all(|x| x.is_finite()) {
-        return Err(format!("{} numbers; a 4×4 matrix expected", v.len()));
+        return Err(PoseParseError(format!("{} numbers; a 4×4 matrix expected", v.len())));
     }
     let m = Matrix4::from_row_slice(&v);
     let r: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into();

@@ -1,7 +1,10 @@
 //! TUM RGB-D layout: `rgb.txt` and `depth.txt` (`timestamp path` lines), `groundtruth.txt`
 //! (`timestamp tx ty tz qx qy qz qw`, camera-to-world), 16-bit depth in 1/5000 m.
 //! Depth and pose are associated to each colour frame by the nearest timestamp
-//! (within 20 ms). Frame numbers are 0-based line indices of `rgb.txt`. Intrinsics come
+//! (within 20 ms), or read from `associate.txt` (`t_rgb rgb_path t_depth depth_path` lines,
+//! as TUM's `associate.py` writes it) when there is no `rgb.txt`. Entries whose colour or depth
+//! image is not in the folder (a partial copy of a sequence) are skipped. Frame numbers are
+//! 0-based indices of the frames kept, in list order. Intrinsics come
 //! from `intrinsics.txt` (`fx fy cx cy`) when present, else from the caller.
 //! An optional `mask.txt` (`timestamp path`) lists moving-object masks (8-bit, non-zero = moving).
 
@@ -12,7 +15,7 @@ use nalgebra::Isometry3;
 use crate::depth_map::read_depth_u16;
 use crate::error::GroundTruthError;
 use crate::intrinsics::PinholeIntrinsics;
-use crate::pose::world_from_cam_from_tum_line;
+use crate::pose::{world_from_cam_from_tum_line, PoseParseError};
 use crate::rgbd::{RgbdFrame, RgbdSequence};
 use crate::simple_layout::read_intrinsics_sidecar;
 
@@ -46,7 +49,7 @@ fn read_list(path: &Path) -> Result<Vec<(f64, Vec<String>)>, GroundTruthError> {
 
 /// A TUM trajectory (`groundtruth.txt`): `timestamp tx ty tz qx qy qz qw` per line, camera to
 /// world; every token must parse (a dropped token would shift the pose).
-pub fn parse_trajectory(text: &str) -> Result<Vec<(f64, Isometry3<f64>)>, String> {
+pub fn parse_trajectory(text: &str) -> Result<Vec<(f64, Isometry3<f64>)>, PoseParseError> {
     parse_list(text)?
         .into_iter()
         .map(|(t, v)| {
@@ -64,7 +67,7 @@ pub fn parse_trajectory(text: &str) -> Result<Vec<(f64, Isometry3<f64>)>, String
 }
 
 /// Lines of `timestamp token…` (blank and `#` lines skipped).
-fn parse_list(text: &str) -> Result<Vec<(f64, Vec<String>)>, String> {
+fn parse_list(text: &str) -> Result<Vec<(f64, Vec<String>)>, PoseParseError> {
     let mut out = Vec::new();
     for (n, line) in text.lines().enumerate() {
         let line = line.trim();
@@ -88,17 +91,64 @@ fn nearest<T>(list: &[(f64, T)], t: f64) -> Option<&T> {
         .map(|e| &e.1)
 }
 
+/// (colour timestamp, colour path, depth path) of every listed frame whose colour image is in
+/// the folder: each `rgb.txt` entry with the nearest `depth.txt` entry, or `associate.txt`'s
+/// lines when there is no `rgb.txt` (`rgb` is then empty).
+fn associations(
+    root: &Path,
+    rgb: &[(f64, Vec<String>)],
+    depth: &[(f64, Vec<String>)],
+) -> Result<Vec<(f64, PathBuf, PathBuf)>, GroundTruthError> {
+    let associate = root.join("associate.txt");
+    if !root.join("rgb.txt").exists() && associate.exists() {
+        return read_list(&associate)?
+            .into_iter()
+            .map(|(t, parts)| match parts.as_slice() {
+                [color, _, depth, ..] => Ok((t, root.join(color), root.join(depth))),
+                _ => Err(GroundTruthError::format(
+                    &associate,
+                    format!("{t}: `t_rgb rgb_path t_depth depth_path` expected"),
+                )),
+            })
+            .collect();
+    }
+    rgb.iter()
+        .filter(|(_, parts)| parts.first().is_none_or(|p| root.join(p).is_file()))
+        .map(|(t, parts)| {
+            let color = parts
+                .first()
+                .ok_or_else(|| GroundTruthError::format(root.join("rgb.txt"), format!("{t}: no path")))?;
+            let depth = nearest(depth, *t).and_then(|p| p.first()).ok_or_else(|| {
+                GroundTruthError::format(root.join("depth.txt"), format!("no depth within {MAX_DT_S} s of {t}"))
+            })?;
+            Ok((*t, root.join(color), root.join(depth)))
+        })
+        .collect()
+}
+
 impl TumSequence {
     /// Opens a sequence folder, with `intrinsics.txt` or else `default_intrinsics`.
     pub fn open(root: &Path, default_intrinsics: Option<PinholeIntrinsics>) -> Result<Self, GroundTruthError> {
-        let rgb = read_list(&root.join("rgb.txt"))?;
+        let from_associate = !root.join("rgb.txt").exists() && root.join("associate.txt").exists();
+        let rgb = if from_associate {
+            Vec::new()
+        } else {
+            read_list(&root.join("rgb.txt"))?
+        };
         let intrinsics = match read_intrinsics_sidecar(&root.join("intrinsics.txt")) {
             Ok((k, _)) => k,
             Err(_) => default_intrinsics.ok_or_else(|| {
                 GroundTruthError::format(root.join("intrinsics.txt"), "missing, and no intrinsics were given")
             })?,
         };
-        let depth = read_list(&root.join("depth.txt"))?;
+        let depth = if from_associate {
+            Vec::new()
+        } else {
+            // Only depth maps that are here can be associated.
+            let mut listed = read_list(&root.join("depth.txt"))?;
+            listed.retain(|(_, p)| p.first().is_some_and(|p| root.join(p).is_file()));
+            listed
+        };
         let gt_path = root.join("groundtruth.txt");
         let poses: Vec<(f64, Isometry3<f64>)> = if gt_path.exists() {
             let text = std::fs::read_to_string(&gt_path).map_err(|e| GroundTruthError::io(&gt_path, e))?;
@@ -112,28 +162,23 @@ impl TumSequence {
             Vec::new()
         };
         let mut frames = Vec::new();
-        for (t, parts) in &rgb {
-            let color = root.join(
-                parts
-                    .first()
-                    .ok_or_else(|| GroundTruthError::format(root.join("rgb.txt"), format!("{t}: no path")))?,
-            );
-            let depth = nearest(&depth, *t)
-                .and_then(|p| p.first())
-                .map(|p| root.join(p))
-                .ok_or_else(|| {
-                    GroundTruthError::format(root.join("depth.txt"), format!("no depth within {MAX_DT_S} s of {t}"))
-                })?;
-            let mask = nearest(&masks, *t).and_then(|p| p.first()).map(|p| root.join(p));
+        for (t, color, depth) in associations(root, &rgb, &depth)? {
+            if !color.exists() {
+                continue;
+            }
+            let mask = nearest(&masks, t).and_then(|p| p.first()).map(|p| root.join(p));
             frames.push(TumFrame {
                 color,
                 depth,
                 mask,
-                world_from_cam: nearest(&poses, *t).copied(),
+                world_from_cam: nearest(&poses, t).copied(),
             });
         }
         if frames.is_empty() {
-            return Err(GroundTruthError::format(root.join("rgb.txt"), "no frames"));
+            return Err(GroundTruthError::format(
+                root.join("rgb.txt"),
+                "no frame whose colour image is in the folder",
+            ));
         }
         Ok(Self {
             root: root.to_path_buf(),

@@ -84,6 +84,35 @@ fn real_rgbd_sets_reproject_consistently() {
     assert!(reprojection_check(&a3, &b3, 0.05, 2).expect("poses").fraction() < 0.5);
 }
 
+/// `rgbd/tum_fr1_desk_9` is 9 frames of a 600-frame sequence with the full `rgb.txt`,
+/// `depth.txt` and trajectory: the reader must take `associate.txt` and the frames present,
+/// and the poses it associates must move each frame's depth onto its neighbour's.
+#[test]
+fn a_partial_tum_copy_reads_its_associated_frames() {
+    let Some(data) = data_dir() else { return };
+    let root = data.join("rgbd/tum_fr1_desk_9");
+    let fr1 = PinholeIntrinsics::new(517.3, 516.5, 318.6, 255.3);
+    let seq = TumSequence::open(&root, Some(fr1)).expect("tum fr1/desk");
+    assert_eq!(
+        seq.frame_ids().len(),
+        9,
+        "the nine associated frames, not the 600 listed"
+    );
+    for i in 0..8u32 {
+        let (a, b) = (seq.load(i).expect("frame"), seq.load(i + 1).expect("frame"));
+        assert!(a.world_from_cam.is_some(), "frame {i} has a GT pose");
+        let check = reprojection_check(&a, &b, 0.05, 2).expect("poses");
+        eprintln!(
+            "tum_fr1_desk_9 {i}->{}: {:.1} % of {} pixels within 5 %",
+            i + 1,
+            100.0 * check.fraction(),
+            check.compared
+        );
+        assert!(check.compared > 10_000);
+        assert!(check.fraction() > 0.8, "{i}->{}: {:.3}", i + 1, check.fraction());
+    }
+}
+
 #[test]
 fn middlebury_depth_follows_the_calibration() {
     let Some(data) = data_dir() else { return };

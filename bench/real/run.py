@@ -1,0 +1,164 @@
+#!/usr/bin/env python3
+"""Real-data evaluation, to rerun after every change that touches quality: QANet on training
+sets built from every real RGB-D set in ../shared/data (per set and pooled: AUC, upper bound,
+random, gap share, every hand-made ranking), and every real video mined with the default τ
+and with --no-filter (images kept / written unfiltered, the score distribution, the focal
+estimates; KITTI's against its calibrated focal length).
+
+No Python package is needed beyond the standard library (the binary does the work).
+
+Usage: python3 bench/real/run.py [--out bench/out/real]
+"""
+import argparse
+import json
+import shutil
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from common import OUT, ROOT, build  # noqa: E402
+
+DATA = ROOT.parent / "shared" / "data"
+# (name, folder, build-set flags); frames are few, so every pair of nearby frames is tried.
+RGBD_SETS = [
+    ("nyu_kinect_5", "rgbd/nyu_kinect_5",
+     ["--format", "simple", "--intrinsics", "518,519,325.5,253.5", "--depth-scale", "0.001",
+      "--pairs-per-sequence", "10", "--gap", "1:4"]),
+    ("icl_nuim_5", "rgbd/icl_nuim_5",
+     ["--format", "simple", "--intrinsics", "481.2,-480,319.5,239.5", "--depth-scale", "0.0002",
+      "--pairs-per-sequence", "10", "--gap", "1:4"]),
+    ("tum_fr1_desk_9", "rgbd/tum_fr1_desk_9",
+     ["--format", "tum", "--intrinsics", "517.3,516.5,318.6,255.3", "--pairs-per-sequence", "30", "--gap", "1:8"]),
+    ("sun3d_5", "rgbd/sun3d_5/seq-01",
+     ["--format", "7scenes", "--intrinsics", "570.34,570.34,320,240", "--pairs-per-sequence", "10", "--gap", "1:4"]),
+]
+# Real RGB-D data here that no reader takes yet, and why.
+NOT_READ = {
+    "tum_fr2_pair": "no poses: GT quality needs none, but the simple layout reader expects pose.txt",
+    "tum_pairs_2": "its case_N/{img,dep,pose}_{prev,curr} layout has no reader yet",
+}
+VIDEOS = ["bikes.mp4", "kitti07.mp4", "solidWhiteRight.mp4", "cut3r_hotel.mp4", "cut3r_room_13", "apple.mp4",
+          "tree.avi", "carphone_pristine.mp4"]
+KITTI_FOCAL_PX, KITTI_WIDTH = 707.09, 1226
+
+
+def run(cmd, **kw):
+    return subprocess.run([str(c) for c in cmd], capture_output=True, text=True, **kw)
+
+
+def qanet_sets(cli, out):
+    rows, parts = [], []
+    for name, folder, flags in RGBD_SETS:
+        path = DATA / folder
+        if not path.exists():
+            rows.append({"set": name, "skipped": "not in ../shared/data"})
+            continue
+        jsonl = out / f"{name}.jsonl"
+        r = run([cli, "-q", "qanet", "build-set", "--rgbd", path, *flags, "--out", jsonl])
+        if r.returncode != 0 or not jsonl.exists() or not jsonl.read_text().strip():
+            rows.append({"set": name, "skipped": (r.stderr.strip().splitlines() or ["no reconstruction"])[-1]})
+            continue
+        parts.append(jsonl.read_text())
+        rows.append({"set": name, **json.loads(run([cli, "qanet", "eval", "--data", jsonl, "--json"]).stdout)})
+    pooled = out / "pooled.jsonl"
+    pooled.write_text("".join(p if p.endswith("\n") else p + "\n" for p in parts))
+    if parts:
+        rows.append({"set": "pooled", **json.loads(run([cli, "qanet", "eval", "--data", pooled, "--json"]).stdout)})
+    return rows
+
+
+def manifests(folder):
+    return [json.loads(p.read_text()) for p in sorted((folder / "manifests").glob("*.json"))]
+
+
+def mine_videos(cli, out):
+    rows = []
+    for video in VIDEOS:
+        path = DATA / "video" / video
+        if not path.exists():
+            rows.append({"video": video, "skipped": "not in ../shared/data"})
+            continue
+        stem = video.split(".")[0]
+        folders = {"filtered": out / f"mine_{stem}", "unfiltered": out / f"mine_{stem}_uf"}
+        for kind, folder in folders.items():
+            shutil.rmtree(folder, ignore_errors=True)
+            flags = ["--no-filter"] if kind == "unfiltered" else []
+            r = run([cli, "-q", "mine", path, "--out", folder, "--no-progress", *flags])
+            if r.returncode not in (0, 3):
+                sys.exit(f"mine {video}: {r.stderr}")
+        f, u = manifests(folders["filtered"])[0], manifests(folders["unfiltered"])[0]
+        scores = f["stats"]["scores"]
+        focals = [r["focal_px"] for r in u["images"]]
+        width = f["stats"]["width"]
+        row = {
+            "video": video,
+            "status": f["status"],
+            "frames": f["stats"]["frames_decoded"],
+            "size": f"{width}×{f['stats']['height']}",
+            "pairs_planned": f["stats"]["pairs_planned"],
+            "reconstructed": f["stats"]["reconstructions"],
+            "images_kept": f["stats"]["images"],
+            "images_unfiltered": u["stats"]["images"],
+            "rejections": f["stats"]["rejections"],
+            "score_quartiles": statistics.quantiles(scores, n=4) if len(scores) >= 2 else scores,
+            "focal_px_median": statistics.median(focals) if focals else None,
+        }
+        if stem == "kitti07" and focals:
+            truth = KITTI_FOCAL_PX * width / KITTI_WIDTH
+            row["focal_truth_px"] = truth
+            row["focal_error_median_pct"] = 100 * statistics.median(abs(x / truth - 1) for x in focals)
+        rows.append(row)
+    return rows
+
+
+def markdown(sets, videos):
+    md = ["### QANet on real RGB-D sets (the shipped model)", "",
+          "| set | reconstructions | AUC | upper | random | gap share | reproj. error | inlier count | tri. angle | focal obs. |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in sets:
+        if "skipped" in r:
+            md.append(f"| {r['set']} | skipped: {r['skipped']} | | | | | | | | |")
+            continue
+        b = r["baselines"]
+        md.append(f"| {r['set']} | {r['records']} | {r['auc']:.2f} | {r['auc_upper']:.2f} | {r['auc_random']:.2f} | "
+                  f"{r['gap_share']:.3f} | {b['reprojection_error']:.2f} | {b['inlier_count']:.2f} | "
+                  f"{b['median_triangulation_angle']:.2f} | {b['focal_observability']:.2f} |")
+    for name, why in NOT_READ.items():
+        md.append(f"| {name} | not read: {why} | | | | | | | | |")
+    md += ["", "### Real videos mined (default τ and --no-filter)", "",
+           "| video | size | frames | pairs | reconstructed | images kept | unfiltered | kept share | score quartiles | focal px (median) |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in videos:
+        if "skipped" in r:
+            md.append(f"| {r['video']} | skipped: {r['skipped']} | | | | | | | | |")
+            continue
+        share = r["images_kept"] / r["images_unfiltered"] if r["images_unfiltered"] else float("nan")
+        q = ", ".join(f"{x:.2f}" for x in r["score_quartiles"])
+        focal = f"{r['focal_px_median']:.0f}" if r["focal_px_median"] else "—"
+        if "focal_truth_px" in r:
+            focal += f" (truth {r['focal_truth_px']:.0f}; median error {r['focal_error_median_pct']:.0f} %)"
+        md.append(f"| {r['video']} | {r['size']} | {r['frames']} | {r['pairs_planned']} | {r['reconstructed']} | "
+                  f"{r['images_kept']} | {r['images_unfiltered']} | {share:.2f} | {q} | {focal} |")
+    return "\n".join(md)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--out", type=Path, default=OUT / "real")
+    args = ap.parse_args()
+    if not DATA.exists():
+        sys.exit(f"{DATA} not found: the real data is needed")
+    cli = build("-p", "depthmine", "--features", "depthmine-features/kornia") / "depthmine"
+    args.out.mkdir(parents=True, exist_ok=True)
+    sets = qanet_sets(cli, args.out)
+    videos = mine_videos(cli, args.out)
+    md = markdown(sets, videos)
+    (args.out / "real.md").write_text(md + "\n")
+    (args.out / "real.json").write_text(json.dumps({"qanet": sets, "videos": videos}, indent=1))
+    print(md)
+
+
+if __name__ == "__main__":
+    main()
