@@ -35,8 +35,8 @@ def make_synthetic_clip(bin_dir, work):
                            "--frames", "150", "--size", "640x360", "--scenario", "general"], stdout=subprocess.DEVNULL)
     subprocess.check_call(["ffmpeg", "-v", "error", "-y", "-framerate", "30", "-i", str(seq / "rgb" / "%04d.png"),
                            "-c:v", "libx264", "-crf", "18", "-pix_fmt", "yuv420p",
-                           # bit-exact RGB→YUV: the same clip on every CPU
-                           "-sws_flags", "bitexact+accurate_rnd+full_chroma_int", str(clip)])
+                           # the same clip on every CPU and run: bit-exact RGB→YUV, one x264 thread
+                           "-threads", "1", "-sws_flags", "bitexact+accurate_rnd+full_chroma_int", str(clip)])
     return clip
 
 

@@ -36,12 +36,13 @@ fn synth_video(dir: &Path, name: &str, seed: u64, scenario: &str, frames: usize)
         scenario,
     ]));
     let video = dir.join(format!("{name}.mp4"));
-    // swscale's SIMD RGB→YUV conversion rounds differently per CPU: without bit-exact flags
-    // the test's clips (and so its figures) depended on the machine it ran on.
+    // The same clip on every machine and run: swscale's SIMD RGB→YUV conversion rounds
+    // differently per CPU (hence the bit-exact flags), and multi-threaded x264 output depends on
+    // thread timing (a loaded machine encoded other bytes), hence one encoder thread.
     let out = Command::new("ffmpeg")
         .args(["-v", "error", "-y", "-framerate", "25", "-i"])
         .arg(seq.join("rgb").join("%04d.png"))
-        .args(["-c:v", "libx264", "-crf", "16", "-pix_fmt", "yuv420p"])
+        .args(["-c:v", "libx264", "-crf", "16", "-pix_fmt", "yuv420p", "-threads", "1"])
         .args(["-sws_flags", "bitexact+accurate_rnd+full_chroma_int"])
         .arg(&video)
         .output()
