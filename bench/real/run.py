@@ -36,7 +36,7 @@ RGBD_SETS = [
 ]
 # Real RGB-D data here that no reader takes yet, and why.
 NOT_READ = {
-    "tum_fr2_pair": "no poses: GT quality needs none, but the simple layout reader expects pose.txt",
+    "tum_fr2_pair": "its flat rgb_N/depth_N layout (no poses) has no reader yet",
     "tum_pairs_2": "its case_N/{img,dep,pose}_{prev,curr} layout has no reader yet",
 }
 VIDEOS = ["bikes.mp4", "kitti07.mp4", "solidWhiteRight.mp4", "cut3r_hotel.mp4", "cut3r_room_13", "apple.mp4",

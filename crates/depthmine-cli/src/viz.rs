@@ -34,10 +34,9 @@ pub fn draw_matches(path1: &Path, path2: &Path, matches: &[Match], inliers: &[us
             draw_line_segment_mut(&mut canvas, p1, p2, colour);
         }
     }
-    let tmp = out.with_extension("tmp.png");
+    let mut png = std::io::Cursor::new(Vec::new());
     canvas
-        .save(&tmp)
-        .with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, out).with_context(|| format!("cannot write {}", out.display()))?;
-    Ok(())
+        .write_to(&mut png, image::ImageFormat::Png)
+        .with_context(|| format!("cannot encode {}", out.display()))?;
+    Ok(depthmine_dataset::write_atomically(out, png.get_ref())?)
 }

@@ -2,6 +2,30 @@
 
 use std::path::PathBuf;
 
+/// Why bytes are not what a format says, in words (the caller adds the file): the error of the
+/// byte-level parsers (`.npy`, PFM, pose lists), which see no path.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct ParseError(pub String);
+
+impl From<String> for ParseError {
+    fn from(message: String) -> Self {
+        Self(message)
+    }
+}
+
+impl From<&str> for ParseError {
+    fn from(message: &str) -> Self {
+        Self(message.to_string())
+    }
+}
+
+impl From<ParseError> for String {
+    fn from(e: ParseError) -> Self {
+        e.0
+    }
+}
+
 /// What went wrong, and in which file.
 #[derive(Debug, thiserror::Error)]
 pub enum DatasetError {

@@ -39,7 +39,7 @@ pub mod seed;
 
 pub use atomic::{clean_temporaries, sync_dir, write_atomically};
 pub use best_epoch::{BestEpoch, Goal};
-pub use error::DatasetError;
+pub use error::{DatasetError, ParseError};
 pub use hash::{salt, sha256_hex};
 pub use index::{rebuild_index, DatasetSummary};
 pub use layout::{BadManifest, Layout, ManifestScan};

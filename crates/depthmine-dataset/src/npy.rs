@@ -58,21 +58,7 @@ pub fn read_npy_f32(path: &Path) -> Result<NpyArray, DatasetError> {
 }
 
 /// Why bytes are not a float32 `.npy` array (the message says what is wrong).
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{0}")]
-pub struct NpyError(pub String);
-
-impl From<String> for NpyError {
-    fn from(message: String) -> Self {
-        Self(message)
-    }
-}
-
-impl From<&str> for NpyError {
-    fn from(message: &str) -> Self {
-        Self(message.to_string())
-    }
-}
+pub type NpyError = crate::error::ParseError;
 
 /// The header's text and where the data starts.
 fn split_header(bytes: &[u8]) -> Result<(&str, usize), NpyError> {
@@ -85,10 +71,12 @@ fn split_header(bytes: &[u8]) -> Result<(&str, usize), NpyError> {
             u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
             12,
         ),
-        v => return Err(NpyError(format!("unsupported .npy version {v}"))),
+        v => return Err(NpyError::from(format!("unsupported .npy version {v}"))),
     };
     if len > MAX_HEADER_BYTES {
-        return Err(NpyError(format!("header of {len} bytes (at most {MAX_HEADER_BYTES})")));
+        return Err(NpyError::from(format!(
+            "header of {len} bytes (at most {MAX_HEADER_BYTES})"
+        )));
     }
     let end = start.checked_add(len).ok_or("header length overflows")?;
     let header = bytes.get(start..end).ok_or_else(|| {
@@ -121,7 +109,10 @@ fn parse_shape(header: &str) -> Result<Vec<usize>, NpyError> {
         .map(|s| s.parse::<usize>().map_err(|e| format!("shape ({inner}): {s:?}: {e}")))
         .collect::<Result<_, _>>()?;
     if shape.len() > MAX_DIMS {
-        return Err(NpyError(format!("{} dimensions (at most {MAX_DIMS})", shape.len())));
+        return Err(NpyError::from(format!(
+            "{} dimensions (at most {MAX_DIMS})",
+            shape.len()
+        )));
     }
     Ok(shape)
 }
@@ -131,7 +122,7 @@ pub fn parse_npy_f32(bytes: &[u8]) -> Result<NpyArray, NpyError> {
     let (header, data_start) = split_header(bytes)?;
     let descr = header_value(header, "descr").ok_or("no descr in header")?;
     if !(descr.starts_with("'<f4'") || descr.starts_with("\"<f4\"")) {
-        return Err(NpyError(format!("not little-endian float32: {}", header.trim())));
+        return Err(NpyError::from(format!("not little-endian float32: {}", header.trim())));
     }
     let fortran = match header_value(header, "fortran_order") {
         Some(v) if v.starts_with("True") => true,
@@ -148,7 +139,7 @@ pub fn parse_npy_f32(bytes: &[u8]) -> Result<NpyArray, NpyError> {
         .checked_mul(4)
         .ok_or_else(|| format!("shape {shape:?} has more bytes than memory can hold"))?;
     if body.len() != expected {
-        return Err(NpyError(format!(
+        return Err(NpyError::from(format!(
             "{} data bytes for shape {shape:?} (expected {expected})",
             body.len()
         )));

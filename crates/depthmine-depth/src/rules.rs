@@ -7,7 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::data::Sample;
-use crate::whdr::WhdrReport;
+use crate::whdr::{whdr_of, WhdrReport};
 
 /// A rule that orders a pair without looking at the image.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -36,34 +36,21 @@ impl DepthRule {
 /// same counting as [`crate::whdr`]: pairs labelled equal are skipped, a tie is wrong.
 pub fn rule_whdr(samples: &[Sample], rule: DepthRule, seed: u64) -> WhdrReport {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let (mut wrong, mut counted) = (0usize, 0usize);
-    for p in samples.iter().flat_map(|s| &s.pairs).filter(|p| p.relation != 0) {
-        counted += 1;
-        let predicted: i8 = match rule {
-            // A farther than B when A is higher in the image (smaller y).
-            DepthRule::LowerIsCloser => match p.y_b.total_cmp(&p.y_a) {
-                std::cmp::Ordering::Greater => 1,
-                std::cmp::Ordering::Less => -1,
-                std::cmp::Ordering::Equal => 0,
-            },
-            DepthRule::Random => {
-                if rng.random_bool(0.5) {
-                    1
-                } else {
-                    -1
-                }
-            }
-        };
-        wrong += usize::from(predicted != p.relation);
-    }
-    WhdrReport {
-        whdr: if counted > 0 {
-            100.0 * wrong as f64 / counted as f64
-        } else {
-            f64::NAN
+    whdr_of(samples.iter().flat_map(|s| &s.pairs), |p| match rule {
+        // A farther than B when A is higher in the image (smaller y).
+        DepthRule::LowerIsCloser => match p.y_b.total_cmp(&p.y_a) {
+            std::cmp::Ordering::Greater => 1,
+            std::cmp::Ordering::Less => -1,
+            std::cmp::Ordering::Equal => 0,
         },
-        pairs: counted,
-    }
+        DepthRule::Random => {
+            if rng.random_bool(0.5) {
+                1
+            } else {
+                -1
+            }
+        }
+    })
 }
 
 #[cfg(test)]

@@ -35,18 +35,28 @@ impl WhdrReport {
 /// WHDR of a predicted depth map (`width × height`, row-major, larger = farther) on `pairs`.
 pub fn whdr(depth: &[f32], width: usize, height: usize, pairs: &[PointPair]) -> WhdrReport {
     let at = |y: f32, x: f32| depth[pixel(y, height) * width + pixel(x, width)];
-    let (mut wrong, mut counted) = (0usize, 0usize);
-    for p in pairs.iter().filter(|p| p.relation != 0) {
-        counted += 1;
+    whdr_of(pairs, |p| {
         let d = at(p.y_a, p.x_a) - at(p.y_b, p.x_b);
-        let predicted = if d > 0.0 {
+        if d > 0.0 {
             1
         } else if d < 0.0 {
             -1
         } else {
             0
-        };
-        wrong += usize::from(predicted != p.relation);
+        }
+    })
+}
+
+/// WHDR of the relations `predict` gives (+1 A farther, −1 closer, 0 a tie) on the ordinal
+/// pairs among `pairs`: the one counting rule of the network and the trivial rules.
+pub(crate) fn whdr_of<'a>(
+    pairs: impl IntoIterator<Item = &'a PointPair>,
+    mut predict: impl FnMut(&PointPair) -> i8,
+) -> WhdrReport {
+    let (mut wrong, mut counted) = (0usize, 0usize);
+    for p in pairs.into_iter().filter(|p| p.relation != 0) {
+        counted += 1;
+        wrong += usize::from(predict(p) != p.relation);
     }
     WhdrReport {
         whdr: if counted > 0 {

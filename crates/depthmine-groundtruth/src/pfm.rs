@@ -2,7 +2,6 @@
 //! (3 channels), a scale whose sign gives the byte order, rows stored
 //! bottom to top. Returned images are top to bottom.
 
-use std::io::Write;
 use std::path::Path;
 
 use crate::error::GroundTruthError;
@@ -37,21 +36,7 @@ pub fn read_pfm(path: &Path) -> Result<PfmImage, GroundTruthError> {
 }
 
 /// Why bytes are not a PFM image (the message says what is wrong).
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{0}")]
-pub struct PfmError(pub String);
-
-impl From<String> for PfmError {
-    fn from(message: String) -> Self {
-        Self(message)
-    }
-}
-
-impl From<&str> for PfmError {
-    fn from(message: &str) -> Self {
-        Self(message.to_string())
-    }
-}
+pub type PfmError = depthmine_dataset::ParseError;
 
 /// Parses the bytes of a PFM file.
 pub fn parse_pfm(bytes: &[u8]) -> Result<PfmImage, PfmError> {
@@ -80,16 +65,16 @@ pub fn parse_pfm(bytes: &[u8]) -> Result<PfmImage, PfmError> {
     let channels = match tokens[0].as_str() {
         "Pf" => 1,
         "PF" => 3,
-        other => return Err(PfmError(format!("not a PFM file (magic {other:?})"))),
+        other => return Err(PfmError::from(format!("not a PFM file (magic {other:?})"))),
     };
     let width: usize = tokens[1].parse().map_err(|_| format!("bad width {:?}", tokens[1]))?;
     let height: usize = tokens[2].parse().map_err(|_| format!("bad height {:?}", tokens[2]))?;
     let scale: f32 = tokens[3].parse().map_err(|_| format!("bad scale {:?}", tokens[3]))?;
     if width == 0 || height == 0 || width > MAX_SIDE || height > MAX_SIDE {
-        return Err(PfmError(format!("absurd size {width}×{height}")));
+        return Err(PfmError::from(format!("absurd size {width}×{height}")));
     }
     if scale == 0.0 || !scale.is_finite() {
-        return Err(PfmError(format!("bad scale {scale}")));
+        return Err(PfmError::from(format!("bad scale {scale}")));
     }
     let little_endian = scale < 0.0;
     // Sides ≤ 2^16 and ≤ 3 channels: the count fits in usize on 64-bit targets; checked anyway.
@@ -100,13 +85,13 @@ pub fn parse_pfm(bytes: &[u8]) -> Result<PfmImage, PfmError> {
     let expected = count.checked_mul(4).ok_or("size overflows")?;
     let body = bytes.get(pos..).unwrap_or(&[]);
     if body.len() < expected {
-        return Err(PfmError(format!(
+        return Err(PfmError::from(format!(
             "truncated: {} data bytes, {expected} expected",
             body.len()
         )));
     }
     if body.len() > expected {
-        return Err(PfmError(format!(
+        return Err(PfmError::from(format!(
             "{} bytes after the {expected} data bytes of a {width}×{height} image (a header misread?)",
             body.len() - expected
         )));
@@ -132,7 +117,7 @@ pub fn parse_pfm(bytes: &[u8]) -> Result<PfmImage, PfmError> {
     })
 }
 
-/// Writes a PFM file (little-endian), atomically: a temporary file renamed into place.
+/// Writes a PFM file (little-endian), atomically (`depthmine_dataset::write_atomically`).
 pub fn write_pfm(path: &Path, image: &PfmImage) -> Result<(), GroundTruthError> {
     if image.data.len() != image.width * image.height * image.channels || !(image.channels == 1 || image.channels == 3)
     {
@@ -147,14 +132,10 @@ pub fn write_pfm(path: &Path, image: &PfmImage) -> Result<(), GroundTruthError> 
             out.extend_from_slice(&v.to_le_bytes());
         }
     }
-    let tmp = path.with_extension("pfm.tmp");
-    let write = || -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(&out)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    };
-    write().map_err(|e| GroundTruthError::io(path, e))
+    depthmine_dataset::write_atomically(path, &out).map_err(|e| match e {
+        depthmine_dataset::DatasetError::Io { path, source } => GroundTruthError::io(path, source),
+        other => GroundTruthError::format(path, other.to_string()),
+    })
 }
 
 #[cfg(test)]

@@ -24,27 +24,7 @@ const MAX_ORTHONORMALITY_ERROR: f64 = 0.05;
 
 /// Why a pose (a line, a matrix, a rotation block) could not be read; the message says what
 /// is wrong, the caller adds the file.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{0}")]
-pub struct PoseParseError(pub String);
-
-impl From<String> for PoseParseError {
-    fn from(message: String) -> Self {
-        Self(message)
-    }
-}
-
-impl From<&str> for PoseParseError {
-    fn from(message: &str) -> Self {
-        Self(message.to_string())
-    }
-}
-
-impl From<PoseParseError> for String {
-    fn from(e: PoseParseError) -> Self {
-        e.0
-    }
-}
+pub type PoseParseError = depthmine_dataset::ParseError;
 
 /// The rotation nearest to a 3×3 block read from a pose file, or why it is none: not finite,
 /// a reflection (determinant ≤ 0, e.g. `diag(1, 1, −1)`), or far from orthonormal.
@@ -55,13 +35,13 @@ pub fn rotation_from_matrix(r: &Matrix3<f64>) -> Result<UnitQuaternion<f64>, Pos
     }
     let det = r.determinant();
     if det <= 0.0 {
-        return Err(PoseParseError(format!(
+        return Err(PoseParseError::from(format!(
             "rotation block has determinant {det:.3} (a reflection, not a rotation)"
         )));
     }
     let off = (r.transpose() * r - Matrix3::identity()).amax();
     if off > MAX_ORTHONORMALITY_ERROR {
-        return Err(PoseParseError(format!(
+        return Err(PoseParseError::from(format!(
             "rotation block is not orthonormal (|RᵀR − I| = {off:.3})"
         )));
     }

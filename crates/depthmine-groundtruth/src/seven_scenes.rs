@@ -37,7 +37,10 @@ fn read_numbers(path: &Path) -> Result<Vec<f64>, GroundTruthError> {
 
 fn parse_numbers(text: &str) -> Result<Vec<f64>, PoseParseError> {
     text.split_whitespace()
-        .map(|t| t.parse().map_err(|_| PoseParseError(format!("not a number: {t:?}"))))
+        .map(|t| {
+            t.parse()
+                .map_err(|_| PoseParseError::from(format!("not a number: {t:?}")))
+        })
         .collect()
 }
 
@@ -45,7 +48,10 @@ fn parse_numbers(text: &str) -> Result<Vec<f64>, PoseParseError> {
 pub fn parse_pose_matrix(text: &str) -> Result<Isometry3<f64>, PoseParseError> {
     let v = parse_numbers(text)?;
     if v.len() != 16 || !v.iter().all(|x| x.is_finite()) {
-        return Err(PoseParseError(format!("{} numbers; a 4×4 matrix expected", v.len())));
+        return Err(PoseParseError::from(format!(
+            "{} numbers; a 4×4 matrix expected",
+            v.len()
+        )));
     }
     let m = Matrix4::from_row_slice(&v);
     let r: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into();
