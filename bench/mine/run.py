@@ -8,7 +8,7 @@ with the ffmpeg CLI). Throughput = video seconds per CPU second (user + system o
 `depthmine mine` process; the pycolmap side is timed per stage with time.process_time).
 Prints medians over --reps runs and writes bench/out/mine.{md,json}.
 
-Usage: python3 bench/mine/run.py [--reps 3]
+Usage: python3 bench/mine/run.py [--reps 3] | --memory (peak RSS of mine on apple.mp4 looped to 1 and 10 minutes)
 pycolmap comes from PyPI into bench/.venv (created here); it is never a product dependency.
 """
 import argparse
@@ -125,10 +125,56 @@ def run_pycolmap(clip, manifest):
             "frames": len(frames), "pairs": len(pairs), "reconstructed": reconstructed, "points": triangulated}
 
 
+def looped_clip(source, minutes, work):
+    """`source` looped to `minutes` minutes (H.264, one encoder thread), made once."""
+    out = work / f"{source.stem}_{minutes}min.mp4"
+    if not out.exists():
+        loops = max(1, round(60 * minutes / duration_s(source)))
+        subprocess.check_call(["ffmpeg", "-v", "error", "-y", "-stream_loop", str(loops - 1), "-i", str(source),
+                               "-c:v", "libx264", "-crf", "20", "-preset", "veryfast", "-threads", "1", str(out)])
+    return out
+
+
+def peak_rss(bin_dir, clip, work):
+    """Peak resident memory (MiB) and wall time of one `mine` run on `clip` (GNU time)."""
+    out = work / "ds_memory"
+    shutil.rmtree(out, ignore_errors=True)
+    r = subprocess.run(["/usr/bin/time", "-v", str(bin_dir / "depthmine"), "-q", "mine", str(clip), "--out", str(out),
+                        "--no-progress"], capture_output=True, text=True, check=True)
+    kb = next(int(line.split()[-1]) for line in r.stderr.splitlines() if "Maximum resident set size" in line)
+    manifest = json.loads(next((out / "manifests").glob("*.json")).read_text())
+    return {"peak_rss_mib": kb / 1024, "frames": manifest["stats"]["frames_decoded"],
+            "total_s": manifest["stats"]["timings_ms"]["total"] / 1e3}
+
+
+def memory(bin_dir, work, data):
+    """Peak RSS on a real 1296×720 clip looped to 1 and 10 minutes: must not grow with length."""
+    source = data / "video" / "apple.mp4"
+    if not source.exists():
+        print(f"skipped the memory check: {source} not found")
+        return
+    rows = {m: peak_rss(bin_dir, looped_clip(source, m, work), work) for m in (1, 10)}
+    md = ["| clip | frames | mine wall s | peak RSS MiB |", "|---|---|---|---|"]
+    for m, r in rows.items():
+        md.append(f"| apple.mp4 looped to {m} min (1296×720) | {r['frames']} | {r['total_s']:.1f} | {r['peak_rss_mib']:.0f} |")
+    ratio = rows[10]["peak_rss_mib"] / rows[1]["peak_rss_mib"]
+    md.append(f"\n10 min / 1 min peak RSS: {ratio:.3f}")
+    text = "\n".join(md)
+    print(text)
+    (OUT / "mine_memory.md").write_text(text + "\n")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--memory", action="store_true", help="only the peak-RSS check on 1- and 10-minute 720p clips")
     args = ap.parse_args()
+    if args.memory:
+        bin_dir = build("-p", "depthmine")
+        work = OUT / "mine"
+        work.mkdir(parents=True, exist_ok=True)
+        memory(bin_dir, work, Path(os.environ.get("DEPTHMINE_SHARED_DATA", ROOT.parent / "shared" / "data")))
+        return
     ensure_venv()
     bin_dir = build("-p", "depthmine")
     work = OUT / "mine"
