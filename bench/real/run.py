@@ -32,13 +32,14 @@ RGBD_SETS = [
     ("tum_fr1_desk_9", "rgbd/tum_fr1_desk_9",
      ["--format", "tum", "--intrinsics", "517.3,516.5,318.6,255.3", "--pairs-per-sequence", "30", "--gap", "1:8"]),
     ("sun3d_5", "rgbd/sun3d_5/seq-01",
-     ["--format", "7scenes", "--intrinsics", "570.34,570.34,320,240", "--pairs-per-sequence", "10", "--gap", "1:4"]),
+     ["--format", "7scenes", "--pairs-per-sequence", "10", "--gap", "1:4"]),  # camera-intrinsics.txt: 570.34
+    ("tum_pairs_2", ["rgbd/tum_pairs_2/case_1", "rgbd/tum_pairs_2/case_2"],
+     ["--format", "pair", "--pairs-per-sequence", "1", "--gap", "1:1"]),  # kinect_params.txt: 525
+    ("tum_fr2_pair", "rgbd/tum_fr2_pair",
+     ["--format", "pair", "--intrinsics", "520.9,521.0,325.1,249.7", "--pairs-per-sequence", "1", "--gap", "1:1"]),
 ]
 # Real RGB-D data here that no reader takes yet, and why.
-NOT_READ = {
-    "tum_fr2_pair": "its flat rgb_N/depth_N layout (no poses) has no reader yet",
-    "tum_pairs_2": "its case_N/{img,dep,pose}_{prev,curr} layout has no reader yet",
-}
+NOT_READ = {}
 VIDEOS = ["bikes.mp4", "kitti07.mp4", "solidWhiteRight.mp4", "cut3r_hotel.mp4", "cut3r_room_13", "apple.mp4",
           "tree.avi", "carphone_pristine.mp4"]
 KITTI_FOCAL_PX, KITTI_WIDTH = 707.09, 1226
@@ -50,13 +51,13 @@ def run(cmd, **kw):
 
 def qanet_sets(cli, out):
     rows, parts = [], []
-    for name, folder, flags in RGBD_SETS:
-        path = DATA / folder
-        if not path.exists():
+    for name, folders, flags in RGBD_SETS:
+        paths = [DATA / f for f in ([folders] if isinstance(folders, str) else folders)]
+        if not all(p.exists() for p in paths):
             rows.append({"set": name, "skipped": "not in ../shared/data"})
             continue
         jsonl = out / f"{name}.jsonl"
-        r = run([cli, "-q", "qanet", "build-set", "--rgbd", path, *flags, "--out", jsonl])
+        r = run([cli, "-q", "qanet", "build-set", "--rgbd", *paths, *flags, "--out", jsonl])
         if r.returncode != 0 or not jsonl.exists() or not jsonl.read_text().strip():
             rows.append({"set": name, "skipped": (r.stderr.strip().splitlines() or ["no reconstruction"])[-1]})
             continue
@@ -122,9 +123,14 @@ def markdown(sets, videos):
             md.append(f"| {r['set']} | skipped: {r['skipped']} | | | | | | | | |")
             continue
         b = r["baselines"]
-        md.append(f"| {r['set']} | {r['records']} | {r['auc']:.2f} | {r['auc_upper']:.2f} | {r['auc_random']:.2f} | "
-                  f"{r['gap_share']:.3f} | {b['reprojection_error']:.2f} | {b['inlier_count']:.2f} | "
-                  f"{b['median_triangulation_angle']:.2f} | {b['focal_observability']:.2f} |")
+
+        def f(v, digits=2):
+            # One record has no ranking: eval reports null.
+            return "—" if v is None else f"{v:.{digits}f}"
+
+        md.append(f"| {r['set']} | {r['records']} | {f(r['auc'])} | {f(r['auc_upper'])} | {f(r['auc_random'])} | "
+                  f"{f(r['gap_share'], 3)} | {f(b['reprojection_error'])} | {f(b['inlier_count'])} | "
+                  f"{f(b['median_triangulation_angle'])} | {f(b['focal_observability'])} |")
     for name, why in NOT_READ.items():
         md.append(f"| {name} | not read: {why} | | | | | | | | |")
     md += ["", "### Real videos mined (default τ and --no-filter)", "",

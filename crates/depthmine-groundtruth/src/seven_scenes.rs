@@ -1,6 +1,7 @@
 //! 7-Scenes / 3DMatch layout: `frame-XXXXXX.color.{png,jpg}`, `frame-XXXXXX.depth.png`
 //! (uint16 millimetres, 0 and 65535 invalid), `frame-XXXXXX.pose.txt` (4×4 camera-to-world,
-//! metres) and `camera-intrinsics.txt` (3×3 K; 7-Scenes' published 585/585/320/240 if absent).
+//! metres) and `camera-intrinsics.txt` (3×3 K, in the folder or its parent as 3DMatch keeps it;
+//! 7-Scenes' published 585/585/320/240 if absent).
 
 use std::path::{Path, PathBuf};
 
@@ -77,15 +78,22 @@ impl SevenScenesSequence {
         if frames.is_empty() {
             return Err(GroundTruthError::format(root, "no frame-XXXXXX.depth.png files"));
         }
-        let k_path = root.join("camera-intrinsics.txt");
-        let intrinsics = if k_path.exists() {
-            let k = read_numbers(&k_path)?;
-            if k.len() != 9 {
-                return Err(GroundTruthError::format(&k_path, "a 3×3 matrix expected"));
+        // 3DMatch keeps `camera-intrinsics.txt` beside the `seq-NN` folders, 7-Scenes in them.
+        let k_path = [
+            root.join("camera-intrinsics.txt"),
+            root.join("../camera-intrinsics.txt"),
+        ]
+        .into_iter()
+        .find(|p| p.is_file());
+        let intrinsics = match k_path {
+            Some(k_path) => {
+                let k = read_numbers(&k_path)?;
+                if k.len() != 9 {
+                    return Err(GroundTruthError::format(&k_path, "a 3×3 matrix expected"));
+                }
+                PinholeIntrinsics::new(k[0], k[4], k[2], k[5])
             }
-            PinholeIntrinsics::new(k[0], k[4], k[2], k[5])
-        } else {
-            SEVEN_SCENES_INTRINSICS
+            None => SEVEN_SCENES_INTRINSICS,
         };
         Ok(Self {
             root: root.to_path_buf(),

@@ -113,6 +113,51 @@ fn a_partial_tum_copy_reads_its_associated_frames() {
     }
 }
 
+/// The two-frame layouts of `rgbd/tum_pairs_2/case_N` (with poses, K in the parent's
+/// `kinect_params.txt`) and `rgbd/tum_fr2_pair` (no poses).
+#[test]
+fn two_frame_folders_read_with_and_without_poses() {
+    let Some(data) = data_dir() else { return };
+    let case = PairSequence::open(&data.join("rgbd/tum_pairs_2/case_1"), None).expect("tum pair");
+    assert_eq!(
+        case.intrinsics,
+        PinholeIntrinsics::new(525.0, 525.0, 319.5, 239.5),
+        "from kinect_params.txt"
+    );
+    assert_eq!(case.frame_ids(), vec![1, 2]);
+    let (a, b) = (case.load(1).expect("prev"), case.load(2).expect("curr"));
+    let check = reprojection_check(&a, &b, 0.05, 2).expect("both frames have poses");
+    eprintln!(
+        "tum_pairs_2/case_1: {:.1} % of {} pixels within 5 %",
+        100.0 * check.fraction(),
+        check.compared
+    );
+    assert!(
+        check.compared > 10_000 && check.fraction() > 0.8,
+        "{:.3}",
+        check.fraction()
+    );
+    let mut b_inv = b.clone();
+    b_inv.world_from_cam = b.world_from_cam.map(|p| p.inverse());
+    assert!(reprojection_check(&a, &b_inv, 0.05, 2).expect("poses").fraction() < 0.5);
+    let fr2 = PairSequence::open(
+        &data.join("rgbd/tum_fr2_pair"),
+        Some(PinholeIntrinsics::new(520.9, 521.0, 325.1, 249.7)),
+    )
+    .expect("fr2 pair");
+    let f = fr2.load(2).expect("frame 2");
+    assert!(f.world_from_cam.is_none(), "no poses in this folder");
+    assert!(
+        f.depth.depth_m.iter().any(|d| d.is_finite() && *d > 0.3 && *d < 10.0),
+        "depth in metres"
+    );
+    assert!(fr2.load(3).is_err());
+    assert!(
+        PairSequence::open(&data.join("rgbd/tum_fr2_pair"), None).is_err(),
+        "no intrinsics anywhere"
+    );
+}
+
 #[test]
 fn middlebury_depth_follows_the_calibration() {
     let Some(data) = data_dir() else { return };

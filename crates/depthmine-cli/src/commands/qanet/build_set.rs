@@ -7,8 +7,8 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use depthmine_groundtruth::{
-    FlyingThingsSequence, MiddleburySequence, PinholeIntrinsics, RgbdSequence, SevenScenesSequence, SimpleSequence,
-    TumSequence,
+    FlyingThingsSequence, MiddleburySequence, PairSequence, PinholeIntrinsics, RgbdSequence, SevenScenesSequence,
+    SimpleSequence, TumSequence,
 };
 use depthmine_pipeline::{build_training_set, BuildSetOptions, TrainingSet};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -26,6 +26,8 @@ pub enum Format {
     Middlebury,
     Flyingthings,
     Simple,
+    /// Two-frame folders (img/dep/pose_{prev,curr} or rgb/depth_{1,2}), e.g. TUM pairs.
+    Pair,
 }
 
 #[derive(Debug, Args)]
@@ -88,6 +90,7 @@ fn open(dir: &Path, format: Format, k: Option<PinholeIntrinsics>, depth_scale: f
         Format::SevenScenes => Box::new(SevenScenesSequence::open(dir)?),
         Format::Middlebury => Box::new(MiddleburySequence::open(dir)?),
         Format::Flyingthings => Box::new(FlyingThingsSequence::open(dir)?),
+        Format::Pair => Box::new(PairSequence::open(dir, k)?),
         Format::Simple => match k {
             Some(k) => Box::new(SimpleSequence::open(dir, k, depth_scale)?),
             None => Box::new(SimpleSequence::open_with_sidecar(dir, depth_scale)?),
