@@ -53,13 +53,7 @@ fn files(root: &Path, k: usize) -> Option<FrameFiles> {
 
 /// `kinect_params.txt`: a 3×3 camera matrix, row-major, whitespace-separated.
 fn read_camera_matrix(path: &Path) -> Result<PinholeIntrinsics, GroundTruthError> {
-    let text = std::fs::read_to_string(path).map_err(|e| GroundTruthError::io(path, e))?;
-    let v: Vec<f64> = text
-        .split_whitespace()
-        .map(str::parse)
-        .collect::<Result<_, _>>()
-        .map_err(|_| GroundTruthError::format(path, "a 3×3 matrix of numbers expected"))?;
-    match v.as_slice() {
+    match crate::seven_scenes::read_numbers(path)?.as_slice() {
         [fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0] => Ok(PinholeIntrinsics::new(*fx, *fy, *cx, *cy)),
         _ => Err(GroundTruthError::format(
             path,

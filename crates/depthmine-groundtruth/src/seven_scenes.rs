@@ -31,7 +31,8 @@ pub struct SevenScenesSequence {
     frames: Vec<u32>,
 }
 
-fn read_numbers(path: &Path) -> Result<Vec<f64>, GroundTruthError> {
+/// The whitespace-separated numbers of a small text file (a matrix, intrinsics), naming the file on error.
+pub(crate) fn read_numbers(path: &Path) -> Result<Vec<f64>, GroundTruthError> {
     let text = std::fs::read_to_string(path).map_err(|e| GroundTruthError::io(path, e))?;
     parse_numbers(&text).map_err(|m| GroundTruthError::format(path, m))
 }

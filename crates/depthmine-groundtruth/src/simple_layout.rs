@@ -28,12 +28,7 @@ pub struct SimpleSequence {
 
 /// Reads `fx fy cx cy [metres_per_unit]` from a sidecar file.
 pub fn read_intrinsics_sidecar(path: &Path) -> Result<(PinholeIntrinsics, Option<f32>), GroundTruthError> {
-    let text = std::fs::read_to_string(path).map_err(|e| GroundTruthError::io(path, e))?;
-    let v: Vec<f64> = text
-        .split_whitespace()
-        .map(str::parse)
-        .collect::<Result<_, _>>()
-        .map_err(|_| GroundTruthError::format(path, "expected numbers: fx fy cx cy [metres_per_unit]"))?;
+    let v = crate::seven_scenes::read_numbers(path)?;
     match v.as_slice() {
         [fx, fy, cx, cy] => Ok((PinholeIntrinsics::new(*fx, *fy, *cx, *cy), None)),
         [fx, fy, cx, cy, s] => Ok((PinholeIntrinsics::new(*fx, *fy, *cx, *cy), Some(*s as f32))),
