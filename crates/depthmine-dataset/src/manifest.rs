@@ -183,9 +183,14 @@ impl VideoManifest {
 
     /// This manifest marked failed, with the reason.
     pub fn failed(mut self, reason: impl Into<String>) -> Self {
+        self.mark_failed(reason);
+        self
+    }
+
+    /// Marks this manifest failed, with the reason.
+    pub fn mark_failed(&mut self, reason: impl Into<String>) {
         self.status = VideoStatus::Failed;
         self.reason = Some(reason.into());
-        self
     }
 
     /// Checks what a manifest from another job may not be trusted with: its video id is a plain

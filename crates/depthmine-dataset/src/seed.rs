@@ -48,12 +48,6 @@ pub fn sequence_seed(run_seed: u64, sequence: &str) -> u64 {
     run_seed ^ fnv
 }
 
-/// The seed of item `index` of a named stream (a sequence's pair sampling, a split): the
-/// stream's name is salted, so two streams of one run never coincide.
-pub fn stream_seed(run_seed: u64, stream: &str, index: u64) -> u64 {
-    run_seed ^ salt(stream) ^ index.wrapping_mul(GOLDEN)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -66,7 +60,7 @@ mod tests {
             shot_seed(v, 3),
             pair_seed(v, 3, 7),
             frame_seed(v, 3),
-            stream_seed(v, "x", 3),
+            sequence_seed(v, "x"),
         ];
         for (i, a) in seeds.iter().enumerate() {
             for b in &seeds[i + 1..] {
@@ -77,7 +71,7 @@ mod tests {
         assert_eq!(shot_seed(1, 2), 1 ^ 2u64.wrapping_mul(GOLDEN));
         assert_eq!(pair_seed(0, 1, 2), PAIR_MULTIPLIER ^ 2);
         assert_eq!(frame_seed(0, 1), GOLDEN.rotate_left(17));
-        assert_ne!(stream_seed(0, "a", 0), stream_seed(0, "b", 0));
+        assert_ne!(sequence_seed(0, "a"), sequence_seed(0, "b"));
         assert_eq!(sequence_seed(0, ""), 0xcbf2_9ce4_8422_2325);
         assert_eq!(
             sequence_seed(0, "a"),

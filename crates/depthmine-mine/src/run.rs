@@ -90,7 +90,7 @@ impl Miner<'_> {
             depthmine_version: env!("CARGO_PKG_VERSION").to_string(),
             options_sha256: sha256_hex(text.as_bytes()),
             options: text,
-            model_sha256: self.scorer.model_sha256.clone(),
+            model_sha256: self.scorer.model_sha256().to_string(),
             threshold: self.options.threshold,
         }
     }

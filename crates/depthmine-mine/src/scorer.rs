@@ -3,25 +3,23 @@
 use depthmine_dataset::ReconstructionRecord;
 use depthmine_qanet::{Device, LoadedModel};
 
-/// A loaded QANet model, its device, and the model file's hash (recorded with every image).
+/// A loaded QANet model and its device.
 pub struct Scorer {
     /// The model.
     pub model: LoadedModel,
     /// Where it runs.
     pub device: Device,
-    /// SHA-256 of the model file.
-    pub model_sha256: String,
 }
 
 impl Scorer {
     /// A scorer of `model` on `device`.
     pub fn new(model: LoadedModel, device: Device) -> Self {
-        let model_sha256 = model.sha256.clone();
-        Self {
-            model,
-            device,
-            model_sha256,
-        }
+        Self { model, device }
+    }
+
+    /// SHA-256 of the model file (recorded with every image and in `run.json`).
+    pub fn model_sha256(&self) -> &str {
+        &self.model.sha256
     }
 
     /// One score per record, in order (higher is better; τ applies to it).

@@ -7,7 +7,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use depthmine_dataset::manifest::{ImageRecord, PairTimings, ShotRange, VideoManifest, VideoStatus};
+use depthmine_dataset::manifest::{ImageRecord, PairTimings, ShotRange, VideoManifest};
 use depthmine_dataset::{seed, Layout, ReconstructionRecord};
 use depthmine_features::{extract_features, FeatureError, Features, GrayImage};
 use depthmine_video::{open_input, Frame, FrameSize, FrameSource, Shot, ShotDetector, VideoError};
@@ -132,7 +132,7 @@ impl Miner<'_> {
                 video_id: &video_id,
                 input: &input_text,
                 video_seed,
-                model_sha256: &self.scorer.model_sha256,
+                model_sha256: self.scorer.model_sha256(),
             },
             miner: self,
             window: FrameWindow::new(&pairs),
@@ -175,8 +175,8 @@ impl Miner<'_> {
             _ => None,
         };
         if let Some(why) = why_not {
-            manifest.status = VideoStatus::Failed;
-            manifest.reason = Some(format!("{}: {why}", manifest.input));
+            let reason = format!("{}: {why}", manifest.input);
+            manifest.mark_failed(reason);
             return None;
         }
         let stats = &mut manifest.stats;
