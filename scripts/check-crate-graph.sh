@@ -10,7 +10,7 @@ layer = {
     "depthmine-dataset": 0,
     "depthmine-geometry": 1, "depthmine-features": 1, "depthmine-groundtruth": 1,
     "depthmine-video": 1, "depthmine-synth": 1, "depthmine-plot": 1,
-    "depthmine-pipeline": 2, "depthmine-qanet": 2, "depthmine-depth": 2,
+    "depthmine-pipeline": 2, "depthmine-qanet": 2, "depthmine-depth": 2, "depthmine-export": 2,
     "depthmine-mine": 3,
     "depthmine": 4, "depthmine-bench": 4,
 }

@@ -48,6 +48,8 @@ enum Command {
     Qanet(commands::qanet::QanetCommand),
     /// Mine videos (or image folders) into a YouTube3D-format relative-depth dataset.
     Mine(commands::mine::MineArgs),
+    /// Write a mined dataset in another format: WebDataset tar shards, or the YouTube3D release's pickles.
+    Export(commands::export::ExportArgs),
     /// Join dataset folders (the shards of one run) into one.
     Merge(commands::merge::MergeArgs),
     /// Draw one mined image's relative-depth pairs (closer red, farther blue).
@@ -86,6 +88,7 @@ fn main() -> ExitCode {
         Command::Synth(args) => commands::synth::run(args),
         Command::Qanet(command) => commands::qanet::run(command),
         Command::Mine(args) => commands::mine::run(args),
+        Command::Export(args) => commands::export::run(args),
         Command::Merge(args) => commands::merge::run(args),
         Command::View(args) => commands::view::run(args),
         Command::Demo(args) => commands::demo::run(args),

@@ -76,6 +76,80 @@ fn motorcycle_reconstructs_as_a_rectified_pair() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// `reconstruct --colmap --ply`: the COLMAP model holds the JSON's pose (qvec of R), focal and
+/// point count, and the PLY one vertex per point (pycolmap reads the model back in the Python
+/// suite, python/tests/test_exports.py).
+#[test]
+fn reconstruct_exports_a_colmap_model_and_a_ply() {
+    let Some(data) = data_dir() else { return };
+    let dir = tmp_dir("colmap");
+    let (model, ply) = (dir.join("model"), dir.join("points.ply"));
+    let (a, b) = (data.join("pairs/rubberwhale1.png"), data.join("pairs/rubberwhale2.png"));
+    let v = json(&depthmine(&[
+        "reconstruct",
+        s(&a),
+        s(&b),
+        "--json",
+        "--colmap",
+        s(&model),
+        "--ply",
+        s(&ply),
+    ]));
+    assert_eq!(v["status"], "ok");
+    let n = v["num_in_front"].as_u64().expect("n") as usize;
+    let cameras = std::fs::read_to_string(model.join("cameras.txt")).expect("cameras");
+    let camera: Vec<&str> = cameras
+        .lines()
+        .find(|l| !l.starts_with('#'))
+        .expect("camera")
+        .split(' ')
+        .collect();
+    assert_eq!(camera[1], "SIMPLE_PINHOLE");
+    assert_eq!(camera[4].parse::<f64>().expect("f"), v["focal_px"].as_f64().expect("f"));
+    let images = std::fs::read_to_string(model.join("images.txt")).expect("images");
+    let lines: Vec<&str> = images.lines().filter(|l| !l.starts_with('#')).collect();
+    let q: Vec<f64> = lines[2]
+        .split(' ')
+        .skip(1)
+        .take(4)
+        .map(|x| x.parse().expect("q"))
+        .collect();
+    let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
+    // R from the unit quaternion (Hamilton, w first), against the JSON's rotation.
+    let r = [
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - w * z),
+            2.0 * (x * z + w * y),
+        ],
+        [
+            2.0 * (x * y + w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - w * x),
+        ],
+        [
+            2.0 * (x * z - w * y),
+            2.0 * (y * z + w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
+    ];
+    for (i, row) in r.iter().enumerate() {
+        for (j, value) in row.iter().enumerate() {
+            let want = v["cam2_from_cam1"]["rotation"][i][j].as_f64().expect("r");
+            assert!((value - want).abs() < 1e-12, "R[{i}][{j}] {value} vs {want}");
+        }
+    }
+    assert_eq!(lines[3].split(' ').count(), 3 * n);
+    let points = std::fs::read_to_string(model.join("points3D.txt")).expect("points");
+    assert_eq!(points.lines().filter(|l| !l.starts_with('#')).count(), n);
+    let bytes = std::fs::read(&ply).expect("ply");
+    let header = String::from_utf8_lossy(&bytes[..300.min(bytes.len())]);
+    assert!(header.contains(&format!("element vertex {n}\n")), "{header}");
+    let body = bytes.len() - (header.find("end_header\n").expect("end") + "end_header\n".len());
+    assert_eq!(body, 15 * n);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn nyu_frames_give_the_gt_rotation() {
     let Some(data) = data_dir() else { return };

@@ -196,6 +196,7 @@ fn real_clips_mine_into_a_valid_dataset() {
         .collect();
     assert_eq!(starts, vec![0, 30, 76, 137, 187, 242]);
     check_dataset_with_numpy(&out);
+    check_exports(&out, &dir);
     assert!(out.join("report.html").is_file());
     let report = std::fs::read_to_string(out.join("report.html")).expect("report");
     assert!(
@@ -250,6 +251,70 @@ print(len(rows), "images ok")
         }
     }
     eprintln!("skipped the numpy check: no python3 with numpy (scripts/install-deps.sh installs python3-numpy)");
+}
+
+/// `depthmine export`: the release's pickles read back with `pickle.load` equal the `.npy`
+/// arrays, and the WebDataset shards hold every image once with its own annotation bytes.
+fn check_exports(out: &Path, dir: &Path) {
+    let (pkl, wds) = (dir.join("pkl"), dir.join("wds"));
+    ok(&depthmine(&["export", s(out), "--youtube3d-pkl", s(&pkl)]));
+    ok(&depthmine(&[
+        "export",
+        s(out),
+        "--webdataset",
+        s(&wds),
+        "--samples-per-shard",
+        "7",
+    ]));
+    // Exporting into a folder that already holds an export is refused (exit 2, named).
+    let again = depthmine(&["export", s(out), "--webdataset", s(&wds)]);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("not empty"));
+    let script = r#"
+import csv, io, os, pickle, sys, tarfile
+import numpy as np
+root, pkl, wds = sys.argv[1:4]
+rows = list(csv.reader(open(os.path.join(root, "index.csv"))))
+prows = list(csv.reader(open(os.path.join(pkl, "index.csv"))))
+assert len(rows) == len(prows)
+for (image, annotation), (pimage, pannotation) in zip(rows, prows):
+    assert image == pimage and pannotation.endswith(".pkl")
+    a = np.load(os.path.join(root, annotation))
+    with open(os.path.join(pkl, pannotation), "rb") as f:
+        b = pickle.load(f)
+    assert b.dtype == a.dtype and np.array_equal(a, b), pannotation
+    assert open(os.path.join(pkl, pimage), "rb").read() == open(os.path.join(root, image), "rb").read()
+seen = {}
+for shard in sorted(os.listdir(wds)):
+    with tarfile.open(os.path.join(wds, shard)) as t:
+        for m in t.getmembers():
+            key, ext = m.name.rsplit(".", 1)
+            seen.setdefault(key, {})[ext] = t.extractfile(m).read()
+assert len(seen) == len(rows), (len(seen), len(rows))
+for image, annotation in rows:
+    key = image[len("images/"):].rsplit(".", 1)[0]
+    s = seen[key]
+    assert s["npy"] == open(os.path.join(root, annotation), "rb").read(), key
+    assert s["jpg"] == open(os.path.join(root, image), "rb").read(), key
+    assert np.array_equal(np.load(io.BytesIO(s["npy"])), np.load(os.path.join(root, annotation)))
+print(len(rows), "pickles and", len(seen), "webdataset samples ok")
+"#;
+    for python in ["python3", "/usr/bin/python3"] {
+        let has_numpy = Command::new(python)
+            .args(["-c", "import numpy"])
+            .output()
+            .is_ok_and(|o| o.status.success());
+        if has_numpy {
+            let o = Command::new(python)
+                .args(["-c", script, s(out), s(&pkl), s(&wds)])
+                .output()
+                .expect("python");
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            println!("exports: {}", String::from_utf8_lossy(&o.stdout).trim());
+            return;
+        }
+    }
+    eprintln!("skipped the export check: no python3 with numpy (scripts/install-deps.sh installs python3-numpy)");
 }
 
 /// Four short synthetic clips for resume and shard tests.

@@ -37,7 +37,7 @@ mod run_info;
 pub mod safe_path;
 pub mod seed;
 
-pub use atomic::{clean_temporaries, sync_dir, write_atomically};
+pub use atomic::{clean_temporaries, sync_dir, temporary_path, write_atomically};
 pub use best_epoch::{BestEpoch, Goal};
 pub use error::{DatasetError, ParseError};
 pub use hash::{salt, sha256_hex};

@@ -2,6 +2,7 @@
 
 pub mod demo;
 pub mod depth;
+pub mod export;
 pub mod features_args;
 pub mod match_pair;
 pub mod merge;

@@ -4,7 +4,8 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use depthmine_geometry::{reconstruct_two_view, TwoViewError, TwoViewOptions};
+use depthmine_export::{ply_bytes, ColmapModel};
+use depthmine_geometry::{reconstruct_two_view, Match, Reconstruction, TwoViewError, TwoViewOptions};
 use serde::Serialize;
 
 use crate::commands::features_args::FeatureArgs;
@@ -26,6 +27,13 @@ pub struct ReconstructArgs {
     /// Draw the two frames side by side with inlier matches in green, rejected ones in red.
     #[arg(long, value_name = "OUT.png")]
     pub viz: Option<PathBuf>,
+    /// Also write the reconstruction as a COLMAP text model (cameras.txt, images.txt,
+    /// points3D.txt) into this folder; `pycolmap.Reconstruction(DIR)` and COLMAP's GUI read it.
+    #[arg(long, value_name = "DIR")]
+    pub colmap: Option<PathBuf>,
+    /// Also write the points, coloured from the first image, as a binary PLY.
+    #[arg(long, value_name = "FILE.ply")]
+    pub ply: Option<PathBuf>,
     #[command(flatten)]
     pub features: FeatureArgs,
 }
@@ -39,11 +47,37 @@ struct ReconstructReport {
     two_view: TwoViewReport,
 }
 
+/// The COLMAP model and the PLY file asked for, coloured from the first image.
+fn write_exports(args: &ReconstructArgs, r: &Reconstruction, matches: &[Match]) -> Result<()> {
+    if args.colmap.is_none() && args.ply.is_none() {
+        return Ok(());
+    }
+    let colours = image::open(&args.image1)
+        .map_err(|e| CliError::bad_input(anyhow::anyhow!("{}: {e}", args.image1.display())))?
+        .to_rgb8();
+    let name = |p: &PathBuf| {
+        p.file_name()
+            .map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned())
+    };
+    let (n1, n2) = (name(&args.image1), name(&args.image2));
+    let model = ColmapModel::from_two_view(r, matches, [&n1, &n2], Some(&colours))?;
+    if let Some(dir) = &args.colmap {
+        model.write_text(dir)?;
+    }
+    if let Some(path) = &args.ply {
+        depthmine_dataset::write_atomically(path, &ply_bytes(&model.coloured_points()))?;
+    }
+    Ok(())
+}
+
 pub fn run(args: &ReconstructArgs) -> Result<ExitStatus> {
     let pair = args.features.match_images(&args.image1, &args.image2)?;
     let options = TwoViewOptions::default().with_seed(args.seed);
     let (two_view, inliers) = match reconstruct_two_view(&pair.matches, pair.size, &options) {
-        Ok(r) => (TwoViewReport::from_reconstruction(&r, pair.matches.len()), r.inliers),
+        Ok(r) => {
+            write_exports(args, &r, &pair.matches)?;
+            (TwoViewReport::from_reconstruction(&r, pair.matches.len()), r.inliers)
+        }
         Err(TwoViewError::Rejected(why)) => (
             TwoViewReport::Rejected {
                 num_matches: pair.matches.len(),
