@@ -12,7 +12,7 @@ layer = {
     "depthmine-video": 1, "depthmine-synth": 1, "depthmine-plot": 1,
     "depthmine-pipeline": 2, "depthmine-qanet": 2, "depthmine-depth": 2, "depthmine-export": 2,
     "depthmine-mine": 3,
-    "depthmine": 4, "depthmine-bench": 4,
+    "depthmine": 4, "depthmine-bench": 4, "depthmine-python": 4,
 }
 bad = []
 for p in json.load(sys.stdin)["packages"]:

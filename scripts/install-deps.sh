@@ -9,6 +9,8 @@ PACKAGES=(
   ffmpeg                                             # the CLI encodes test videos
   libfontconfig1-dev fonts-dejavu-core               # plots
   python3 python3-venv python3-numpy                 # format checks with numpy, benchmark anchors
+  python3-pip python3-torch                          # the Python package's suite (CPU PyTorch)
+  slurm-wlm munge                                    # the Slurm array-job test (scripts/slurm/test.sh)
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

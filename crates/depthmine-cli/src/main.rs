@@ -8,7 +8,6 @@ mod matches_io;
 mod output;
 mod pair_matching;
 mod report;
-mod two_view_report;
 mod viz;
 
 use std::process::ExitCode;

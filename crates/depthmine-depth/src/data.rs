@@ -120,10 +120,20 @@ pub fn read_diw_csv(csv: &Path) -> Result<Vec<Sample>, DepthError> {
     parse_diw_csv(&text, csv)
 }
 
+/// [`read_diw_csv`] with relative image paths resolved against `image_root` instead of the
+/// CSV's folder (DIW's release keeps its CSVs apart from its images).
+pub fn read_diw_csv_with_images(csv: &Path, image_root: &Path) -> Result<Vec<Sample>, DepthError> {
+    let text = std::fs::read_to_string(csv).map_err(io(csv))?;
+    parse_diw_csv_in(&text, csv, image_root)
+}
+
 /// [`read_diw_csv`] on the file's text; `csv` names it in errors and image paths are
 /// resolved against its folder.
 pub fn parse_diw_csv(text: &str, csv: &Path) -> Result<Vec<Sample>, DepthError> {
-    let base = csv.parent().unwrap_or(Path::new("."));
+    parse_diw_csv_in(text, csv, csv.parent().unwrap_or(Path::new(".")))
+}
+
+fn parse_diw_csv_in(text: &str, csv: &Path, base: &Path) -> Result<Vec<Sample>, DepthError> {
     let lines: Vec<(usize, &str)> = text
         .lines()
         .enumerate()

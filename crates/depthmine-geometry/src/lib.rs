@@ -27,6 +27,7 @@ pub mod fundamental;
 mod matches_file;
 mod ransac;
 mod record;
+mod report;
 pub mod synthetic;
 mod triangulation;
 mod two_view;
@@ -36,6 +37,7 @@ pub use focal_search::{FocalObservability, FocalSample, FocalSearchOptions};
 pub use fundamental::{estimate_fundamental, FundamentalEstimate, FundamentalOptions, MinimalSolver, OutlierPolicy};
 pub use matches_file::{MatchesFile, MatchesFileError, IMAGE_MARGIN_PX, MIN_MATCHES};
 pub use ransac::{RansacError, RansacOptions};
+pub use report::{ObservabilityReport, PointReport, PoseReport, TwoViewReport};
 pub use two_view::{
     reconstruct_from_fundamental, reconstruct_two_view, validate_input, InputError, ReconstructedPoint, Reconstruction,
     Rejection, TwoViewError, TwoViewOptions, TwoViewTimings,

@@ -5,13 +5,12 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 use depthmine_export::{ply_bytes, ColmapModel};
-use depthmine_geometry::{reconstruct_two_view, Match, Reconstruction, TwoViewError, TwoViewOptions};
+use depthmine_geometry::{reconstruct_two_view, Match, Reconstruction, TwoViewError, TwoViewOptions, TwoViewReport};
 use serde::Serialize;
 
 use crate::commands::features_args::FeatureArgs;
 use crate::exit::{CliError, ExitStatus};
 use crate::output::print_line;
-use crate::two_view_report::TwoViewReport;
 use crate::viz::draw_matches;
 
 #[derive(Debug, Args)]
@@ -78,14 +77,7 @@ pub fn run(args: &ReconstructArgs) -> Result<ExitStatus> {
             write_exports(args, &r, &pair.matches)?;
             (TwoViewReport::from_reconstruction(&r, pair.matches.len()), r.inliers)
         }
-        Err(TwoViewError::Rejected(why)) => (
-            TwoViewReport::Rejected {
-                num_matches: pair.matches.len(),
-                reason: why.to_string(),
-                reason_code: why.code().into(),
-            },
-            Vec::new(),
-        ),
+        Err(TwoViewError::Rejected(why)) => (TwoViewReport::rejected(&why, pair.matches.len()), Vec::new()),
         Err(TwoViewError::Input(e)) => return Err(CliError::bad_input(anyhow::anyhow!(e)).into()),
     };
     if let Some(out) = &args.viz {

@@ -4,12 +4,11 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
-use depthmine_geometry::{reconstruct_two_view, OutlierPolicy, TwoViewError, TwoViewOptions};
+use depthmine_geometry::{reconstruct_two_view, OutlierPolicy, TwoViewError, TwoViewOptions, TwoViewReport};
 
 use crate::exit::{CliError, ExitStatus};
 use crate::matches_io::read_matches;
 use crate::output::print_line;
-use crate::two_view_report::TwoViewReport;
 use depthmine_geometry::MatchesFile;
 
 /// The bundled example: a seeded synthetic scene (see `examples/README.md` for the command that made it).
@@ -59,11 +58,7 @@ pub fn run(args: &TwoViewArgs) -> Result<ExitStatus> {
     let matches = file.to_matches();
     let report = match reconstruct_two_view(&matches, file.size(), &options) {
         Ok(recon) => TwoViewReport::from_reconstruction(&recon, matches.len()),
-        Err(TwoViewError::Rejected(why)) => TwoViewReport::Rejected {
-            num_matches: matches.len(),
-            reason: why.to_string(),
-            reason_code: why.code().to_string(),
-        },
+        Err(TwoViewError::Rejected(why)) => TwoViewReport::rejected(&why, matches.len()),
         Err(TwoViewError::Input(e)) => return Err(CliError::bad_input(anyhow::anyhow!(e)).into()),
     };
     if args.json {

@@ -1,39 +1,59 @@
-//! The JSON document `depthmine two-view --json` prints, and its human summary.
+//! The JSON document of one two-view result (what `depthmine two-view --json` prints and the
+//! Python package parses), and its human summary: plain arrays, angles in degrees.
 
-use depthmine_geometry::{Reconstruction, TwoViewTimings};
 use serde::Serialize;
 
+use crate::{Reconstruction, Rejection, TwoViewTimings};
+
+/// One reconstructed point.
 #[derive(Debug, Serialize)]
 pub struct PointReport {
     /// Index into the input matches.
     #[serde(rename = "match")]
     pub match_index: usize,
+    /// Position in camera 1's frame, units of the baseline.
     pub xyz_cam1: [f64; 3],
+    /// Depth in camera 1.
     pub depth1: f64,
+    /// Depth in camera 2.
     pub depth2: f64,
+    /// Sampson distance under the final F, px.
     pub sampson_px: f64,
+    /// Triangulation angle, degrees.
     pub tri_angle_deg: f64,
+    /// Mean reprojection error of the two views, px.
     pub reproj_error_px: f64,
+    /// In front of both cameras.
     pub in_front: bool,
 }
 
+/// `cam2_from_cam1`, rows of R and t.
 #[derive(Debug, Serialize)]
 pub struct PoseReport {
+    /// Rotation, row-major.
     pub rotation: [[f64; 3]; 3],
+    /// Translation, unit length.
     pub translation: [f64; 3],
 }
 
+/// The focal curve's observability measures (see `FocalObservability`).
 #[derive(Debug, Serialize)]
 pub struct ObservabilityReport {
+    /// Contrast of the curve's minimum.
     pub contrast: f64,
+    /// Width of the minimum's basin, octaves of focal length.
     pub width_octaves: f64,
+    /// Median parallax, degrees.
     pub parallax_deg: f64,
 }
 
+/// A two-view result: a reconstruction (`status: "ok"`) or the rejection's reason.
 #[derive(Debug, Serialize)]
 #[serde(tag = "status", rename_all = "snake_case")]
 #[allow(clippy::large_enum_variant)] // built once per run, printed, dropped
 pub enum TwoViewReport {
+    /// Reconstructed; the fields mirror [`Reconstruction`].
+    #[allow(missing_docs)]
     Ok {
         width: u32,
         height: u32,
@@ -52,9 +72,13 @@ pub enum TwoViewReport {
         points: Vec<PointReport>,
         timings_ms: TwoViewTimings,
     },
+    /// Rejected.
     Rejected {
+        /// Matches given.
         num_matches: usize,
+        /// Why, for a person.
         reason: String,
+        /// Why, as a stable code (`Rejection::code`).
         reason_code: String,
     },
 }
@@ -64,6 +88,7 @@ fn rows(m: &nalgebra::Matrix3<f64>) -> [[f64; 3]; 3] {
 }
 
 impl TwoViewReport {
+    /// The report of a reconstruction from `num_matches` matches.
     pub fn from_reconstruction(r: &Reconstruction, num_matches: usize) -> Self {
         let t = r.cam2_from_cam1.translation;
         TwoViewReport::Ok {
@@ -107,6 +132,15 @@ impl TwoViewReport {
                 })
                 .collect(),
             timings_ms: r.timings,
+        }
+    }
+
+    /// The report of a rejection.
+    pub fn rejected(why: &Rejection, num_matches: usize) -> Self {
+        TwoViewReport::Rejected {
+            num_matches,
+            reason: why.to_string(),
+            reason_code: why.code().into(),
         }
     }
 
