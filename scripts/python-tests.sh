@@ -11,5 +11,7 @@ cargo build --release --workspace --features depthmine-features/kornia
 venv="$(mktemp -d)/venv"
 trap 'rm -rf "$(dirname "$venv")"' EXIT
 /usr/bin/python3 -m venv --system-site-packages "$venv"
-"$venv/bin/pip" install -q --disable-pip-version-check ./python pytest pycolmap webdataset
-DEPTHMINE_BIN="$CARGO_TARGET_DIR/release/depthmine" "$venv/bin/python" -m pytest -q python/tests
+# numpy < 2 and pyarrow < 20: Debian's torch is built against NumPy 1.x, and newer pyarrow
+# (for Hugging Face datasets) needs NumPy 2.
+"$venv/bin/pip" install -q --disable-pip-version-check ./python pytest pycolmap webdataset datasets pillow "numpy<2" "pyarrow<20"
+HF_DATASETS_OFFLINE=1 HF_HUB_OFFLINE=1 DEPTHMINE_BIN="$CARGO_TARGET_DIR/release/depthmine" "$venv/bin/python" -m pytest -q python/tests

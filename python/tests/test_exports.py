@@ -60,6 +60,19 @@ def test_webdataset_yields_every_image_once_with_its_pairs(depthmine_bin, demo_d
             assert np.asarray(s["jpg"]).shape[-1] == 3
 
 
+def test_hugging_face_datasets_loads_the_shards_as_a_webdataset(depthmine_bin, demo_dataset, tmp_path):
+    datasets = pytest.importorskip("datasets")
+    out = tmp_path / "shards"
+    run(depthmine_bin, "export", demo_dataset, "--webdataset", out, "--samples-per-shard", "16")
+    shards = sorted(str(p) for p in out.glob("shard-*.tar"))
+    ds = datasets.load_dataset("webdataset", data_files={"train": shards}, split="train", cache_dir=str(tmp_path / "hf"))
+    rows = list(csv.reader(open(demo_dataset / "index.csv")))
+    assert len(ds) == len(rows)
+    by_path = {row["json"]["image_path"]: row for row in ds}
+    for image_rel, annotation_rel in rows:
+        assert np.array_equal(np.asarray(by_path[image_rel]["npy"], dtype=np.float32), np.load(demo_dataset / annotation_rel))
+
+
 def test_youtube3d_pickles_load_as_the_npy_arrays(depthmine_bin, demo_dataset, tmp_path):
     out = tmp_path / "pkl"
     run(depthmine_bin, "export", demo_dataset, "--youtube3d-pkl", out)

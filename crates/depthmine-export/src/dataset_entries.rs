@@ -22,18 +22,19 @@ pub struct DatasetEntry {
 }
 
 impl DatasetEntry {
-    /// A key naming this image uniquely within its dataset and without a dot in its last
-    /// component (WebDataset splits names at the first dot): the image path without its
-    /// leading `images/` and its extension, e.g. `clip-0493a8e6/000001`.
+    /// A key naming this image within its dataset, with no dot anywhere: the image path
+    /// without its leading `images/` and its extension, dots replaced by `_`, e.g.
+    /// `clip-0493a8e6/000001`. WebDataset splits a member name at the first dot of its last
+    /// component and Hugging Face `datasets` at the first dot of the whole name, so a dot in a
+    /// video id (`my.clip-…`) would split a sample in two. Two images whose keys collide are
+    /// refused by [`read_dataset_entries`].
     pub fn key(&self) -> String {
         let rel = self.image_rel.strip_prefix("images/").unwrap_or(&self.image_rel);
-        let (dir, file) = rel.rsplit_once('/').map_or(("", rel), |(d, f)| (d, f));
-        let stem = file.split('.').next().unwrap_or(file);
-        if dir.is_empty() {
-            stem.to_owned()
-        } else {
-            format!("{dir}/{stem}")
-        }
+        let stem = match rel.rsplit_once('.') {
+            Some((stem, ext)) if !ext.contains('/') => stem,
+            _ => rel,
+        };
+        stem.replace('.', "_")
     }
 }
 
@@ -137,6 +138,11 @@ pub(crate) mod tests {
         let e = read_dataset_entries(&root).expect("reads");
         assert_eq!(e.len(), 2);
         assert_eq!(e[1].key(), "v-1/000010");
+        let dotted = DatasetEntry {
+            image_rel: "images/my.clip-1/000003.jpg".into(),
+            ..e[0].clone()
+        };
+        assert_eq!(dotted.key(), "my_clip-1/000003");
         assert_eq!(e[1].record.as_ref().and_then(|r| r["score"].as_f64()), Some(2.5));
         std::fs::remove_dir_all(root).ok();
     }
