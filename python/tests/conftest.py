@@ -1,8 +1,8 @@
 """Fixtures of the Python suite: the depthmine binary (to compare with) and a mined demo set.
 
 The binary is $DEPTHMINE_BIN, else $CARGO_TARGET_DIR/release/depthmine, else the repository's
-target/release/depthmine, else `depthmine` on PATH. Tests that need the shared real data
-skip with a message where ../shared/data is absent.
+target/release/depthmine, else `depthmine` on PATH. Every input is rendered by `depthmine demo`,
+so the suite needs no data from outside the repository.
 """
 
 import os
@@ -48,11 +48,3 @@ def demo_dataset(depthmine_bin, tmp_path_factory):
     run(depthmine_bin, "demo", "--out", out)
     assert (out / "index.csv").is_file()
     return out
-
-
-@pytest.fixture(scope="session")
-def shared_data():
-    for root in [os.environ.get("DEPTHMINE_SHARED_DATA"), REPO.parent / "shared" / "data"]:
-        if root and Path(root, "pairs").is_dir():
-            return Path(root)
-    pytest.skip("../shared/data not found (set DEPTHMINE_SHARED_DATA)")

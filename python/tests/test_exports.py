@@ -10,9 +10,11 @@ import pytest
 from conftest import run
 
 
-def test_pycolmap_reads_the_colmap_model_with_the_same_pose_focal_and_points(depthmine_bin, shared_data, tmp_path):
+def test_pycolmap_reads_the_colmap_model_with_the_same_pose_focal_and_points(depthmine_bin, demo_dataset, tmp_path):
     pycolmap = pytest.importorskip("pycolmap")
-    a, b = shared_data / "pairs" / "rubberwhale1.png", shared_data / "pairs" / "rubberwhale2.png"
+    # Two frames of the demo's rendered "general" clip, 10 frames apart.
+    rgb = demo_dataset / "clips" / "general" / "rgb"
+    a, b = rgb / "0000.png", rgb / "0010.png"
     model = tmp_path / "model"
     report = json.loads(run(depthmine_bin, "reconstruct", a, b, "--json", "--colmap", model))
     assert report["status"] == "ok"

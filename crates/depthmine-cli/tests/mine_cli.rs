@@ -317,6 +317,32 @@ print(len(rows), "pickles and", len(seen), "webdataset samples ok")
     eprintln!("skipped the export check: no python3 with numpy (scripts/install-deps.sh installs python3-numpy)");
 }
 
+/// Every image of a `--keep-reconstructions` dataset has its COLMAP model, with the record's
+/// focal length, the frame among its two images, and at least one point.
+fn check_kept_models(out: &Path) {
+    let records = records(out);
+    assert!(!records.is_empty());
+    for r in &records {
+        let (video, frame) = (r["video_id"].as_str().expect("id"), r["frame"].as_u64().expect("frame"));
+        let model = out.join("reconstructions").join(video).join(format!("{frame:06}"));
+        let cameras = std::fs::read_to_string(model.join("cameras.txt")).expect("cameras.txt");
+        let camera: Vec<&str> = cameras
+            .lines()
+            .find(|l| !l.starts_with('#'))
+            .expect("camera")
+            .split(' ')
+            .collect();
+        assert_eq!(camera[4].parse::<f64>().expect("f"), r["focal_px"].as_f64().expect("f"));
+        let images = std::fs::read_to_string(model.join("images.txt")).expect("images.txt");
+        assert!(images.contains(&format!(" {frame:06}.jpg\n")), "{images}");
+        let paired = r["paired_frame"].as_u64().expect("paired");
+        assert!(images.contains(&format!(" {paired:06}.jpg\n")), "{images}");
+        let points = std::fs::read_to_string(model.join("points3D.txt")).expect("points3D.txt");
+        let n = points.lines().filter(|l| !l.starts_with('#')).count();
+        assert!(n >= 1 && n <= r["num_inliers"].as_u64().expect("n") as usize);
+    }
+}
+
 /// Four short synthetic clips for resume and shard tests.
 fn small_clips(dir: &Path) -> Vec<PathBuf> {
     [(31u64, "general"), (32, "forward"), (33, "sideways"), (34, "general")]
@@ -399,7 +425,8 @@ fn a_killed_run_resumes_to_the_same_dataset() {
     assert_eq!(annotations(&whole), annotations(&resumed));
     assert!(!annotations(&whole).is_empty());
 
-    // Shards 0/3, 1/3, 2/3 then merge: the same dataset as one run.
+    // Shards 0/3, 1/3, 2/3 then merge: the same dataset as one run (with COLMAP models kept,
+    // which changes nothing else).
     let mut shard_dirs = Vec::new();
     for i in 0..3 {
         let d = dir.join(format!("shard{i}"));
@@ -413,6 +440,7 @@ fn a_killed_run_resumes_to_the_same_dataset() {
             "5",
             "--shard",
             &shard,
+            "--keep-reconstructions",
         ];
         args.extend(&clip_args);
         ok(&depthmine(&args));
@@ -427,6 +455,7 @@ fn a_killed_run_resumes_to_the_same_dataset() {
         std::fs::read_to_string(merged.join("index.csv")).expect("index")
     );
     assert_eq!(annotations(&whole), annotations(&merged));
+    check_kept_models(&merged);
     // The array-job environment gives the same shard as the flag.
     let env_dir = dir.join("env-shard");
     let mut args = vec![

@@ -67,6 +67,12 @@ impl Layout {
         format!("annotations/{video_id}/{frame:06}.npy")
     }
 
+    /// Where the COLMAP model of frame `frame`'s reconstruction goes (`mine
+    /// --keep-reconstructions`), relative to the folder.
+    pub fn reconstruction_rel(video_id: &str, frame: usize) -> String {
+        format!("reconstructions/{video_id}/{frame:06}")
+    }
+
     /// `rel` inside the folder.
     pub fn path(&self, rel: &str) -> PathBuf {
         self.root.join(rel)
@@ -112,6 +118,7 @@ impl Layout {
         for dir in [
             self.root.join("images").join(video_id),
             self.root.join("annotations").join(video_id),
+            self.root.join("reconstructions").join(video_id),
         ] {
             if dir.exists() {
                 std::fs::remove_dir_all(&dir).map_err(|e| DatasetError::io(&dir, e))?;

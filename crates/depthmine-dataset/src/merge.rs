@@ -82,6 +82,14 @@ pub fn merge_datasets(inputs: &[PathBuf], out: &Path) -> Result<MergeOutcome, Da
                 for r in &m.images {
                     copy_file(&layout, &target, &r.image_path)?;
                     copy_file(&layout, &target, &r.annotation_path)?;
+                    // The COLMAP model a `--keep-reconstructions` run wrote beside it, if any.
+                    let model = Layout::reconstruction_rel(&m.video_id, r.frame);
+                    for file in ["cameras.txt", "images.txt", "points3D.txt"] {
+                        let rel = format!("{model}/{file}");
+                        if layout.path(&rel).is_file() {
+                            copy_file(&layout, &target, &rel)?;
+                        }
+                    }
                 }
                 copy_file(&layout, &target, &format!("manifests/{}.json", m.video_id))?;
             }

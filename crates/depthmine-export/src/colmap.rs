@@ -70,18 +70,30 @@ pub struct ColmapModel {
 
 const GREY: [u8; 3] = [128, 128, 128];
 
+/// Where the points' colours come from: one of the two images, at the reconstruction's size.
+#[derive(Debug, Clone, Copy)]
+pub struct Colours<'a> {
+    /// The image.
+    pub image: &'a RgbImage,
+    /// Which view it is: 0 (image 1) or 1 (image 2).
+    pub view: usize,
+}
+
 impl ColmapModel {
     /// The model of `reconstruction`, made from the `matches` it was reconstructed from.
-    /// Points behind either camera are left out. `colours`, when given, is image 1 at the
-    /// reconstruction's size; each point takes the colour of the pixel under its keypoint.
+    /// Points behind either camera are left out. Each point takes the colour of the pixel
+    /// under its keypoint in `colours`' image (grey without one).
     pub fn from_two_view(
         reconstruction: &Reconstruction,
         matches: &[Match],
         image_names: [&str; 2],
-        colours: Option<&RgbImage>,
+        colours: Option<Colours>,
     ) -> Result<Self, ExportError> {
         let size = reconstruction.image_size;
-        if let Some(img) = colours {
+        if let Some(Colours { image: img, view }) = colours {
+            if view > 1 {
+                return Err(ExportError::Mismatch(format!("colour view {view} is not 0 or 1")));
+            }
             if img.dimensions() != (size.width, size.height) {
                 return Err(ExportError::Mismatch(format!(
                     "colour image is {}×{}, the reconstruction {}×{}",
@@ -102,10 +114,11 @@ impl ColmapModel {
             let (a, b) = (m.point_in_image1, m.point_in_image2);
             points2d[0].push(([a.x + 0.5, a.y + 0.5], k));
             points2d[1].push(([b.x + 0.5, b.y + 0.5], k));
-            let rgb = colours.map_or(GREY, |img| {
-                let x = (a.x.round().max(0.0) as u32).min(size.width - 1);
-                let y = (a.y.round().max(0.0) as u32).min(size.height - 1);
-                img.get_pixel(x, y).0
+            let rgb = colours.map_or(GREY, |c| {
+                let at = if c.view == 0 { a } else { b };
+                let x = (at.x.round().max(0.0) as u32).min(size.width - 1);
+                let y = (at.y.round().max(0.0) as u32).min(size.height - 1);
+                c.image.get_pixel(x, y).0
             });
             points.push(ColmapPoint {
                 xyz: p.point_in_cam1,
@@ -303,7 +316,8 @@ mod tests {
             seed: 7,
             ..Default::default()
         });
-        assert!(ColmapModel::from_two_view(&r, &scene.matches, ["a", "b"], Some(&img)).is_err());
+        let colours = Colours { image: &img, view: 0 };
+        assert!(ColmapModel::from_two_view(&r, &scene.matches, ["a", "b"], Some(colours)).is_err());
         assert!(ColmapModel::from_two_view(&r, &scene.matches[..3], ["a", "b"], None).is_err());
     }
 }

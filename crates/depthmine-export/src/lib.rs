@@ -26,7 +26,7 @@ mod ply;
 mod webdataset;
 mod youtube3d_pkl;
 
-pub use colmap::{ColmapImage, ColmapModel, ColmapPoint, SimplePinhole};
+pub use colmap::{ColmapImage, ColmapModel, ColmapPoint, Colours, SimplePinhole};
 pub use dataset_entries::{read_dataset_entries, DatasetEntry};
 pub use error::ExportError;
 pub use pickle::numpy_pickle_f32;

@@ -8,6 +8,7 @@ use depthmine_dataset::manifest::PairTimings;
 use depthmine_dataset::ReconstructionRecord;
 
 use crate::options::FrameChoice;
+use crate::pair_job::PairGeometry;
 use crate::plan::FramePair;
 
 /// The best kept reconstruction a frame is in so far.
@@ -25,6 +26,8 @@ pub struct Candidate {
     pub paired_frame: usize,
     /// The pair's stage times.
     pub timings: PairTimings,
+    /// Its geometry, when the run keeps COLMAP models.
+    pub geometry: Option<Arc<PairGeometry>>,
 }
 
 /// The best candidate per frame.
@@ -44,7 +47,14 @@ impl BestPerFrame {
 
     /// Offers a kept reconstruction of `pair` to both its frames; each keeps it when it ranks
     /// strictly higher than what the frame has (so the earlier pair wins a tie).
-    pub fn offer(&mut self, pair: FramePair, record: ReconstructionRecord, score: f64, timings: PairTimings) {
+    pub fn offer(
+        &mut self,
+        pair: FramePair,
+        record: ReconstructionRecord,
+        score: f64,
+        timings: PairTimings,
+        geometry: Option<Arc<PairGeometry>>,
+    ) {
         let rank = match self.choice {
             FrameChoice::BestScore => score,
             FrameChoice::MostPoints => record.points.len() as f64,
@@ -59,6 +69,7 @@ impl BestPerFrame {
                     view,
                     paired_frame: other,
                     timings,
+                    geometry: geometry.clone(),
                 };
                 self.best.insert(frame, candidate);
             }
@@ -107,9 +118,9 @@ mod tests {
     fn each_frame_keeps_its_best_and_ties_go_to_the_first() {
         let pair = |first, second| FramePair { first, second };
         let mut by_score = BestPerFrame::new(FrameChoice::BestScore);
-        by_score.offer(pair(0, 5), record(10), 2.0, PairTimings::default());
-        by_score.offer(pair(5, 9), record(50), 3.0, PairTimings::default());
-        by_score.offer(pair(0, 9), record(90), 2.0, PairTimings::default());
+        by_score.offer(pair(0, 5), record(10), 2.0, PairTimings::default(), None);
+        by_score.offer(pair(5, 9), record(50), 3.0, PairTimings::default(), None);
+        by_score.offer(pair(0, 9), record(90), 2.0, PairTimings::default(), None);
         let c = by_score.take(5).expect("frame 5");
         assert_eq!((c.score, c.view, c.paired_frame), (3.0, 0, 9));
         assert_eq!(
@@ -120,8 +131,8 @@ mod tests {
         assert_eq!(by_score.take(9).expect("frame 9").paired_frame, 5);
         assert!(by_score.take(9).is_none(), "taken");
         let mut by_points = BestPerFrame::new(FrameChoice::MostPoints);
-        by_points.offer(pair(0, 5), record(10), 9.0, PairTimings::default());
-        by_points.offer(pair(0, 9), record(90), 1.0, PairTimings::default());
+        by_points.offer(pair(0, 5), record(10), 9.0, PairTimings::default(), None);
+        by_points.offer(pair(0, 9), record(90), 1.0, PairTimings::default(), None);
         assert_eq!(by_points.take(0).expect("frame 0").paired_frame, 9);
     }
 }

@@ -3,11 +3,13 @@
 
 use depthmine_dataset::manifest::ImageRecord;
 use depthmine_dataset::{seed, sha256_hex, write_atomically, write_npy_f32, Layout};
+use depthmine_export::{ColmapModel, Colours};
 
 use crate::error::MineError;
 use crate::frame_choice::Candidate;
 use crate::frame_window::HeldFrame;
 use crate::options::MineOptions;
+use crate::pair_job::PairGeometry;
 use crate::relative_depth::sample_relative_pairs;
 
 /// Which video a frame belongs to, and what every image of it records.
@@ -34,6 +36,41 @@ fn annotation(pairs: &[crate::relative_depth::RelativePair], width: u32, height:
         }
     }
     write_npy_f32(&[5, n], &data)
+}
+
+/// The COLMAP model of the frame's reconstruction beside its image, coloured from the frame.
+fn write_colmap_model(
+    out: &VideoOutput,
+    held: &HeldFrame,
+    chosen: &Candidate,
+    geometry: &PairGeometry,
+) -> Result<(), MineError> {
+    let frame = &held.frame;
+    let dir = out.layout.path(&Layout::reconstruction_rel(out.video_id, frame.index));
+    let format_error = |message: String| MineError::Format {
+        path: dir.clone(),
+        message,
+    };
+    let rgb = image::RgbImage::from_raw(frame.size.width, frame.size.height, frame.rgb.clone())
+        .ok_or_else(|| format_error("frame buffer does not match its size".into()))?;
+    let (a, b) = if chosen.view == 0 {
+        (frame.index, chosen.paired_frame)
+    } else {
+        (chosen.paired_frame, frame.index)
+    };
+    let names = [format!("{a:06}.jpg"), format!("{b:06}.jpg")];
+    let colours = Colours {
+        image: &rgb,
+        view: chosen.view,
+    };
+    let model = ColmapModel::from_two_view(
+        &geometry.reconstruction,
+        &geometry.matches,
+        [&names[0], &names[1]],
+        Some(colours),
+    )
+    .map_err(|e| format_error(e.to_string()))?;
+    model.write_text(&dir).map_err(|e| format_error(e.to_string()))
 }
 
 /// Writes the frame's image and annotation, or nothing (`None`) when its reconstruction gives
@@ -63,6 +100,9 @@ pub fn write_image(
         })?;
     write_atomically(&out.layout.path(&image_path), &jpeg)?;
     write_atomically(&out.layout.path(&annotation_path), &npy)?;
+    if let Some(geometry) = &chosen.geometry {
+        write_colmap_model(out, held, chosen, geometry)?;
+    }
     let record = &chosen.record;
     Ok(Some(ImageRecord {
         image_path,

@@ -50,7 +50,7 @@ pub use frame_choice::{BestPerFrame, Candidate};
 pub use frame_window::{FrameWindow, HeldFrame, PairSchedule};
 pub use miner::Miner;
 pub use options::{FrameChoice, MineOptions, PairOptions, RelativeDepthOptions};
-pub use pair_job::{pair_timings, rejection_of};
+pub use pair_job::{pair_timings, rejection_of, PairGeometry};
 pub use plan::{plan_pairs, FramePair};
 pub use relative_depth::{sample_relative_pairs, RelativePair};
 pub use run::{MineEvent, MineSummary};

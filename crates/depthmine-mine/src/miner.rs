@@ -18,6 +18,11 @@ pub struct Miner<'a> {
     pub scorer: &'a Scorer,
     /// depthmine's own two-view step, or records made elsewhere.
     pub reconstructor: &'a Reconstructor,
+    /// Also write each written image's reconstruction as a COLMAP text model in
+    /// `reconstructions/<video_id>/<frame>/` (for a look in COLMAP's GUI). Default false. The
+    /// dataset itself does not change, so this is not one of the options `run.json`
+    /// fingerprints (a run may resume or merge with and without it).
+    pub keep_reconstructions: bool,
 }
 
 impl<'a> Miner<'a> {
@@ -28,6 +33,13 @@ impl<'a> Miner<'a> {
             options,
             scorer,
             reconstructor,
+            keep_reconstructions: false,
         }
+    }
+
+    /// The same miner, keeping (or not) each written image's COLMAP model.
+    pub fn keeping_reconstructions(mut self, keep: bool) -> Self {
+        self.keep_reconstructions = keep;
+        self
     }
 }

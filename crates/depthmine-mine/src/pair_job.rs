@@ -2,11 +2,12 @@
 //! records file), or the reason it has none.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use depthmine_dataset::manifest::PairTimings;
 use depthmine_dataset::{seed, PairRejection, ReconstructionRecord};
-use depthmine_geometry::{Rejection, TwoViewError};
-use depthmine_pipeline::reconstruct_features;
+use depthmine_geometry::{Match, Reconstruction, Rejection, TwoViewError};
+use depthmine_pipeline::{reconstruct_features, PairReconstruction};
 
 use crate::external::{ExternalRecords, Reconstructor};
 use crate::frame_window::FrameWindow;
@@ -26,14 +27,33 @@ pub struct PairContext<'a> {
     pub options: &'a MineOptions,
     /// Where reconstructions come from.
     pub reconstructor: &'a Reconstructor,
+    /// Whether kept reconstructions carry their geometry (for COLMAP models).
+    pub keep_geometry: bool,
+}
+
+/// The geometry of a kept reconstruction, held only when the run keeps COLMAP models
+/// ([`crate::Miner::keep_reconstructions`]).
+#[derive(Debug)]
+pub struct PairGeometry {
+    /// Pose, focal length, 3D points.
+    pub reconstruction: Reconstruction,
+    /// The matches its points index into.
+    pub matches: Vec<Match>,
 }
 
 /// A pair's reconstruction, or why it has none.
 pub enum PairOutcome {
     /// No reconstruction.
     Rejected(PairRejection),
-    /// A reconstruction, with the stage times it took.
-    Reconstructed(Box<ReconstructionRecord>, PairTimings),
+    /// A reconstruction, with the stage times it took (and its geometry when kept).
+    Reconstructed {
+        /// What QANet scores.
+        record: Box<ReconstructionRecord>,
+        /// Stage times.
+        timings: PairTimings,
+        /// The geometry, for a COLMAP model (`None` unless asked for, and for external records).
+        geometry: Option<Arc<PairGeometry>>,
+    },
 }
 
 /// The stages a reconstruction record carries (scoring is timed later, per batch).
@@ -67,7 +87,11 @@ fn external_pair(pair: FramePair, window: &FrameWindow, input: &Path, records: &
     if size.is_none_or(|s| (s.width, s.height) != (record.width, record.height)) {
         return PairOutcome::Rejected(PairRejection::RecordsSizeMismatch);
     }
-    PairOutcome::Reconstructed(Box::new(record.clone()), pair_timings(record))
+    PairOutcome::Reconstructed {
+        record: Box::new(record.clone()),
+        timings: pair_timings(record),
+        geometry: None,
+    }
 }
 
 /// Reconstructs `pair` from the frames in `window`.
@@ -95,10 +119,24 @@ pub fn reconstruct_pair(pair: FramePair, window: &FrameWindow, context: &PairCon
     );
     match outcome {
         Err(_) => PairOutcome::Rejected(PairRejection::MatchingFailed),
-        Ok(Ok(mut record)) => {
+        Ok(Ok(PairReconstruction {
+            mut record,
+            reconstruction,
+            matches,
+        })) => {
             record.timings_ms.features = a.features_ms + b.features_ms;
             let timings = pair_timings(&record);
-            PairOutcome::Reconstructed(Box::new(record), timings)
+            let geometry = context.keep_geometry.then(|| {
+                Arc::new(PairGeometry {
+                    reconstruction,
+                    matches,
+                })
+            });
+            PairOutcome::Reconstructed {
+                record: Box::new(record),
+                timings,
+                geometry,
+            }
         }
         Ok(Err(TwoViewError::Rejected(why))) => PairOutcome::Rejected(rejection_of(&why)),
         Ok(Err(TwoViewError::Input(_))) => PairOutcome::Rejected(PairRejection::InvalidInput),

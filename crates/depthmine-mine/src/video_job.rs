@@ -5,6 +5,7 @@
 //! failing on a frame) are reported in the manifest's `warnings`.
 
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 use depthmine_dataset::manifest::{ImageRecord, PairTimings, ShotRange, VideoManifest};
@@ -19,7 +20,7 @@ use crate::frame_choice::{BestPerFrame, Candidate};
 use crate::frame_window::{FrameWindow, HeldFrame, PairSchedule};
 use crate::image_writer::{write_image, VideoOutput};
 use crate::miner::Miner;
-use crate::pair_job::{reconstruct_pair, PairContext, PairOutcome};
+use crate::pair_job::{reconstruct_pair, PairContext, PairGeometry, PairOutcome};
 use crate::plan::{plan_pairs, FramePair};
 
 /// Opens the frames of one input, once per pass.
@@ -126,6 +127,7 @@ impl Miner<'_> {
                 video_seed,
                 options: self.options,
                 reconstructor: self.reconstructor,
+                keep_geometry: self.keep_reconstructions,
             },
             output: VideoOutput {
                 layout: &self.layout,
@@ -333,7 +335,7 @@ impl VideoPass<'_> {
             .map(|&p| reconstruct_pair(p, window, context))
             .collect();
         let mut records: Vec<ReconstructionRecord> = Vec::new();
-        let mut record_pairs: Vec<(FramePair, PairTimings)> = Vec::new();
+        let mut record_pairs: Vec<(FramePair, PairTimings, Option<Arc<PairGeometry>>)> = Vec::new();
         let stats = &mut manifest.stats;
         for (p, outcome) in ready.iter().zip(outcomes) {
             match outcome {
@@ -341,11 +343,15 @@ impl VideoPass<'_> {
                     *stats.rejections.entry(why).or_insert(0) += 1;
                     (self.on_pair)(false);
                 }
-                PairOutcome::Reconstructed(record, timings) => {
+                PairOutcome::Reconstructed {
+                    record,
+                    timings,
+                    geometry,
+                } => {
                     stats.timings_ms.matching += timings.matching;
                     stats.timings_ms.two_view += timings.two_view;
                     records.push(*record);
-                    record_pairs.push((*p, timings));
+                    record_pairs.push((*p, timings, geometry));
                 }
             }
         }
@@ -357,7 +363,7 @@ impl VideoPass<'_> {
         let scoring = ms(t);
         stats.timings_ms.scoring += scoring;
         let per_record = scoring / records.len() as f64;
-        for ((record, (pair, mut timings)), score) in records.into_iter().zip(record_pairs).zip(scores) {
+        for ((record, (pair, mut timings, geometry)), score) in records.into_iter().zip(record_pairs).zip(scores) {
             stats.reconstructions += 1;
             stats.scores.push(score);
             timings.scoring = per_record;
@@ -365,7 +371,7 @@ impl VideoPass<'_> {
             (self.on_pair)(keep);
             if keep {
                 stats.kept += 1;
-                self.best.offer(pair, record, score, timings);
+                self.best.offer(pair, record, score, timings, geometry);
             }
         }
     }

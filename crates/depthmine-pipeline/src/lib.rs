@@ -12,5 +12,6 @@
 mod training_set;
 
 pub use training_set::{
-    build_training_set, matches_between, reconstruct_features, BuildSetOptions, SequenceReport, TrainingSet,
+    build_training_set, matches_between, reconstruct_features, BuildSetOptions, PairReconstruction, SequenceReport,
+    TrainingSet,
 };

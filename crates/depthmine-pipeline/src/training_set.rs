@@ -9,7 +9,9 @@ use depthmine_features::{
     extract_features, match_features, Backend, FeatureError, FeatureMatch, Features, GrayImage, MatchOptions,
     SiftOptions,
 };
-use depthmine_geometry::{reconstruct_two_view, ImageSize, Match, Rejection, TwoViewError, TwoViewOptions};
+use depthmine_geometry::{
+    reconstruct_two_view, ImageSize, Match, Reconstruction, Rejection, TwoViewError, TwoViewOptions,
+};
 use depthmine_groundtruth::{gt_quality, RgbdFrame, RgbdSequence};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -181,6 +183,18 @@ pub fn matches_between(a: &Features, b: &Features, found: &[FeatureMatch]) -> Ve
         .collect()
 }
 
+/// A reconstructed frame pair: the record QANet scores, and the geometry it was made from
+/// (for exports such as a COLMAP model; callers that only score drop it).
+#[derive(Debug, Clone)]
+pub struct PairReconstruction {
+    /// The record (points in match order, cues, times).
+    pub record: ReconstructionRecord,
+    /// The two-view reconstruction: pose, focal length, 3D points.
+    pub reconstruction: Reconstruction,
+    /// The matches it was made from (`reconstruction`'s points index into them).
+    pub matches: Vec<Match>,
+}
+
 /// Matches two frames' features and reconstructs them: the one path from features to a
 /// [`ReconstructionRecord`] that training sets and the miner share. Fewer than `min_matches`
 /// matches is a `too_few_matches` rejection before the engine runs. The record has its matching
@@ -193,7 +207,7 @@ pub fn reconstruct_features(
     matching: &MatchOptions,
     two_view: &TwoViewOptions,
     min_matches: usize,
-) -> Result<Result<ReconstructionRecord, TwoViewError>, FeatureError> {
+) -> Result<Result<PairReconstruction, TwoViewError>, FeatureError> {
     let t = Instant::now();
     let found = match_features(a, b, matching)?;
     let matching_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -205,10 +219,14 @@ pub fn reconstruct_features(
     }
     let matches = matches_between(a, b, &found);
     Ok(
-        reconstruct_two_view(&matches, ImageSize::new(a.width, a.height), two_view).map(|recon| {
-            let mut record = recon.to_record(sequence, frames, &matches);
+        reconstruct_two_view(&matches, ImageSize::new(a.width, a.height), two_view).map(|reconstruction| {
+            let mut record = reconstruction.to_record(sequence, frames, &matches);
             record.timings_ms.matching = matching_ms;
-            record
+            PairReconstruction {
+                record,
+                reconstruction,
+                matches,
+            }
         }),
     )
 }
@@ -257,7 +275,7 @@ fn process_sequence(seq: &dyn RgbdSequence, options: &BuildSetOptions, on_pair: 
             }
         };
         match outcome {
-            Ok(mut record) => {
+            Ok(PairReconstruction { mut record, .. }) => {
                 record.timings_ms.features = a.features_ms + b.features_ms;
                 record.scenario = scenario.clone();
                 match gt_quality_of(&record, &a.frame, &b.frame) {

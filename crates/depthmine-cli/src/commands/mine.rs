@@ -62,6 +62,10 @@ pub struct MineArgs {
     /// QANet model file; the shipped model if omitted.
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// Also write each written image's reconstruction as a COLMAP text model in
+    /// `DIR/reconstructions/<video_id>/<frame>/` (open it in COLMAP's GUI to debug a dataset).
+    #[arg(long, conflicts_with = "reconstructions")]
+    pub keep_reconstructions: bool,
     /// Working size: the long side of the frames in pixels (never upscaled); 0 keeps the native size.
     #[arg(long, default_value_t = 640)]
     pub max_long_side: u32,
@@ -228,6 +232,8 @@ pub struct RunSettings<'a> {
     pub progress: bool,
     /// Continue a folder without run.json or from another depthmine version.
     pub force_resume: bool,
+    /// Write each image's COLMAP model beside it.
+    pub keep_reconstructions: bool,
 }
 
 /// Runs the miner with progress bars (unless hidden) on a pool of `jobs` threads.
@@ -243,6 +249,7 @@ pub fn run_miner(
         jobs,
         progress,
         force_resume,
+        keep_reconstructions,
     } = settings;
     let device = depthmine_qanet::default_device(false);
     let scorer = Scorer::new(load_model(model, &device)?, device);
@@ -290,7 +297,8 @@ pub fn run_miner(
             }
         }
     };
-    let miner = Miner::new(Layout::new(out), options, &scorer, reconstructor);
+    let miner =
+        Miner::new(Layout::new(out), options, &scorer, reconstructor).keeping_reconstructions(keep_reconstructions);
     let summary = pool
         .install(|| miner.run(inputs, force_resume, &on_event))
         .map_err(|e| match e {
@@ -415,6 +423,7 @@ pub fn run(args: &MineArgs) -> Result<ExitStatus> {
             jobs: args.jobs,
             progress: !args.no_progress,
             force_resume: args.force_resume,
+            keep_reconstructions: args.keep_reconstructions,
         },
     )?;
     print_summary(&summary, &args.out)?;

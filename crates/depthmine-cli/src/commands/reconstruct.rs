@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use depthmine_export::{ply_bytes, ColmapModel};
+use depthmine_export::{ply_bytes, ColmapModel, Colours};
 use depthmine_geometry::{reconstruct_two_view, Match, Reconstruction, TwoViewError, TwoViewOptions, TwoViewReport};
 use serde::Serialize;
 
@@ -59,7 +59,11 @@ fn write_exports(args: &ReconstructArgs, r: &Reconstruction, matches: &[Match]) 
             .map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned())
     };
     let (n1, n2) = (name(&args.image1), name(&args.image2));
-    let model = ColmapModel::from_two_view(r, matches, [&n1, &n2], Some(&colours))?;
+    let colours = Colours {
+        image: &colours,
+        view: 0,
+    };
+    let model = ColmapModel::from_two_view(r, matches, [&n1, &n2], Some(colours))?;
     if let Some(dir) = &args.colmap {
         model.write_text(dir)?;
     }
