@@ -2,7 +2,7 @@
 //! and on bad input.
 
 mod common;
-use common::{depthmine, json, s, tmp_dir};
+use common::{colmap_camera, depthmine, json, rotation_of_quaternion, s, tmp_dir};
 
 use std::path::{Path, PathBuf};
 
@@ -97,13 +97,7 @@ fn reconstruct_exports_a_colmap_model_and_a_ply() {
     ]));
     assert_eq!(v["status"], "ok");
     let n = v["num_in_front"].as_u64().expect("n") as usize;
-    let cameras = std::fs::read_to_string(model.join("cameras.txt")).expect("cameras");
-    let camera: Vec<&str> = cameras
-        .lines()
-        .find(|l| !l.starts_with('#'))
-        .expect("camera")
-        .split(' ')
-        .collect();
+    let camera = colmap_camera(&model);
     assert_eq!(camera[1], "SIMPLE_PINHOLE");
     assert_eq!(camera[4].parse::<f64>().expect("f"), v["focal_px"].as_f64().expect("f"));
     let images = std::fs::read_to_string(model.join("images.txt")).expect("images");
@@ -114,25 +108,8 @@ fn reconstruct_exports_a_colmap_model_and_a_ply() {
         .take(4)
         .map(|x| x.parse().expect("q"))
         .collect();
-    let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
     // R from the unit quaternion (Hamilton, w first), against the JSON's rotation.
-    let r = [
-        [
-            1.0 - 2.0 * (y * y + z * z),
-            2.0 * (x * y - w * z),
-            2.0 * (x * z + w * y),
-        ],
-        [
-            2.0 * (x * y + w * z),
-            1.0 - 2.0 * (x * x + z * z),
-            2.0 * (y * z - w * x),
-        ],
-        [
-            2.0 * (x * z - w * y),
-            2.0 * (y * z + w * x),
-            1.0 - 2.0 * (x * x + y * y),
-        ],
-    ];
+    let r = rotation_of_quaternion(q[0], q[1], q[2], q[3]);
     for (i, row) in r.iter().enumerate() {
         for (j, value) in row.iter().enumerate() {
             let want = v["cam2_from_cam1"]["rotation"][i][j].as_f64().expect("r");
@@ -168,28 +145,8 @@ fn nyu_frames_give_the_gt_rotation() {
         .take(2)
         .map(|l| l.split_whitespace().skip(3).map(|x| x.parse().expect("num")).collect())
         .collect();
-    let rot = |q: &[f64]| {
-        let (x, y, z, w) = (q[0], q[1], q[2], q[3]);
-        let n = (x * x + y * y + z * z + w * w).sqrt();
-        let (x, y, z, w) = (x / n, y / n, z / n, w / n);
-        [
-            [
-                1.0 - 2.0 * (y * y + z * z),
-                2.0 * (x * y - z * w),
-                2.0 * (x * z + y * w),
-            ],
-            [
-                2.0 * (x * y + z * w),
-                1.0 - 2.0 * (x * x + z * z),
-                2.0 * (y * z - x * w),
-            ],
-            [
-                2.0 * (x * z - y * w),
-                2.0 * (y * z + x * w),
-                1.0 - 2.0 * (x * x + y * y),
-            ],
-        ]
-    };
+    // TUM order: qx qy qz qw.
+    let rot = |q: &[f64]| rotation_of_quaternion(q[3], q[0], q[1], q[2]);
     let (w1, w2) = (rot(&q[0]), rot(&q[1]));
     // cam2_from_cam1 rotation = R2ᵀ R1.
     let mut gt = [[0.0; 3]; 3];

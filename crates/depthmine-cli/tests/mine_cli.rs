@@ -2,7 +2,7 @@
 //! clips of shared/data, resume after SIGKILL, shards + merge, bad inputs, the numpy format.
 
 mod common;
-use common::{depthmine, ok, s, spawn_quiet, tmp_dir};
+use common::{colmap_camera, depthmine, ok, s, spawn_quiet, tmp_dir};
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -235,6 +235,12 @@ for image, annotation in rows:
     assert np.any(a[0] != a[2]) or np.any(a[1] != a[3]), annotation
 print(len(rows), "images ok")
 "#;
+    run_with_numpy("numpy", script, &[s(out)]);
+}
+
+/// Runs a Python script with arguments under the first python3 that has NumPy (the test fails
+/// if the script does); skips with a message where none has it.
+fn run_with_numpy(label: &str, script: &str, args: &[&str]) {
     for python in ["python3", "/usr/bin/python3"] {
         let has_numpy = Command::new(python)
             .args(["-c", "import numpy"])
@@ -242,15 +248,16 @@ print(len(rows), "images ok")
             .is_ok_and(|o| o.status.success());
         if has_numpy {
             let o = Command::new(python)
-                .args(["-c", script, s(out)])
+                .args(["-c", script])
+                .args(args)
                 .output()
                 .expect("python");
             assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-            println!("numpy: {}", String::from_utf8_lossy(&o.stdout).trim());
+            println!("{label}: {}", String::from_utf8_lossy(&o.stdout).trim());
             return;
         }
     }
-    eprintln!("skipped the numpy check: no python3 with numpy (scripts/install-deps.sh installs python3-numpy)");
+    eprintln!("skipped the {label} check: no python3 with numpy (scripts/install-deps.sh installs python3-numpy)");
 }
 
 /// `depthmine export`: the release's pickles read back with `pickle.load` equal the `.npy`
@@ -299,22 +306,7 @@ for image, annotation in rows:
     assert np.array_equal(np.load(io.BytesIO(s["npy"])), np.load(os.path.join(root, annotation)))
 print(len(rows), "pickles and", len(seen), "webdataset samples ok")
 "#;
-    for python in ["python3", "/usr/bin/python3"] {
-        let has_numpy = Command::new(python)
-            .args(["-c", "import numpy"])
-            .output()
-            .is_ok_and(|o| o.status.success());
-        if has_numpy {
-            let o = Command::new(python)
-                .args(["-c", script, s(out), s(&pkl), s(&wds)])
-                .output()
-                .expect("python");
-            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-            println!("exports: {}", String::from_utf8_lossy(&o.stdout).trim());
-            return;
-        }
-    }
-    eprintln!("skipped the export check: no python3 with numpy (scripts/install-deps.sh installs python3-numpy)");
+    run_with_numpy("exports", script, &[s(out), s(&pkl), s(&wds)]);
 }
 
 /// Every image of a `--keep-reconstructions` dataset has its COLMAP model, with the record's
@@ -325,13 +317,7 @@ fn check_kept_models(out: &Path) {
     for r in &records {
         let (video, frame) = (r["video_id"].as_str().expect("id"), r["frame"].as_u64().expect("frame"));
         let model = out.join("reconstructions").join(video).join(format!("{frame:06}"));
-        let cameras = std::fs::read_to_string(model.join("cameras.txt")).expect("cameras.txt");
-        let camera: Vec<&str> = cameras
-            .lines()
-            .find(|l| !l.starts_with('#'))
-            .expect("camera")
-            .split(' ')
-            .collect();
+        let camera = colmap_camera(&model);
         assert_eq!(camera[4].parse::<f64>().expect("f"), r["focal_px"].as_f64().expect("f"));
         let images = std::fs::read_to_string(model.join("images.txt")).expect("images.txt");
         assert!(images.contains(&format!(" {frame:06}.jpg\n")), "{images}");
