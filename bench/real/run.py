@@ -62,12 +62,19 @@ def qanet_sets(cli, out):
             rows.append({"set": name, "skipped": (r.stderr.strip().splitlines() or ["no reconstruction"])[-1]})
             continue
         parts.append(jsonl.read_text())
-        rows.append({"set": name, **json.loads(run([cli, "qanet", "eval", "--data", jsonl, "--json"]).stdout)})
+        rows.append({"set": name, **evaluate(cli, jsonl)})
     pooled = out / "pooled.jsonl"
     pooled.write_text("".join(p if p.endswith("\n") else p + "\n" for p in parts))
     if parts:
-        rows.append({"set": "pooled", **json.loads(run([cli, "qanet", "eval", "--data", pooled, "--json"]).stdout)})
+        rows.append({"set": "pooled", **evaluate(cli, pooled)})
     return rows
+
+
+def evaluate(cli, jsonl):
+    """QANet's eval, plus the cross-reconstruction consistency (no GT) and how it ranks."""
+    row = json.loads(run([cli, "qanet", "eval", "--data", jsonl, "--json"]).stdout)
+    row["consistency"] = json.loads(run([cli, "qanet", "consistency", "--data", jsonl, "--json"]).stdout)
+    return row
 
 
 def manifests(folder):
@@ -114,6 +121,11 @@ def mine_videos(cli, out):
     return rows
 
 
+def num(v, digits=3):
+    """A number for a table; null (NaN in the JSON) as a dash."""
+    return "—" if v is None else f"{v:.{digits}f}"
+
+
 def markdown(sets, videos):
     md = ["### QANet on real RGB-D sets (the shipped model)", "",
           "| set | reconstructions | AUC | upper | random | gap share | reproj. error | inlier count | tri. angle | focal obs. |",
@@ -133,6 +145,23 @@ def markdown(sets, videos):
                   f"{f(b['median_triangulation_angle'])} | {f(b['focal_observability'])} |")
     for name, why in NOT_READ.items():
         md.append(f"| {name} | not read: {why} | | | | | | | | |")
+    md += ["", "### Cross-reconstruction consistency (no GT) on the same sets", "",
+           "Reconstructions that share a frame with another; Spearman with GT quality, and the AUC gap share "
+           "of each ranking on that subset.", "",
+           "| set | with a partner | mean agreement | Spearman consistency | Spearman QANet | gap: consistency | gap: QANet | gap: QANet+consistency |",
+           "|---|---|---|---|---|---|---|---|"]
+    for r in sets:
+        c = r.get("consistency")
+        if not c:
+            continue
+        if "rankings" not in c:
+            md.append(f"| {r['set']} | {c['with_partner']} of {c['records']} | — | | | | | |")
+            continue
+        k = c["rankings"]
+        md.append(f"| {r['set']} | {c['judged']} of {c['records']} | {num(c['mean_agreement'])} | "
+                  f"{num(c['spearman_consistency_gt'])} | {num(c['spearman_qanet_gt'])} | "
+                  f"{num(k['consistency']['gap_share'])} | {num(k['qanet']['gap_share'])} | "
+                  f"{num(k['qanet+consistency']['gap_share'])} |")
     md += ["", "### Real videos mined (default τ and --no-filter)", "",
            "| video | size | frames | pairs | reconstructed | images kept | unfiltered | kept share | score quartiles | focal px (median) |",
            "|---|---|---|---|---|---|---|---|---|---|"]

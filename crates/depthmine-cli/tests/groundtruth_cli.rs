@@ -1,7 +1,7 @@
 //! `depthmine synth` and `depthmine qanet build-set` end to end.
 
 mod common;
-use common::{depthmine, ok, s, tmp_dir};
+use common::{depthmine, json, ok, s, tmp_dir};
 
 use std::path::{Path, PathBuf};
 
@@ -127,6 +127,15 @@ fn synth_then_build_set_gives_scored_records() {
             .collect()
     };
     assert_eq!(strip(&set), strip(&set2));
+    // Cross-reconstruction consistency: the reconstructions sharing a frame find their shared
+    // keypoints (by exact coordinates) and mostly agree on their depth order.
+    let c = json(&depthmine(&["qanet", "consistency", "--data", s(&set), "--json"]));
+    let with = c["with_partner"].as_u64().expect("with_partner");
+    assert!(with >= 2, "{c}");
+    assert_eq!(c["judged"].as_u64(), Some(with), "every record has GT quality");
+    let agreement = c["mean_agreement"].as_f64().expect("agreement");
+    assert!((0.5..=1.0).contains(&agreement), "{c}");
+    assert!(c["rankings"]["qanet+consistency"]["auc"].as_f64().is_some(), "{c}");
     // The hand-made rankings of the set, against its upper bound and random.
     let v: serde_json::Value =
         serde_json::from_str(&ok(&depthmine(&["qanet", "baselines", "--data", s(&set), "--json"]))).expect("json");

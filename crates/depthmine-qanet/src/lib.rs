@@ -13,6 +13,7 @@
 #![warn(missing_docs)]
 
 mod baselines;
+mod consistency;
 mod cpu_score;
 mod cues;
 mod model;
@@ -23,6 +24,7 @@ mod train;
 
 pub use baselines::{baseline_scores, evaluate_baselines, Baseline};
 pub use burn::tensor::Device;
+pub use consistency::{cross_reconstruction_consistency, spearman, Consistency, ConsistencyOptions};
 pub use cpu_score::{CpuQaNet, DenseLayer};
 pub use cues::{Ablation, RecordCues, Standardization, MAX_POINTS};
 pub use model::{Batch, QaNet};

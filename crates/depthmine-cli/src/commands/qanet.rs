@@ -5,6 +5,7 @@ use clap::Subcommand;
 pub mod ablate;
 pub mod baselines;
 pub mod build_set;
+pub mod consistency;
 pub mod eval;
 pub mod score;
 pub mod threshold;
@@ -24,6 +25,8 @@ pub enum QanetCommand {
     Score(score::ScoreArgs),
     /// Retrain without each cue (−2D, −Sam, −Ang, −Focal, −RepErr) and print the paper's Table 3 with our numbers.
     Ablate(ablate::AblateArgs),
+    /// Each reconstruction's agreement with the other reconstructions of its frames (no GT), and how well it predicts GT quality.
+    Consistency(consistency::ConsistencyArgs),
     /// The mining threshold τ for a model: the lowest score whose kept reconstructions reach a mean GT quality on validation data.
     Threshold(threshold::ThresholdArgs),
 }
@@ -37,5 +40,6 @@ pub fn run(command: &QanetCommand) -> anyhow::Result<crate::exit::ExitStatus> {
         QanetCommand::Score(args) => score::run(args),
         QanetCommand::Threshold(args) => threshold::run(args),
         QanetCommand::Ablate(args) => ablate::run(args),
+        QanetCommand::Consistency(args) => consistency::run(args),
     }
 }

@@ -1,0 +1,291 @@
+//! Cross-reconstruction consistency, a quality signal that needs no ground truth (issue #15,
+//! beyond the paper): a frame is usually reconstructed with several partners, and the depth
+//! orders those reconstructions give to the same keypoints of that frame should agree. A
+//! reconstruction whose depth orders disagree with its frames' other reconstructions is likely
+//! wrong (a flipped or degenerate solution), whatever its own cues say.
+//!
+//! Keypoints are identified by their exact pixel coordinates: every reconstruction of a frame
+//! uses the same SIFT keypoints of it (the miner and `qanet build-set` extract a frame's
+//! features once), so a keypoint shared by two reconstructions has bit-identical coordinates.
+
+use std::collections::HashMap;
+
+use depthmine_dataset::ReconstructionRecord;
+use rand::seq::index::sample;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+/// How reconstructions are compared.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConsistencyOptions {
+    /// A keypoint pair has a depth order in a reconstruction only when its depths differ by at
+    /// least this ratio there (the miner's point-pair rule). Default 1.02.
+    pub min_depth_ratio: f64,
+    /// Keypoint pairs compared per two reconstructions of a frame, sampled when there are more
+    /// (so large reconstructions do not cost quadratic time). Default 2000.
+    pub max_pairs_per_comparison: usize,
+    /// Fewest shared keypoints for two reconstructions to be compared. Default 8.
+    pub min_shared_points: usize,
+    /// Seed of the pair sampling. Default 0.
+    pub seed: u64,
+}
+
+impl Default for ConsistencyOptions {
+    fn default() -> Self {
+        Self {
+            min_depth_ratio: 1.02,
+            max_pairs_per_comparison: 2000,
+            min_shared_points: 8,
+            seed: 0,
+        }
+    }
+}
+
+/// One reconstruction's agreement with the other reconstructions of its two frames.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Consistency {
+    /// Share of compared keypoint pairs whose depth order agrees with the other
+    /// reconstruction's, over all its comparisons (0–1).
+    pub agreement: f64,
+    /// Keypoint pairs compared (ordered in both reconstructions).
+    pub compared_pairs: usize,
+    /// Other reconstructions it was compared with.
+    pub partners: usize,
+}
+
+/// The depths one reconstruction gives to the keypoints of one of its frames, by keypoint.
+fn depths_of_view(record: &ReconstructionRecord, view: usize) -> HashMap<(u64, u64), f64> {
+    record
+        .points
+        .iter()
+        .filter_map(|p| {
+            let (x, y, d) = if view == 0 {
+                (p.x1, p.y1, p.depth1)
+            } else {
+                (p.x2, p.y2, p.depth2)
+            };
+            let d = d.filter(|d| d.is_finite() && *d > 0.0)?;
+            Some(((x.to_bits(), y.to_bits()), d))
+        })
+        .collect()
+}
+
+/// (agreeing, compared) keypoint pairs between two reconstructions' depths of one frame.
+fn compare(
+    a: &HashMap<(u64, u64), f64>,
+    b: &HashMap<(u64, u64), f64>,
+    options: &ConsistencyOptions,
+    seed: u64,
+) -> (usize, usize) {
+    let mut shared: Vec<(&(u64, u64), f64, f64)> = a
+        .iter()
+        .filter_map(|(k, da)| b.get(k).map(|db| (k, *da, *db)))
+        .collect();
+    if shared.len() < options.min_shared_points.max(2) {
+        return (0, 0);
+    }
+    // Hash-map order is arbitrary: sort by keypoint so sampling is reproducible.
+    shared.sort_by_key(|s| *s.0);
+    let n = shared.len();
+    let all_pairs = n * (n - 1) / 2;
+    let log_ratio = options.min_depth_ratio.max(1.0).ln();
+    let mut agree_compared = (0, 0);
+    let mut visit = |i: usize, j: usize| {
+        let (la, lb) = ((shared[i].1 / shared[j].1).ln(), (shared[i].2 / shared[j].2).ln());
+        if la.abs() >= log_ratio && lb.abs() >= log_ratio {
+            agree_compared.1 += 1;
+            if la.signum() == lb.signum() {
+                agree_compared.0 += 1;
+            }
+        }
+    };
+    if all_pairs <= options.max_pairs_per_comparison {
+        for i in 0..n {
+            for j in i + 1..n {
+                visit(i, j);
+            }
+        }
+    } else {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for k in sample(&mut rng, all_pairs, options.max_pairs_per_comparison) {
+            // The k-th pair (i < j) in row-major order of the upper triangle.
+            let (mut i, mut rest) = (0, k);
+            while rest >= n - 1 - i {
+                rest -= n - 1 - i;
+                i += 1;
+            }
+            visit(i, i + 1 + rest);
+        }
+    }
+    agree_compared
+}
+
+/// The consistency of every record with the other records of its frames (same `sequence`, a
+/// frame id in common); `None` for a record with no comparable partner.
+pub fn cross_reconstruction_consistency(
+    records: &[ReconstructionRecord],
+    options: &ConsistencyOptions,
+) -> Vec<Option<Consistency>> {
+    let mut by_frame: HashMap<(&str, u32), Vec<(usize, usize)>> = HashMap::new();
+    for (i, r) in records.iter().enumerate() {
+        for view in 0..2 {
+            by_frame
+                .entry((r.sequence.as_str(), r.frames[view]))
+                .or_default()
+                .push((i, view));
+        }
+    }
+    let mut totals = vec![(0usize, 0usize, 0usize); records.len()];
+    let mut keys: Vec<_> = by_frame.keys().copied().collect();
+    keys.sort_unstable();
+    for key in keys {
+        let views = &by_frame[&key];
+        let depths: Vec<HashMap<(u64, u64), f64>> =
+            views.iter().map(|&(i, v)| depths_of_view(&records[i], v)).collect();
+        for a in 0..views.len() {
+            for b in a + 1..views.len() {
+                let (ia, ib) = (views[a].0, views[b].0);
+                if ia == ib {
+                    continue;
+                }
+                let seed = depthmine_dataset::seed::indexed(options.seed, (ia as u64) << 32 | ib as u64);
+                let (agree, compared) = compare(&depths[a], &depths[b], options, seed);
+                if compared == 0 {
+                    continue;
+                }
+                for i in [ia, ib] {
+                    totals[i].0 += agree;
+                    totals[i].1 += compared;
+                    totals[i].2 += 1;
+                }
+            }
+        }
+    }
+    totals
+        .into_iter()
+        .map(|(agree, compared, partners)| {
+            (compared > 0).then(|| Consistency {
+                agreement: agree as f64 / compared as f64,
+                compared_pairs: compared,
+                partners,
+            })
+        })
+        .collect()
+}
+
+/// Spearman's rank correlation of two equally long series (ties get their mean rank); NaN
+/// when either is constant or they have fewer than two values.
+pub fn spearman(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len(), "paired series");
+    if a.len() < 2 {
+        return f64::NAN;
+    }
+    let (ra, rb) = (ranks(a), ranks(b));
+    let mean = (a.len() as f64 - 1.0) / 2.0;
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in ra.iter().zip(&rb) {
+        sab += (x - mean) * (y - mean);
+        saa += (x - mean) * (x - mean);
+        sbb += (y - mean) * (y - mean);
+    }
+    if saa == 0.0 || sbb == 0.0 {
+        return f64::NAN;
+    }
+    sab / (saa * sbb).sqrt()
+}
+
+fn ranks(v: &[f64]) -> Vec<f64> {
+    let mut order: Vec<usize> = (0..v.len()).collect();
+    order.sort_by(|&i, &j| v[i].total_cmp(&v[j]));
+    let mut r = vec![0.0; v.len()];
+    let mut k = 0;
+    while k < order.len() {
+        let mut end = k;
+        while end + 1 < order.len() && v[order[end + 1]] == v[order[k]] {
+            end += 1;
+        }
+        let mean_rank = (k + end) as f64 / 2.0;
+        for &i in &order[k..=end] {
+            r[i] = mean_rank;
+        }
+        k = end + 1;
+    }
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use depthmine_dataset::{PointRecord, TimingsRecord};
+
+    /// A record of frames `frames` whose frame-1 keypoints (k, k) have depth `depth(k)`.
+    fn record(frames: [u32; 2], n: usize, depth: impl Fn(usize) -> f64) -> ReconstructionRecord {
+        ReconstructionRecord {
+            sequence: "s".into(),
+            frames,
+            width: 100,
+            height: 100,
+            focal_px: 100.0,
+            focal_observable: true,
+            mean_reproj_error_px: 0.1,
+            num_matches: n,
+            points: (0..n)
+                .map(|k| PointRecord {
+                    x1: k as f64,
+                    y1: k as f64,
+                    x2: k as f64 + 0.5,
+                    y2: k as f64,
+                    depth1: Some(depth(k)),
+                    depth2: Some(depth(k)),
+                    sampson_px: 0.1,
+                    tri_angle_deg: 2.0,
+                })
+                .collect(),
+            gt_quality: None,
+            scenario: None,
+            timings_ms: TimingsRecord::default(),
+        }
+    }
+
+    #[test]
+    fn agreeing_and_flipped_reconstructions_of_one_frame_are_told_apart() {
+        let good = |k: usize| 1.0 + k as f64 * 0.1;
+        let records = vec![
+            record([0, 5], 40, good),
+            record([0, 9], 40, |k| 3.0 * good(k)),  // same order, other scale
+            record([0, 12], 40, |k| 1.0 / good(k)), // every order flipped
+            record([20, 25], 40, good),             // shares no frame
+        ];
+        let c = cross_reconstruction_consistency(&records, &ConsistencyOptions::default());
+        let (a, b, flipped) = (c[0].expect("a"), c[1].expect("b"), c[2].expect("flipped"));
+        assert_eq!((a.partners, flipped.partners), (2, 2));
+        // a agrees fully with b and not at all with the flipped one: one half.
+        assert!((a.agreement - 0.5).abs() < 1e-12, "{a:?}");
+        assert!((b.agreement - 0.5).abs() < 1e-12);
+        assert_eq!(flipped.agreement, 0.0);
+        assert!(c[3].is_none(), "no partner");
+    }
+
+    #[test]
+    fn large_reconstructions_are_sampled_reproducibly() {
+        // Depths 5 % apart: every keypoint pair has an order.
+        let depth = |k: usize| (0.05 * k as f64).exp();
+        let records = vec![record([0, 5], 300, depth), record([0, 9], 300, |k| 2.0 * depth(k))];
+        let options = ConsistencyOptions::default();
+        let c = cross_reconstruction_consistency(&records, &options);
+        let first = c[0].expect("compared");
+        assert_eq!(first.compared_pairs, options.max_pairs_per_comparison);
+        assert_eq!(first.agreement, 1.0);
+        assert_eq!(c, cross_reconstruction_consistency(&records, &options));
+    }
+
+    #[test]
+    fn spearman_handles_ties_and_order() {
+        assert!((spearman(&[1.0, 2.0, 3.0], &[10.0, 20.0, 30.0]) - 1.0).abs() < 1e-12);
+        assert!((spearman(&[1.0, 2.0, 3.0], &[3.0, 2.0, 1.0]) + 1.0).abs() < 1e-12);
+        let r = spearman(&[1.0, 1.0, 2.0, 3.0], &[1.0, 2.0, 3.0, 4.0]);
+        assert!(r > 0.9 && r < 1.0, "{r}");
+        assert!(spearman(&[1.0, 1.0], &[1.0, 2.0]).is_nan());
+    }
+}
