@@ -113,6 +113,13 @@ def mine_videos(cli, out):
             "score_quartiles": statistics.quantiles(scores, n=4) if len(scores) >= 2 else scores,
             "focal_px_median": statistics.median(focals) if focals else None,
         }
+        # Cross-reconstruction agreement (no GT) of the reconstructions with a partner, split at τ.
+        tau = 2.63
+        pairs = [(sc, a) for sc, a in zip(scores, f["stats"].get("agreement", [])) if a is not None]
+        mean = lambda v: statistics.fmean(v) if v else None  # noqa: E731
+        row["agreement"] = {"with_partner": len(pairs), "all": mean([a for _, a in pairs]),
+                            "kept": mean([a for sc, a in pairs if sc >= tau]),
+                            "rejected": mean([a for sc, a in pairs if sc < tau])}
         if stem == "kitti07" and focals:
             truth = KITTI_FOCAL_PX * width / KITTI_WIDTH
             row["focal_truth_px"] = truth
@@ -176,6 +183,13 @@ def markdown(sets, videos):
             focal += f" (truth {r['focal_truth_px']:.0f}; median error {r['focal_error_median_pct']:.0f} %)"
         md.append(f"| {r['video']} | {r['size']} | {r['frames']} | {r['pairs_planned']} | {r['reconstructed']} | "
                   f"{r['images_kept']} | {r['images_unfiltered']} | {share:.2f} | {q} | {focal} |")
+    md += ["", "Cross-reconstruction agreement (no GT) of the reconstructions that share a frame, split at τ:", "",
+           "| video | with a partner | all | score ≥ τ | score < τ |", "|---|---|---|---|---|"]
+    for r in videos:
+        if "agreement" in r:
+            a = r["agreement"]
+            md.append(f"| {r['video']} | {a['with_partner']} of {r['reconstructed']} | {num(a['all'])} | "
+                      f"{num(a['kept'])} | {num(a['rejected'])} |")
     return "\n".join(md)
 
 

@@ -95,6 +95,11 @@ pub struct VideoStats {
     pub reconstructions: usize,
     /// QANet scores of every reconstruction, in pair order (the report's histogram).
     pub scores: Vec<f64>,
+    /// Cross-reconstruction agreement of every reconstruction, in the order of `scores`: the
+    /// share of keypoint pairs whose depth order agrees with the other reconstructions of its
+    /// frames (no GT needed; `null` without a partner). Absent in manifests before 0.2.1.
+    #[serde(default)]
+    pub agreement: Vec<Option<f64>>,
     /// Reconstructions kept by the filter.
     pub kept: usize,
     /// Images written.

@@ -11,6 +11,7 @@ use std::time::Instant;
 use depthmine_dataset::manifest::{ImageRecord, PairTimings, ShotRange, VideoManifest};
 use depthmine_dataset::{seed, Layout, ReconstructionRecord};
 use depthmine_features::{extract_features, FeatureError, Features, GrayImage};
+use depthmine_qanet::{ConsistencyAccumulator, ConsistencyOptions};
 use depthmine_video::{open_input, Frame, FrameSize, FrameSource, Shot, ShotDetector, VideoError};
 use rayon::prelude::*;
 
@@ -140,10 +141,17 @@ impl Miner<'_> {
             window: FrameWindow::new(&pairs),
             schedule: PairSchedule::new(pairs),
             best: BestPerFrame::new(self.options.frame_choice),
+            consistency: ConsistencyAccumulator::new(ConsistencyOptions::default()),
             on_pair,
             suppressed: 0,
         };
         pass.run(source.as_mut(), scanned.frames, &mut manifest)?;
+        manifest.stats.agreement = pass
+            .consistency
+            .finish()
+            .into_iter()
+            .map(|c| c.map(|c| c.agreement))
+            .collect();
         if pass.suppressed > 0 {
             manifest
                 .warnings
@@ -233,6 +241,8 @@ struct VideoPass<'a> {
     window: FrameWindow,
     schedule: PairSchedule,
     best: BestPerFrame,
+    /// Every reconstruction's agreement with the others of its frames (in score order).
+    consistency: ConsistencyAccumulator,
     on_pair: &'a (dyn Fn(bool) + Sync),
     /// Warnings beyond [`MAX_WARNINGS`].
     suppressed: usize,
@@ -358,6 +368,9 @@ impl VideoPass<'_> {
         if records.is_empty() {
             return;
         }
+        for r in &records {
+            self.consistency.add(r);
+        }
         let t = Instant::now();
         let scores = self.miner.scorer.score(&records);
         let scoring = ms(t);
@@ -384,6 +397,11 @@ impl VideoPass<'_> {
             .release_done(latest)
             .into_iter()
             .filter_map(|h| {
+                // No pair of this frame is still to come: compare its reconstructions now and
+                // forget their depths (records from a file name their sequence otherwise, so
+                // theirs wait for the video's end).
+                self.consistency
+                    .finish_frame(self.context.video_id, h.frame.index as u32);
                 let chosen = self.best.take(h.frame.index)?;
                 Some((h, chosen))
             })

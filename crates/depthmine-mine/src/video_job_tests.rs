@@ -117,6 +117,20 @@ fn a_rendered_scene_gives_images_whose_files_exist() {
         pairs_accounted, m.stats.pairs_planned,
         "every planned pair is rejected or reconstructed"
     );
+    // One agreement per reconstruction, in score order; a rendered rigid scene agrees with
+    // itself wherever two reconstructions share a frame.
+    assert_eq!(m.stats.agreement.len(), m.stats.scores.len());
+    let compared: Vec<f64> = m.stats.agreement.iter().flatten().copied().collect();
+    assert!(
+        compared.iter().all(|a| (0.0..=1.0).contains(a)),
+        "{:?}",
+        m.stats.agreement
+    );
+    assert!(!compared.is_empty(), "some reconstructions share a frame");
+    assert!(
+        compared.iter().sum::<f64>() / compared.len() as f64 > 0.8,
+        "{compared:?}"
+    );
     for r in &m.images {
         assert!(out.join(&r.image_path).is_file() && out.join(&r.annotation_path).is_file());
         assert!(r.frame < 36 && r.paired_frame < 36 && r.frame != r.paired_frame);

@@ -54,8 +54,12 @@ pub struct Consistency {
     pub partners: usize,
 }
 
+/// The depths one reconstruction gives to the keypoints of one frame, by keypoint (the bits of
+/// its x and y).
+type ViewDepths = HashMap<(u64, u64), f64>;
+
 /// The depths one reconstruction gives to the keypoints of one of its frames, by keypoint.
-fn depths_of_view(record: &ReconstructionRecord, view: usize) -> HashMap<(u64, u64), f64> {
+fn depths_of_view(record: &ReconstructionRecord, view: usize) -> ViewDepths {
     record
         .points
         .iter()
@@ -121,57 +125,98 @@ fn compare(
     agree_compared
 }
 
-/// The consistency of every record with the other records of its frames (same `sequence`, a
-/// frame id in common); `None` for a record with no comparable partner.
-pub fn cross_reconstruction_consistency(
-    records: &[ReconstructionRecord],
-    options: &ConsistencyOptions,
-) -> Vec<Option<Consistency>> {
-    let mut by_frame: HashMap<(&str, u32), Vec<(usize, usize)>> = HashMap::new();
-    for (i, r) in records.iter().enumerate() {
-        for view in 0..2 {
-            by_frame
-                .entry((r.sequence.as_str(), r.frames[view]))
-                .or_default()
-                .push((i, view));
+/// Builds the consistency of a stream of reconstructions frame by frame, holding only the
+/// keypoint depths of frames not yet finished (the miner finishes a frame when its last pair is
+/// done, so memory follows its frame window, not the video's length).
+#[derive(Debug)]
+pub struct ConsistencyAccumulator {
+    options: ConsistencyOptions,
+    /// Per frame not finished yet: (reconstruction id, its depths of the frame's keypoints).
+    open: HashMap<(String, u32), Vec<(usize, ViewDepths)>>,
+    totals: Vec<(usize, usize, usize)>,
+}
+
+impl ConsistencyAccumulator {
+    /// Empty.
+    pub fn new(options: ConsistencyOptions) -> Self {
+        Self {
+            options,
+            open: HashMap::new(),
+            totals: Vec::new(),
         }
     }
-    let mut totals = vec![(0usize, 0usize, 0usize); records.len()];
-    let mut keys: Vec<_> = by_frame.keys().copied().collect();
-    keys.sort_unstable();
-    for key in keys {
-        let views = &by_frame[&key];
-        let depths: Vec<HashMap<(u64, u64), f64>> =
-            views.iter().map(|&(i, v)| depths_of_view(&records[i], v)).collect();
+
+    /// Adds a reconstruction; returns its id (0, 1, 2, … in the order added).
+    pub fn add(&mut self, record: &ReconstructionRecord) -> usize {
+        let id = self.totals.len();
+        self.totals.push((0, 0, 0));
+        for view in 0..2 {
+            self.open
+                .entry((record.sequence.clone(), record.frames[view]))
+                .or_default()
+                .push((id, depths_of_view(record, view)));
+        }
+        id
+    }
+
+    /// Compares the reconstructions of one frame with each other and forgets the frame (call it
+    /// once no reconstruction of the frame is still to come).
+    pub fn finish_frame(&mut self, sequence: &str, frame: u32) {
+        let Some(views) = self.open.remove(&(sequence.to_owned(), frame)) else {
+            return;
+        };
         for a in 0..views.len() {
             for b in a + 1..views.len() {
                 let (ia, ib) = (views[a].0, views[b].0);
                 if ia == ib {
                     continue;
                 }
-                let seed = depthmine_dataset::seed::indexed(options.seed, (ia as u64) << 32 | ib as u64);
-                let (agree, compared) = compare(&depths[a], &depths[b], options, seed);
+                let seed = depthmine_dataset::seed::indexed(self.options.seed, ((ia as u64) << 32) | ib as u64);
+                let (agree, compared) = compare(&views[a].1, &views[b].1, &self.options, seed);
                 if compared == 0 {
                     continue;
                 }
                 for i in [ia, ib] {
-                    totals[i].0 += agree;
-                    totals[i].1 += compared;
-                    totals[i].2 += 1;
+                    self.totals[i].0 += agree;
+                    self.totals[i].1 += compared;
+                    self.totals[i].2 += 1;
                 }
             }
         }
     }
-    totals
-        .into_iter()
-        .map(|(agree, compared, partners)| {
-            (compared > 0).then(|| Consistency {
-                agreement: agree as f64 / compared as f64,
-                compared_pairs: compared,
-                partners,
+
+    /// Finishes every open frame and returns the consistency of each reconstruction, by id
+    /// (`None` for one with no comparable partner).
+    pub fn finish(mut self) -> Vec<Option<Consistency>> {
+        let mut keys: Vec<(String, u32)> = self.open.keys().cloned().collect();
+        keys.sort_unstable();
+        for (sequence, frame) in keys {
+            self.finish_frame(&sequence, frame);
+        }
+        self.totals
+            .into_iter()
+            .map(|(agree, compared, partners)| {
+                (compared > 0).then(|| Consistency {
+                    agreement: agree as f64 / compared as f64,
+                    compared_pairs: compared,
+                    partners,
+                })
             })
-        })
-        .collect()
+            .collect()
+    }
+}
+
+/// The consistency of every record with the other records of its frames (same `sequence`, a
+/// frame id in common); `None` for a record with no comparable partner.
+pub fn cross_reconstruction_consistency(
+    records: &[ReconstructionRecord],
+    options: &ConsistencyOptions,
+) -> Vec<Option<Consistency>> {
+    let mut acc = ConsistencyAccumulator::new(*options);
+    for r in records {
+        acc.add(r);
+    }
+    acc.finish()
 }
 
 /// Spearman's rank correlation of two equally long series (ties get their mean rank); NaN
@@ -278,6 +323,15 @@ mod tests {
         assert_eq!(first.compared_pairs, options.max_pairs_per_comparison);
         assert_eq!(first.agreement, 1.0);
         assert_eq!(c, cross_reconstruction_consistency(&records, &options));
+        // Finishing frames one by one as a stream gives the same.
+        let mut acc = ConsistencyAccumulator::new(options);
+        records.iter().for_each(|r| {
+            acc.add(r);
+        });
+        for frame in [9, 0, 5] {
+            acc.finish_frame("s", frame);
+        }
+        assert_eq!(acc.finish(), c);
     }
 
     #[test]

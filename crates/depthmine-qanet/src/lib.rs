@@ -24,7 +24,9 @@ mod train;
 
 pub use baselines::{baseline_scores, evaluate_baselines, Baseline};
 pub use burn::tensor::Device;
-pub use consistency::{cross_reconstruction_consistency, spearman, Consistency, ConsistencyOptions};
+pub use consistency::{
+    cross_reconstruction_consistency, spearman, Consistency, ConsistencyAccumulator, ConsistencyOptions,
+};
 pub use cpu_score::{CpuQaNet, DenseLayer};
 pub use cues::{Ablation, RecordCues, Standardization, MAX_POINTS};
 pub use model::{Batch, QaNet};

@@ -318,6 +318,50 @@ pub fn run_miner(
 }
 
 /// The folder's planned pairs by outcome: reconstructed, kept, and rejected per stable code.
+/// Mean cross-reconstruction agreement of the reconstructions with a partner, all and split
+/// at τ: a GT-free check that the filter keeps the self-consistent ones.
+fn print_agreement(manifests: &[depthmine_dataset::manifest::VideoManifest], tau: Option<f64>) -> Result<()> {
+    let mut all: Vec<(f64, f64)> = Vec::new();
+    for m in manifests {
+        all.extend(
+            m.stats
+                .scores
+                .iter()
+                .zip(&m.stats.agreement)
+                .filter_map(|(s, a)| a.map(|a| (*s, a))),
+        );
+    }
+    if all.is_empty() {
+        return Ok(());
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let agreement: Vec<f64> = all.iter().map(|p| p.1).collect();
+    let mut line = format!(
+        "  cross-reconstruction agreement (no GT): {:.3} over {} reconstructions with a partner",
+        mean(&agreement),
+        all.len()
+    );
+    if let Some(tau) = tau {
+        let above: Vec<(f64, f64)> = all.iter().copied().filter(|p| p.0 >= tau).collect();
+        let below: Vec<(f64, f64)> = all.iter().copied().filter(|p| p.0 < tau).collect();
+        let m = |v: &[(f64, f64)]| {
+            if v.is_empty() {
+                "—".to_string()
+            } else {
+                format!("{:.3}", mean(&v.iter().map(|p| p.1).collect::<Vec<_>>()))
+            }
+        };
+        line.push_str(&format!(
+            "; score ≥ τ {} ({}), below {} ({})",
+            m(&above),
+            above.len(),
+            m(&below),
+            below.len()
+        ));
+    }
+    print_line(&line)
+}
+
 fn print_pair_outcomes(manifests: &[depthmine_dataset::manifest::VideoManifest]) -> Result<()> {
     let mut rejected: std::collections::BTreeMap<depthmine_dataset::PairRejection, usize> = Default::default();
     let (mut planned, mut reconstructed, mut kept) = (0, 0, 0);
@@ -378,6 +422,8 @@ pub fn print_summary(summary: &MineSummary, out: &Path) -> Result<()> {
         print_line(&format!("  left out of the index: {bad}"))?;
     }
     print_pair_outcomes(&summary.manifests)?;
+    let tau = depthmine_dataset::RunInfo::read(&depthmine_dataset::Layout::new(out))?.and_then(|r| r.threshold);
+    print_agreement(&summary.manifests, tau)?;
     let d = &summary.dataset;
     print_line(&format!(
         "dataset {}: {} inputs ({} failed), {} images, {} pairs; index {}, report {}",
