@@ -85,6 +85,9 @@ pub fn write_report(layout: &Layout, manifests: &[VideoManifest], tau: Option<f6
     );
     counts_section(&mut html, manifests.len(), &t);
     scores_section(&mut html, layout, &t.scores, tau)?;
+    if let Some(split) = agreement_split(manifests, tau) {
+        agreement_table(&mut html, &split);
+    }
     timings_section(&mut html, &t.timings);
     inputs_section(&mut html, manifests);
     gallery_section(&mut html, layout, manifests)?;
@@ -124,6 +127,64 @@ fn counts_section(html: &mut String, inputs: usize, t: &Totals) {
             "<tr><td>below τ (QANet)</td><td></td><td>{}</td></tr>",
             t.reconstructed - t.kept
         );
+    }
+    html.push_str("</table>");
+}
+
+/// Mean cross-reconstruction agreement (no GT) and how many reconstructions it averages.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeanAgreement {
+    pub mean: f64,
+    pub count: usize,
+}
+
+/// The agreement of every reconstruction with a partner: all, and split at τ (score ≥ τ,
+/// below) when there is a τ.
+pub struct AgreementSplit {
+    pub all: MeanAgreement,
+    pub at_tau: Option<[MeanAgreement; 2]>,
+}
+
+pub fn agreement_split(manifests: &[VideoManifest], tau: Option<f64>) -> Option<AgreementSplit> {
+    let pairs: Vec<(f64, f64)> = manifests
+        .iter()
+        .flat_map(|m| m.stats.scores.iter().zip(&m.stats.agreement))
+        .filter_map(|(s, a)| a.map(|a| (*s, a)))
+        .collect();
+    if pairs.is_empty() {
+        return None;
+    }
+    let mean = |keep: &dyn Fn(f64) -> bool| {
+        let v: Vec<f64> = pairs.iter().filter(|p| keep(p.0)).map(|p| p.1).collect();
+        MeanAgreement {
+            mean: v.iter().sum::<f64>() / v.len().max(1) as f64,
+            count: v.len(),
+        }
+    };
+    Some(AgreementSplit {
+        all: mean(&|_| true),
+        at_tau: tau.map(|t| [mean(&|s| s >= t), mean(&|s| s < t)]),
+    })
+}
+
+fn agreement_table(html: &mut String, split: &AgreementSplit) {
+    html.push_str(
+        "<h3>Cross-reconstruction agreement (no GT)</h3><p>Share of keypoint pairs whose depth order a \
+         reconstruction shares with the other reconstructions of its frames.</p>\
+         <table><tr><th>reconstructions with a partner</th><th>count</th><th>mean agreement</th></tr>",
+    );
+    let mut rows = vec![("all", split.all)];
+    if let Some([above, below]) = split.at_tau {
+        rows.push(("score ≥ τ", above));
+        rows.push(("score &lt; τ", below));
+    }
+    for (name, m) in rows {
+        let mean = if m.count > 0 {
+            format!("{:.3}", m.mean)
+        } else {
+            "—".into()
+        };
+        let _ = write!(html, "<tr><td>{name}</td><td>{}</td><td>{mean}</td></tr>", m.count);
     }
     html.push_str("</table>");
 }

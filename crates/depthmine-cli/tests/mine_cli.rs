@@ -203,6 +203,10 @@ fn real_clips_mine_into_a_valid_dataset() {
         report.contains("τ = 2.630") && report.contains("<img src=\"report/"),
         "histogram with τ and a gallery"
     );
+    // bikes.mp4 has reconstructions sharing a frame: their agreement is in the report and the
+    // summary, split at τ.
+    assert!(report.contains("Cross-reconstruction agreement (no GT)") && report.contains("score &lt; τ"));
+    assert!(text.contains("cross-reconstruction agreement (no GT)"), "{text}");
     // `view` draws one image's pairs.
     let first = std::fs::read_to_string(out.join("index.csv")).expect("index");
     let image = first

@@ -321,42 +321,27 @@ pub fn run_miner(
 /// Mean cross-reconstruction agreement of the reconstructions with a partner, all and split
 /// at τ: a GT-free check that the filter keeps the self-consistent ones.
 fn print_agreement(manifests: &[depthmine_dataset::manifest::VideoManifest], tau: Option<f64>) -> Result<()> {
-    let mut all: Vec<(f64, f64)> = Vec::new();
-    for m in manifests {
-        all.extend(
-            m.stats
-                .scores
-                .iter()
-                .zip(&m.stats.agreement)
-                .filter_map(|(s, a)| a.map(|a| (*s, a))),
-        );
-    }
-    if all.is_empty() {
+    let Some(split) = crate::report::agreement_split(manifests, tau) else {
         return Ok(());
-    }
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-    let agreement: Vec<f64> = all.iter().map(|p| p.1).collect();
+    };
     let mut line = format!(
         "  cross-reconstruction agreement (no GT): {:.3} over {} reconstructions with a partner",
-        mean(&agreement),
-        all.len()
+        split.all.mean, split.all.count
     );
-    if let Some(tau) = tau {
-        let above: Vec<(f64, f64)> = all.iter().copied().filter(|p| p.0 >= tau).collect();
-        let below: Vec<(f64, f64)> = all.iter().copied().filter(|p| p.0 < tau).collect();
-        let m = |v: &[(f64, f64)]| {
-            if v.is_empty() {
+    if let Some([above, below]) = split.at_tau {
+        let m = |a: crate::report::MeanAgreement| {
+            if a.count == 0 {
                 "—".to_string()
             } else {
-                format!("{:.3}", mean(&v.iter().map(|p| p.1).collect::<Vec<_>>()))
+                format!("{:.3}", a.mean)
             }
         };
         line.push_str(&format!(
             "; score ≥ τ {} ({}), below {} ({})",
-            m(&above),
-            above.len(),
-            m(&below),
-            below.len()
+            m(above),
+            above.count,
+            m(below),
+            below.count
         ));
     }
     print_line(&line)
