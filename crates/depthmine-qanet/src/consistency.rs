@@ -226,7 +226,7 @@ pub fn spearman(a: &[f64], b: &[f64]) -> f64 {
     if a.len() < 2 {
         return f64::NAN;
     }
-    let (ra, rb) = (ranks(a), ranks(b));
+    let (ra, rb) = (mean_ranks(a), mean_ranks(b));
     let mean = (a.len() as f64 - 1.0) / 2.0;
     let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
     for (x, y) in ra.iter().zip(&rb) {
@@ -240,7 +240,8 @@ pub fn spearman(a: &[f64], b: &[f64]) -> f64 {
     sab / (saa * sbb).sqrt()
 }
 
-fn ranks(v: &[f64]) -> Vec<f64> {
+/// The 0-based rank of every value (ascending), ties given their mean rank.
+pub fn mean_ranks(v: &[f64]) -> Vec<f64> {
     let mut order: Vec<usize> = (0..v.len()).collect();
     order.sort_by(|&i, &j| v[i].total_cmp(&v[j]));
     let mut r = vec![0.0; v.len()];

@@ -25,7 +25,7 @@ mod train;
 pub use baselines::{baseline_scores, evaluate_baselines, Baseline};
 pub use burn::tensor::Device;
 pub use consistency::{
-    cross_reconstruction_consistency, spearman, Consistency, ConsistencyAccumulator, ConsistencyOptions,
+    cross_reconstruction_consistency, mean_ranks, spearman, Consistency, ConsistencyAccumulator, ConsistencyOptions,
 };
 pub use cpu_score::{CpuQaNet, DenseLayer};
 pub use cues::{Ablation, RecordCues, Standardization, MAX_POINTS};

@@ -8,7 +8,8 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 use depthmine_qanet::{
-    cross_reconstruction_consistency, default_device, evaluate_ranking, spearman, Baseline, ConsistencyOptions,
+    cross_reconstruction_consistency, default_device, evaluate_ranking, mean_ranks, spearman, Baseline,
+    ConsistencyOptions,
 };
 
 use crate::commands::qanet::baselines::read_set;
@@ -35,21 +36,7 @@ pub struct ConsistencyArgs {
 /// Normalised ranks (0–1, ties averaged): the scale-free form in which two scores are fused.
 fn normalised_ranks(v: &[f64]) -> Vec<f64> {
     let n = v.len().max(2) as f64 - 1.0;
-    let mut order: Vec<usize> = (0..v.len()).collect();
-    order.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
-    let mut r = vec![0.0; v.len()];
-    let mut k = 0;
-    while k < order.len() {
-        let mut end = k;
-        while end + 1 < order.len() && v[order[end + 1]] == v[order[k]] {
-            end += 1;
-        }
-        for &i in &order[k..=end] {
-            r[i] = (k + end) as f64 / 2.0 / n;
-        }
-        k = end + 1;
-    }
-    r
+    mean_ranks(v).into_iter().map(|r| r / n).collect()
 }
 
 pub fn run(args: &ConsistencyArgs) -> Result<ExitStatus> {
