@@ -97,7 +97,7 @@ pub struct VideoStats {
     pub scores: Vec<f64>,
     /// Cross-reconstruction agreement of every reconstruction, in the order of `scores`: the
     /// share of keypoint pairs whose depth order agrees with the other reconstructions of its
-    /// frames (no GT needed; `null` without a partner). Absent in manifests before 0.2.1.
+    /// frames (no GT needed; `null` without a partner). Empty in manifests written before it existed.
     #[serde(default)]
     pub agreement: Vec<Option<f64>>,
     /// Reconstructions kept by the filter.
