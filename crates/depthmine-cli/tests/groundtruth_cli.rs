@@ -136,6 +136,24 @@ fn synth_then_build_set_gives_scored_records() {
     let agreement = c["mean_agreement"].as_f64().expect("agreement");
     assert!((0.5..=1.0).contains(&agreement), "{c}");
     assert!(c["rankings"]["qanet+consistency"]["auc"].as_f64().is_some(), "{c}");
+    // Calibration on the set itself: a target of 0 keeps everything; an unreachable one none.
+    let cal = |target: &str| {
+        json(&depthmine(&[
+            "qanet",
+            "calibrate",
+            "--train",
+            s(&set),
+            "--test",
+            s(&set),
+            "--target-quality",
+            target,
+            "--json",
+        ]))
+    };
+    let all = cal("0");
+    assert_eq!(all["test_yield"].as_f64(), Some(1.0), "{all}");
+    assert!(all["mae_calibrated"].as_f64().is_some_and(f64::is_finite));
+    assert!(cal("1.01")["tau"].is_null());
     // The hand-made rankings of the set, against its upper bound and random.
     let v: serde_json::Value =
         serde_json::from_str(&ok(&depthmine(&["qanet", "baselines", "--data", s(&set), "--json"]))).expect("json");

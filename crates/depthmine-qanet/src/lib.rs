@@ -13,6 +13,7 @@
 #![warn(missing_docs)]
 
 mod baselines;
+mod calibration;
 mod consistency;
 mod cpu_score;
 mod cues;
@@ -24,6 +25,7 @@ mod train;
 
 pub use baselines::{baseline_scores, evaluate_baselines, Baseline};
 pub use burn::tensor::Device;
+pub use calibration::IsotonicCalibration;
 pub use consistency::{
     cross_reconstruction_consistency, mean_ranks, spearman, Consistency, ConsistencyAccumulator, ConsistencyOptions,
 };

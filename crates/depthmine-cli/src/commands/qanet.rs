@@ -5,6 +5,7 @@ use clap::Subcommand;
 pub mod ablate;
 pub mod baselines;
 pub mod build_set;
+pub mod calibrate;
 pub mod consistency;
 pub mod eval;
 pub mod score;
@@ -27,6 +28,8 @@ pub enum QanetCommand {
     Ablate(ablate::AblateArgs),
     /// Each reconstruction's agreement with the other reconstructions of its frames (no GT), and how well it predicts GT quality.
     Consistency(consistency::ConsistencyArgs),
+    /// Score → expected GT quality by isotonic regression on one set, judged on another (and the τ a target quality gives).
+    Calibrate(calibrate::CalibrateArgs),
     /// The mining threshold τ for a model: the lowest score whose kept reconstructions reach a mean GT quality on validation data.
     Threshold(threshold::ThresholdArgs),
 }
@@ -41,5 +44,6 @@ pub fn run(command: &QanetCommand) -> anyhow::Result<crate::exit::ExitStatus> {
         QanetCommand::Threshold(args) => threshold::run(args),
         QanetCommand::Ablate(args) => ablate::run(args),
         QanetCommand::Consistency(args) => consistency::run(args),
+        QanetCommand::Calibrate(args) => calibrate::run(args),
     }
 }

@@ -1,0 +1,121 @@
+//! `depthmine qanet calibrate`: QANet score → expected GT quality by isotonic regression on
+//! one labelled set, judged on another: how far its predictions are from the test set's GT
+//! quality (against predicting the training mean), and the τ a target quality gives, with its
+//! precision and yield on the test set beside the default τ's.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Result};
+use clap::Args;
+use depthmine_qanet::{default_device, IsotonicCalibration};
+
+use crate::commands::qanet::eval::{load_model, read_set_with_quality};
+use crate::exit::{CliError, ExitStatus};
+use crate::output::print_line;
+
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// Records with GT quality to fit the calibration on.
+    #[arg(long)]
+    pub train: PathBuf,
+    /// Records with GT quality to judge it on (never the training set's sequences).
+    #[arg(long)]
+    pub test: PathBuf,
+    /// Model file; the shipped model if omitted.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// The expected quality τ must reach.
+    #[arg(long, default_value_t = 0.9)]
+    pub target_quality: f64,
+    /// Write the calibration (JSON) here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// One JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// (mean quality of the records scoring ≥ τ, their share), NaN quality when none does.
+fn precision_yield(score: &[f64], quality: &[f64], tau: f64) -> (f64, f64) {
+    let kept: Vec<f64> = score
+        .iter()
+        .zip(quality)
+        .filter(|(s, _)| **s >= tau)
+        .map(|(_, q)| *q)
+        .collect();
+    let precision = if kept.is_empty() {
+        f64::NAN
+    } else {
+        kept.iter().sum::<f64>() / kept.len() as f64
+    };
+    (precision, kept.len() as f64 / score.len().max(1) as f64)
+}
+
+pub fn run(args: &CalibrateArgs) -> Result<ExitStatus> {
+    let device = default_device(false);
+    let model = load_model(args.model.as_ref(), &device)?;
+    let (train, train_q) = read_set_with_quality(&args.train)?;
+    let (test, test_q) = read_set_with_quality(&args.test)?;
+    if train.is_empty() || test.is_empty() {
+        bail!(CliError::bad_input(anyhow::anyhow!(
+            "both sets need records with gt_quality"
+        )));
+    }
+    let (train_s, test_s) = (model.score_records(&train), model.score_records(&test));
+    let Some(calibration) = IsotonicCalibration::fit(&train_s, &train_q) else {
+        bail!(CliError::bad_input(anyhow::anyhow!(
+            "{}: non-finite scores or qualities",
+            args.train.display()
+        )));
+    };
+    let mae = |pred: &dyn Fn(f64) -> f64| {
+        test_s
+            .iter()
+            .zip(&test_q)
+            .map(|(s, q)| (pred(*s) - q).abs())
+            .sum::<f64>()
+            / test_q.len() as f64
+    };
+    let train_mean = train_q.iter().sum::<f64>() / train_q.len() as f64;
+    let (mae_calibrated, mae_constant) = (mae(&|s| calibration.predict(s)), mae(&|_| train_mean));
+    let tau = calibration.threshold_for(args.target_quality);
+    let default_tau = depthmine_mine::MineOptions::DEFAULT_THRESHOLD;
+    let (p_default, y_default) = precision_yield(&test_s, &test_q, default_tau);
+    let calibrated = tau.map(|t| precision_yield(&test_s, &test_q, t));
+    if let Some(out) = &args.out {
+        depthmine_dataset::write_atomically(out, serde_json::to_string_pretty(&calibration)?.as_bytes())?;
+    }
+    let v = serde_json::json!({
+        "train": train.len(), "test": test.len(),
+        "mae_calibrated": mae_calibrated, "mae_constant": mae_constant,
+        "target_quality": args.target_quality, "tau": tau,
+        "test_precision": calibrated.map(|c| c.0), "test_yield": calibrated.map(|c| c.1),
+        "default_tau": default_tau, "default_test_precision": p_default, "default_test_yield": y_default,
+        "test_mean_quality": test_q.iter().sum::<f64>() / test_q.len() as f64,
+    });
+    if args.json {
+        print_line(&serde_json::to_string(&v)?)?;
+        return Ok(ExitStatus::Success);
+    }
+    let tau_text = match (tau, calibrated) {
+        (Some(t), Some((p, y))) => format!(
+            "τ = {t:.3} (expected quality ≥ {} on train): test precision {p:.3}, yield {:.0} %",
+            args.target_quality,
+            100.0 * y
+        ),
+        _ => format!(
+            "no score reaches an expected quality of {} on train",
+            args.target_quality
+        ),
+    };
+    print_line(&format!(
+        "calibrated on {} records, judged on {}: mean |expected − GT quality| {mae_calibrated:.3} (predicting the \
+         training mean: {mae_constant:.3})\n{tau_text}\ndefault τ = {default_tau}: test precision {p_default:.3}, \
+         yield {:.0} % (test mean quality {:.3})",
+        train.len(),
+        test.len(),
+        100.0 * y_default,
+        v["test_mean_quality"].as_f64().unwrap_or(f64::NAN)
+    ))?;
+    Ok(ExitStatus::Success)
+}
