@@ -41,7 +41,7 @@ pub use atomic::{clean_temporaries, sync_dir, temporary_path, write_atomically};
 pub use best_epoch::{BestEpoch, Goal};
 pub use error::{DatasetError, ParseError};
 pub use hash::{salt, sha256_hex};
-pub use index::{rebuild_index, DatasetSummary};
+pub use index::{index_lines, rebuild_index, DatasetSummary, IndexLine, IndexLineError, IndexLineProblem};
 pub use layout::{BadManifest, Layout, ManifestScan};
 pub use lock::FolderLock;
 pub use merge::{merge_datasets, MergeOutcome};

@@ -6,6 +6,8 @@
 
 use std::path::{Path, PathBuf};
 
+use depthmine_dataset::IndexLineProblem;
+
 use crate::error::DepthError;
 
 /// One ordered pair: coordinates in [0, 1] of the image ((pixel + 0.5) / size); `relation`
@@ -56,24 +58,21 @@ pub fn read_youtube3d_index(index: &Path) -> Result<Vec<Sample>, DepthError> {
     let text = std::fs::read_to_string(index).map_err(io(index))?;
     let base = index.parent().unwrap_or(Path::new("."));
     let mut out = Vec::new();
-    for (k, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
+    for line in depthmine_dataset::index_lines(&text, base) {
+        let line = line.map_err(|e| DepthError::Parse {
+            path: index.into(),
+            line: e.line,
+            message: match e.problem {
+                IndexLineProblem::Syntax => e.problem.to_string(),
+                IndexLineProblem::Unsafe(u) => format!("{u} (paths must stay inside {})", base.display()),
+            },
+        })?;
+        let (number, image, annotation) = (line.line, line.image, line.annotation);
         let parse = |message: String| DepthError::Parse {
             path: index.into(),
-            line: k + 1,
+            line: number,
             message,
         };
-        let (image, annotation) = line
-            .split_once(',')
-            .ok_or_else(|| parse("expected image_path,annotation_path".into()))?;
-        let inside = |p: &str| {
-            depthmine_dataset::join_inside(base, p.trim())
-                .map_err(|e| parse(format!("{e} (paths must stay inside {})", base.display())))
-        };
-        let (image, annotation) = (inside(image)?, inside(annotation)?);
         if !image.is_file() {
             return Err(parse(format!("image {} does not exist", image.display())));
         }

@@ -4,6 +4,8 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
+use depthmine_dataset::IndexLine;
+
 use crate::error::ExportError;
 
 /// One image of a dataset.
@@ -46,18 +48,15 @@ pub fn read_dataset_entries(root: &Path) -> Result<Vec<DatasetEntry>, ExportErro
     let records = read_records(root)?;
     let mut entries: Vec<DatasetEntry> = Vec::new();
     let mut keys = HashMap::new();
-    for (k, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
-        let at = |m: String| ExportError::bad(&index, format!("line {}: {m}", k + 1));
-        let (image_rel, annotation_rel) = line
-            .split_once(',')
-            .map(|(a, b)| (a.trim().to_owned(), b.trim().to_owned()))
-            .ok_or_else(|| at("expected image_path,annotation_path".into()))?;
-        let image = depthmine_dataset::join_inside(root, &image_rel).map_err(|e| at(e.to_string()))?;
-        let annotation = depthmine_dataset::join_inside(root, &annotation_rel).map_err(|e| at(e.to_string()))?;
+    for line in depthmine_dataset::index_lines(&text, root) {
+        let IndexLine {
+            line,
+            image_rel,
+            annotation_rel,
+            image,
+            annotation,
+        } = line.map_err(|e| ExportError::bad(&index, e.to_string()))?;
+        let at = |m: String| ExportError::bad(&index, format!("line {line}: {m}"));
         for p in [&image, &annotation] {
             if !p.is_file() {
                 return Err(at(format!("{} does not exist", p.display())));
@@ -70,7 +69,7 @@ pub fn read_dataset_entries(root: &Path) -> Result<Vec<DatasetEntry>, ExportErro
             image,
             annotation,
         };
-        if let Some(first) = keys.insert(entry.key(), k + 1) {
+        if let Some(first) = keys.insert(entry.key(), line) {
             return Err(at(format!("key {} is also line {first}'s", entry.key())));
         }
         entries.push(entry);
