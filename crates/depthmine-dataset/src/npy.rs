@@ -24,6 +24,17 @@ pub struct NpyArray {
     pub data: Vec<f32>,
 }
 
+impl NpyArray {
+    /// N when this is a 5×N relative-depth annotation (rows y_A, x_A, y_B, x_B, r), the one
+    /// shape every reader of the format accepts.
+    pub fn annotation_pairs(&self) -> Option<usize> {
+        match self.shape.as_slice() {
+            [5, n] => Some(*n),
+            _ => None,
+        }
+    }
+}
+
 /// The bytes of a `.npy` file holding `data` with `shape` (row-major).
 pub fn write_npy_f32(shape: &[usize], data: &[f32]) -> Vec<u8> {
     let dims: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
@@ -169,6 +180,19 @@ mod tests {
         out.extend_from_slice(header.as_bytes());
         out.extend_from_slice(body);
         out
+    }
+
+    #[test]
+    fn only_5_by_n_is_an_annotation() {
+        let a = |shape: Vec<usize>| NpyArray {
+            shape,
+            data: Vec::new(),
+        };
+        assert_eq!(a(vec![5, 7]).annotation_pairs(), Some(7));
+        assert_eq!(a(vec![5, 0]).annotation_pairs(), Some(0));
+        for bad in [vec![5], vec![7, 5], vec![5, 2, 1], vec![]] {
+            assert_eq!(a(bad).annotation_pairs(), None);
+        }
     }
 
     #[test]

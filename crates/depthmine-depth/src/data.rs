@@ -77,14 +77,13 @@ pub fn read_youtube3d_index(index: &Path) -> Result<Vec<Sample>, DepthError> {
             return Err(parse(format!("image {} does not exist", image.display())));
         }
         let a = depthmine_dataset::read_npy_f32(&annotation).map_err(|e| parse(e.to_string()))?;
-        if a.shape.len() != 2 || a.shape[0] != 5 {
+        let Some(n) = a.annotation_pairs() else {
             return Err(parse(format!(
                 "{}: shape {:?} is not 5×N",
                 annotation.display(),
                 a.shape
             )));
-        }
-        let n = a.shape[1];
+        };
         let mut pairs = Vec::with_capacity(n);
         for i in 0..n {
             let v: [f32; 5] = std::array::from_fn(|row| a.data[row * n + i]);

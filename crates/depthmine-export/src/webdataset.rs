@@ -128,7 +128,7 @@ fn append<W: Write>(tar: &mut tar::Builder<W>, name: &str, bytes: &[u8]) -> std:
 /// broken one silently.
 pub(crate) fn check_annotation(path: &Path, npy: &[u8]) -> Result<depthmine_dataset::NpyArray, ExportError> {
     let a = depthmine_dataset::parse_npy_f32(npy).map_err(|e| ExportError::bad(path, e.to_string()))?;
-    if a.shape.len() != 2 || a.shape[0] != 5 {
+    if a.annotation_pairs().is_none() {
         return Err(ExportError::bad(path, format!("shape {:?} is not 5×N", a.shape)));
     }
     Ok(a)

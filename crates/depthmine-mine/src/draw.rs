@@ -19,13 +19,12 @@ pub struct BadAnnotation {
 /// `image` with at most `max_pairs` pairs of a 5×N annotation (y_A, x_A, y_B, x_B, r; [0, 1]
 /// coordinates) drawn on it. Errors when the array is not 5×N.
 pub fn draw_pairs(image: &RgbImage, annotation: &NpyArray, max_pairs: usize) -> Result<RgbImage, BadAnnotation> {
-    if annotation.shape.len() != 2 || annotation.shape[0] != 5 {
+    let Some(n) = annotation.annotation_pairs() else {
         return Err(BadAnnotation {
             shape: annotation.shape.clone(),
             why: "is not 5×N".into(),
         });
-    }
-    let n = annotation.shape[1];
+    };
     if n.checked_mul(5) != Some(annotation.data.len()) {
         return Err(BadAnnotation {
             shape: annotation.shape.clone(),
