@@ -40,31 +40,7 @@ pub fn decode_rgb(py: Python<'_>, path: PathBuf) -> PyResult<(u32, u32, Py<PyByt
 pub fn whdr(depth: &[u8], height: usize, width: usize, pairs: &[u8], num_pairs: usize) -> PyResult<(f64, usize)> {
     let depth = f32s(depth, height.checked_mul(width), "depth map")?;
     let p = f32s(pairs, num_pairs.checked_mul(5), "pairs")?;
-    let n = num_pairs;
-    let mut out = Vec::with_capacity(n);
-    for i in 0..n {
-        let v: [f32; 5] = std::array::from_fn(|row| p[row * n + i]);
-        if !v[..4].iter().all(|c| (0.0..=1.0).contains(c)) {
-            return Err(error(format!("pair {i} has coordinates outside [0, 1]")));
-        }
-        if v[4].is_nan() {
-            return Err(error(format!("pair {i} has relation NaN")));
-        }
-        let relation = if v[4] > 0.5 {
-            1
-        } else if v[4] < -0.5 {
-            -1
-        } else {
-            0
-        };
-        out.push(depthmine_depth::PointPair {
-            y_a: v[0],
-            x_a: v[1],
-            y_b: v[2],
-            x_b: v[3],
-            relation,
-        });
-    }
+    let out = depthmine_depth::annotation_pairs(&p, num_pairs).map_err(error)?;
     if depth.is_empty() {
         return Err(error("the depth map is empty"));
     }

@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
-use depthmine_dataset::IndexLineProblem;
+use depthmine_dataset::{IndexLineProblem, ParseError};
 
 use crate::error::DepthError;
 
@@ -51,6 +51,36 @@ fn resolve(base: &Path, p: &str) -> PathBuf {
     }
 }
 
+/// The pairs of a 5×N annotation's values (row-major: y_A, x_A, y_B, x_B, r), checked:
+/// coordinates in [0, 1], r rounded to +1, −1 or 0 (equal), NaN refused. The message names the
+/// pair; the caller adds the file.
+pub fn annotation_pairs(data: &[f32], n: usize) -> Result<Vec<PointPair>, ParseError> {
+    if n.checked_mul(5) != Some(data.len()) {
+        return Err(ParseError::from(format!("{} values for 5×{n}", data.len())));
+    }
+    let mut pairs = Vec::with_capacity(n);
+    for i in 0..n {
+        let v: [f32; 5] = std::array::from_fn(|row| data[row * n + i]);
+        if !v[..4].iter().all(|c| (0.0..=1.0).contains(c)) {
+            return Err(ParseError::from(format!("pair {i} has coordinates outside [0, 1]")));
+        }
+        let relation = match v[4] {
+            r if r > 0.5 => 1,
+            r if r < -0.5 => -1,
+            r if r.abs() <= 0.5 => 0,
+            _ => return Err(ParseError::from(format!("pair {i} has relation NaN"))),
+        };
+        pairs.push(PointPair {
+            y_a: v[0],
+            x_a: v[1],
+            y_b: v[2],
+            x_b: v[3],
+            relation,
+        });
+    }
+    Ok(pairs)
+}
+
 /// Reads a YouTube3D index (paths relative to the index's folder) and every annotation. Every
 /// path must stay inside that folder (relative, no `..`, no symbolic link out of it): an index
 /// is data from elsewhere, not a licence to read any file.
@@ -84,29 +114,7 @@ pub fn read_youtube3d_index(index: &Path) -> Result<Vec<Sample>, DepthError> {
                 a.shape
             )));
         };
-        let mut pairs = Vec::with_capacity(n);
-        for i in 0..n {
-            let v: [f32; 5] = std::array::from_fn(|row| a.data[row * n + i]);
-            if !v[..4].iter().all(|c| (0.0..=1.0).contains(c)) {
-                return Err(parse(format!(
-                    "{}: pair {i} has coordinates outside [0, 1]",
-                    annotation.display()
-                )));
-            }
-            let relation = match v[4] {
-                r if r > 0.5 => 1,
-                r if r < -0.5 => -1,
-                r if r.abs() <= 0.5 => 0,
-                _ => return Err(parse(format!("{}: pair {i} has relation NaN", annotation.display()))),
-            };
-            pairs.push(PointPair {
-                y_a: v[0],
-                x_a: v[1],
-                y_b: v[2],
-                x_b: v[3],
-                relation,
-            });
-        }
+        let pairs = annotation_pairs(&a.data, n).map_err(|e| parse(format!("{}: {e}", annotation.display())))?;
         out.push(Sample { image, pairs });
     }
     Ok(out)

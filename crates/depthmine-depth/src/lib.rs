@@ -23,7 +23,9 @@ mod train;
 mod whdr;
 
 pub use augment::{augment_sample, AugmentOptions, PreparedSample};
-pub use data::{parse_diw_csv, read_diw_csv, read_diw_csv_with_images, read_youtube3d_index, PointPair, Sample};
+pub use data::{
+    annotation_pairs, parse_diw_csv, read_diw_csv, read_diw_csv_with_images, read_youtube3d_index, PointPair, Sample,
+};
 pub use error::DepthError;
 pub use loss::{ranking_loss, ranking_loss_reference, PairIndices};
 pub use model::{Hourglass, HourglassConfig, InputSize};
