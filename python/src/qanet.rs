@@ -47,8 +47,8 @@ impl QaNetModel {
             .map(|(k, text)| {
                 let r: ReconstructionRecord =
                     serde_json::from_str(text).map_err(|e| error(format!("record {k}: {e}")))?;
-                if r.points.is_empty() {
-                    return Err(error(format!("record {k} has no points")));
+                if let Some(problem) = r.cue_problem() {
+                    return Err(error(format!("record {k} {problem}")));
                 }
                 Ok(r)
             })

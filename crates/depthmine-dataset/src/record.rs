@@ -102,6 +102,23 @@ pub struct RecordsLineError {
     pub message: String,
 }
 
+impl ReconstructionRecord {
+    /// Why QANet cannot score this record ("has no points", "has non-finite cues"), or `None`.
+    pub fn cue_problem(&self) -> Option<&'static str> {
+        if self.points.is_empty() {
+            return Some("has no points");
+        }
+        let finite = self.focal_px.is_finite()
+            && self.mean_reproj_error_px.is_finite()
+            && self.points.iter().all(|p| {
+                [p.x1, p.y1, p.x2, p.y2, p.sampson_px, p.tri_angle_deg]
+                    .iter()
+                    .all(|v| v.is_finite())
+            });
+        (!finite).then_some("has non-finite cues")
+    }
+}
+
 /// Parses a JSON-lines file of records (blank lines skipped), with each record's line number;
 /// the first bad line is an error naming it.
 pub fn parse_records_jsonl(bytes: &[u8]) -> Result<Vec<(usize, ReconstructionRecord)>, RecordsLineError> {

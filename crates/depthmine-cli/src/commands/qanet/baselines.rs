@@ -28,18 +28,8 @@ pub fn read_set(path: &std::path::Path) -> Result<Vec<ReconstructionRecord>> {
         let at = || format!("{}:{}", path.display(), n + 1);
         let r: ReconstructionRecord =
             serde_json::from_str(line).with_context(|| format!("{}: not a reconstruction record", at()))?;
-        if r.points.is_empty() {
-            bail!("{}: record has no points", at());
-        }
-        let finite = r.focal_px.is_finite()
-            && r.mean_reproj_error_px.is_finite()
-            && r.points.iter().all(|p| {
-                [p.x1, p.y1, p.x2, p.y2, p.sampson_px, p.tri_angle_deg]
-                    .iter()
-                    .all(|v| v.is_finite())
-            });
-        if !finite {
-            bail!("{}: record has non-finite cues", at());
+        if let Some(problem) = r.cue_problem() {
+            bail!("{}: record {problem}", at());
         }
         records.push(r);
     }
