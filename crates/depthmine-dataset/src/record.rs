@@ -139,3 +139,19 @@ pub fn parse_records_jsonl(bytes: &[u8]) -> Result<Vec<(usize, ReconstructionRec
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unscorable_records_say_why() {
+        let line = r#"{"sequence":"s","frames":[0,1],"width":4,"height":4,"focal_px":4.0,"focal_observable":true,"mean_reproj_error_px":0.1,"num_matches":1,"points":[{"x1":0.0,"y1":0.0,"x2":1.0,"y2":0.0,"depth1":1.0,"depth2":1.0,"sampson_px":0.1,"tri_angle_deg":1.0}],"timings_ms":{"features":0.0,"matching":0.0,"two_view":{"fundamental_ms":0.0,"focal_search_ms":0.0,"triangulation_ms":0.0,"total_ms":0.0}}}"#;
+        let mut r: ReconstructionRecord = serde_json::from_str(line).expect("record");
+        assert_eq!(r.cue_problem(), None);
+        r.points[0].sampson_px = f64::NAN;
+        assert_eq!(r.cue_problem(), Some("has non-finite cues"));
+        r.points.clear();
+        assert_eq!(r.cue_problem(), Some("has no points"));
+    }
+}
