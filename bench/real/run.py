@@ -1,9 +1,13 @@
 #!/usr/bin/env python3
 """Real-data evaluation, to rerun after every change that touches quality: QANet on training
 sets built from every real RGB-D set in ../shared/data (per set and pooled: AUC, upper bound,
-random, gap share, every hand-made ranking), and every real video mined with the default τ
-and with --no-filter (images kept / written unfiltered, the score distribution, the focal
-estimates; KITTI's against its calibrated focal length).
+random, gap share, every hand-made ranking), τ on real footage (each set judged by a
+calibration fitted on the other sets: the default τ, the calibrated τ and the relative rule
+"top 30 % of each sequence", precision = mean GT quality of what is kept, beside the set's mean =
+a random choice), and every real video mined with the default τ, with --no-filter and with
+--keep-top-fraction 0.3 --rank-per shot (images kept / written unfiltered, the score
+distribution, the focal estimates, KITTI's against its calibrated focal length; the GT-free
+cross-reconstruction agreement of what each rule keeps and drops).
 
 No Python package is needed beyond the standard library (the binary does the work).
 
@@ -70,6 +74,27 @@ def qanet_sets(cli, out):
     return rows
 
 
+TOP_FRACTION = 0.3
+
+
+def calibrations(cli, out, sets):
+    """Each real set as the test set of a calibration fitted on the pooled other real sets."""
+    names = [r["set"] for r in sets if "skipped" not in r and r["set"] != "pooled"]
+    rows = []
+    for test in names:
+        train = out / f"calib_train_without_{test}.jsonl"
+        train.write_text("".join((out / f"{n}.jsonl").read_text() for n in names if n != test))
+        if not train.read_text().strip():
+            continue
+        r = run([cli, "qanet", "calibrate", "--train", train, "--test", out / f"{test}.jsonl",
+                 "--top-fraction", TOP_FRACTION, "--json"])
+        if r.returncode != 0:
+            rows.append({"set": test, "skipped": (r.stderr.strip().splitlines() or ["failed"])[-1]})
+            continue
+        rows.append({"set": test, **json.loads(r.stdout)})
+    return rows
+
+
 def evaluate(cli, jsonl):
     """QANet's eval, plus the cross-reconstruction consistency (no GT) and how it ranks."""
     row = json.loads(run([cli, "qanet", "eval", "--data", jsonl, "--json"]).stdout)
@@ -89,14 +114,18 @@ def mine_videos(cli, out):
             rows.append({"video": video, "skipped": "not in ../shared/data"})
             continue
         stem = video.split(".")[0]
-        folders = {"filtered": out / f"mine_{stem}", "unfiltered": out / f"mine_{stem}_uf"}
+        folders = {"filtered": out / f"mine_{stem}", "unfiltered": out / f"mine_{stem}_uf",
+                   "top": out / f"mine_{stem}_top"}
+        flags_of = {"filtered": [], "unfiltered": ["--no-filter"],
+                    "top": ["--keep-top-fraction", TOP_FRACTION, "--rank-per", "shot"]}
         for kind, folder in folders.items():
             shutil.rmtree(folder, ignore_errors=True)
-            flags = ["--no-filter"] if kind == "unfiltered" else []
+            flags = flags_of[kind]
             r = run([cli, "-q", "mine", path, "--out", folder, "--no-progress", *flags])
             if r.returncode not in (0, 3):
                 sys.exit(f"mine {video}: {r.stderr}")
         f, u = manifests(folders["filtered"])[0], manifests(folders["unfiltered"])[0]
+        top = manifests(folders["top"])[0]
         scores = f["stats"]["scores"]
         focals = [r["focal_px"] for r in u["images"]]
         width = f["stats"]["width"]
@@ -109,6 +138,7 @@ def mine_videos(cli, out):
             "reconstructed": f["stats"]["reconstructions"],
             "images_kept": f["stats"]["images"],
             "images_unfiltered": u["stats"]["images"],
+            "images_top": top["stats"]["images"],
             "rejections": f["stats"]["rejections"],
             "score_quartiles": statistics.quantiles(scores, n=4) if len(scores) >= 2 else scores,
             "focal_px_median": statistics.median(focals) if focals else None,
@@ -120,6 +150,10 @@ def mine_videos(cli, out):
         row["agreement"] = {"with_partner": len(pairs), "all": mean([a for _, a in pairs]),
                             "kept": mean([a for sc, a in pairs if sc >= tau]),
                             "rejected": mean([a for sc, a in pairs if sc < tau])}
+        cut = top["stats"].get("relative_cutoffs", [])
+        rel = [(sc >= c, a) for sc, c, a in zip(top["stats"]["scores"], cut, top["stats"].get("agreement", []))
+               if a is not None]
+        row["agreement_top"] = {"kept": mean([a for k, a in rel if k]), "rejected": mean([a for k, a in rel if not k])}
         if stem == "kitti07" and focals:
             truth = KITTI_FOCAL_PX * width / KITTI_WIDTH
             row["focal_truth_px"] = truth
@@ -133,7 +167,7 @@ def num(v, digits=3):
     return "—" if v is None else f"{v:.{digits}f}"
 
 
-def markdown(sets, videos):
+def markdown(sets, calib, videos):
     md = ["### QANet on real RGB-D sets (the shipped model)", "",
           "| set | reconstructions | AUC | upper | random | gap share | reproj. error | inlier count | tri. angle | focal obs. |",
           "|---|---|---|---|---|---|---|---|---|---|"]
@@ -169,12 +203,27 @@ def markdown(sets, videos):
                   f"{num(c['spearman_consistency_gt'])} | {num(c['spearman_qanet_gt'])} | "
                   f"{num(k['consistency']['gap_share'])} | {num(k['qanet']['gap_share'])} | "
                   f"{num(k['qanet+consistency']['gap_share'])} |")
-    md += ["", "### Real videos mined (default τ and --no-filter)", "",
-           "| video | size | frames | pairs | reconstructed | images kept | unfiltered | kept share | score quartiles | focal px (median) |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+    md += ["", "### τ on real footage: each set judged by a calibration fitted on the other real sets", "",
+           f"Precision = mean GT quality of what is kept; the set's mean quality is what a random choice keeps. "
+           f"Relative rule: the top {100 * TOP_FRACTION:.0f} % of each sequence's scores.", "",
+           "| test set | records | mean quality (random) | default τ: precision | yield | calibrated τ (0.9) | precision | yield | "
+           f"top {100 * TOP_FRACTION:.0f} %: precision | yield | MAE calibrated | MAE constant |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in calib:
+        if "skipped" in r:
+            md.append(f"| {r['set']} | skipped: {r['skipped']} | | | | | | | | | | |")
+            continue
+        pct = lambda v: "—" if v is None else f"{100 * v:.0f} %"  # noqa: E731
+        md.append(f"| {r['set']} | {r['test']} | {num(r['test_mean_quality'])} | {num(r['default_test_precision'])} | "
+                  f"{pct(r['default_test_yield'])} | {num(r['tau'], 2)} | {num(r['test_precision'])} | "
+                  f"{pct(r['test_yield'])} | {num(r['top_fraction_test_precision'])} | "
+                  f"{pct(r['top_fraction_test_yield'])} | {num(r['mae_calibrated'])} | {num(r['mae_constant'])} |")
+    md += ["", f"### Real videos mined (default τ, --no-filter, --keep-top-fraction {TOP_FRACTION} --rank-per shot)", "",
+           "| video | size | frames | pairs | reconstructed | images kept | unfiltered | kept share | top-fraction images | score quartiles | focal px (median) |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in videos:
         if "skipped" in r:
-            md.append(f"| {r['video']} | skipped: {r['skipped']} | | | | | | | | |")
+            md.append(f"| {r['video']} | skipped: {r['skipped']} | | | | | | | | | |")
             continue
         share = r["images_kept"] / r["images_unfiltered"] if r["images_unfiltered"] else float("nan")
         q = ", ".join(f"{x:.2f}" for x in r["score_quartiles"])
@@ -182,14 +231,14 @@ def markdown(sets, videos):
         if "focal_truth_px" in r:
             focal += f" (truth {r['focal_truth_px']:.0f}; median error {r['focal_error_median_pct']:.0f} %)"
         md.append(f"| {r['video']} | {r['size']} | {r['frames']} | {r['pairs_planned']} | {r['reconstructed']} | "
-                  f"{r['images_kept']} | {r['images_unfiltered']} | {share:.2f} | {q} | {focal} |")
-    md += ["", "Cross-reconstruction agreement (no GT) of the reconstructions that share a frame, split at τ:", "",
-           "| video | with a partner | all | score ≥ τ | score < τ |", "|---|---|---|---|---|"]
+                  f"{r['images_kept']} | {r['images_unfiltered']} | {share:.2f} | {r['images_top']} | {q} | {focal} |")
+    md += ["", "Cross-reconstruction agreement (no GT) of the reconstructions that share a frame, split by each rule:", "",
+           "| video | with a partner | all | score ≥ τ | score < τ | top fraction | not top |", "|---|---|---|---|---|---|---|"]
     for r in videos:
         if "agreement" in r:
-            a = r["agreement"]
+            a, t = r["agreement"], r["agreement_top"]
             md.append(f"| {r['video']} | {a['with_partner']} of {r['reconstructed']} | {num(a['all'])} | "
-                      f"{num(a['kept'])} | {num(a['rejected'])} |")
+                      f"{num(a['kept'])} | {num(a['rejected'])} | {num(t['kept'])} | {num(t['rejected'])} |")
     return "\n".join(md)
 
 
@@ -202,10 +251,11 @@ def main():
     cli = build("-p", "depthmine", "--features", "depthmine-features/kornia") / "depthmine"
     args.out.mkdir(parents=True, exist_ok=True)
     sets = qanet_sets(cli, args.out)
+    calib = calibrations(cli, args.out, sets)
     videos = mine_videos(cli, args.out)
-    md = markdown(sets, videos)
+    md = markdown(sets, calib, videos)
     (args.out / "real.md").write_text(md + "\n")
-    (args.out / "real.json").write_text(json.dumps({"qanet": sets, "videos": videos}, indent=1))
+    (args.out / "real.json").write_text(json.dumps({"qanet": sets, "calibration": calib, "videos": videos}, indent=1))
     print(md)
 
 

@@ -19,12 +19,36 @@ MAX_REPROJ_PX = 4.0  # IncrementalMapperOptions.filter_max_reproj_error
 MIN_MATCHES = 30  # depthmine mine's --min-matches default, so both sides try the same pairs
 
 
+def read_video_frames(path, needed, size):
+    """The needed frames (0-based decode order, as depthmine counts them) of a video file, gray uint8 at `size`."""
+    import cv2
+    import numpy as np
+
+    cap = cv2.VideoCapture(str(path))
+    frames, k, wanted = {}, 0, set(needed)
+    while wanted - frames.keys():
+        ok, img = cap.read()
+        if not ok:
+            break
+        if k in wanted:
+            gray = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
+            if (gray.shape[1], gray.shape[0]) != size:
+                gray = cv2.resize(gray, size, interpolation=cv2.INTER_AREA)
+            frames[k] = np.ascontiguousarray(gray)
+        k += 1
+    cap.release()
+    return frames
+
+
 def read_frames(input_dir, needed, size):
-    """The needed frames of an image-folder input (a TUM-style folder reads rgb/), as gray uint8 at `size`."""
+    """The needed frames of an input, as gray uint8 at `size`: an image folder (a TUM-style folder
+    reads rgb/) or a video file."""
     import cv2
     import numpy as np
 
     root = Path(input_dir)
+    if root.is_file():
+        return read_video_frames(root, needed, size)
     folder = root / "rgb" if (root / "rgb").is_dir() else root
     files = sorted(p for p in folder.iterdir() if p.suffix.lower() in {".png", ".jpg", ".jpeg"})
     frames = {}
@@ -187,6 +211,9 @@ def reconstruct_planned_pairs(dataset, out_jsonl):
         frames = read_frames(m["input"], sorted({f for q in pairs for f in q}), size)
         feats = {k: colmap.features(g) for k, g in frames.items()}
         for a, b in pairs:
+            if a not in feats or b not in feats:
+                counts["frame_unavailable"] = counts.get("frame_unavailable", 0) + 1
+                continue
             r = colmap.reconstruct(feats[a], feats[b], size)
             if isinstance(r, str):
                 counts[r] = counts.get(r, 0) + 1

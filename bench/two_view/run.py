@@ -175,6 +175,9 @@ def main():
     results = {}
     sh(bench, "run-depthmine", scenes_path, OUT / "two_view_depthmine.jsonl", args.reps)
     results["depthmine"] = {r["id"]: r for r in read_jsonl(OUT / "two_view_depthmine.jsonl")}
+    # Ablation: the fixed point's F without the graded final fit (depthmine ≤ 0.2).
+    sh(bench, "run-depthmine", scenes_path, OUT / "two_view_depthmine_truncated.jsonl", args.reps, "truncated-fit")
+    results["depthmine_truncated_fit"] = {r["id"]: r for r in read_jsonl(OUT / "two_view_depthmine_truncated.jsonl")}
     cv_rows, cv_times = run_opencv(scenes, args.reps)
     write_jsonl(OUT / "two_view_opencv_f.jsonl", cv_rows)
     sh(bench, "run-focal", scenes_path, OUT / "two_view_opencv_f.jsonl", OUT / "two_view_opencv_focal.jsonl", args.reps)

@@ -200,9 +200,22 @@ fn write_results(out: &Path, results: &[ResultRecord]) -> Result<()> {
 }
 
 /// The whole two-view step (F + focal search + triangulation), `reps` times per scene, one thread.
-pub fn run_depthmine(scenes: &Path, out: &Path, reps: usize) -> Result<()> {
+/// depthmine's whole two-view step on every scene; `truncated_fit` turns the graded final F
+/// fit off (the fixed point's F, as before it existed), for the ablation row.
+pub fn run_depthmine(scenes: &Path, out: &Path, reps: usize, truncated_fit: bool) -> Result<()> {
     let scenes: Vec<SceneRecord> = read_jsonl(scenes)?;
-    let opts = TwoViewOptions::default();
+    let mut opts = TwoViewOptions::default();
+    if truncated_fit {
+        opts.fundamental.final_band = 0.0;
+    }
+    // Sweeps of the graded fit's band without rebuilding (bench only).
+    let env = |name: &str| std::env::var(name).ok().and_then(|v| v.parse::<f64>().ok());
+    if let Some(v) = env("DEPTHMINE_BENCH_FINAL_BAND") {
+        opts.fundamental.final_band = v;
+    }
+    if let Some(v) = env("DEPTHMINE_BENCH_FINAL_BAND_SIGMAS") {
+        opts.fundamental.final_band_sigmas = v;
+    }
     let mut results = Vec::with_capacity(scenes.len());
     for s in &scenes {
         let matches = matches_of(s);

@@ -76,12 +76,16 @@ const HEAD: &str = "<!doctype html><html><head><meta charset=\"utf-8\"><title>de
 pub fn write_report(layout: &Layout, manifests: &[VideoManifest], tau: Option<f64>) -> Result<()> {
     let t = totals(manifests);
     let mut html = String::from(HEAD);
+    let relative = manifests.iter().any(|m| !m.stats.relative_cutoffs.is_empty());
+    let filter = match (tau, relative) {
+        (None, false) => "none (every reconstruction kept)".to_string(),
+        (Some(t), false) => format!("QANet score ≥ τ = {t}"),
+        (None, true) => "a top fraction of each video's or shot's QANet scores".to_string(),
+        (Some(t), true) => format!("QANet score ≥ τ = {t} and in the top fraction of its video or shot"),
+    };
     let _ = write!(
         html,
-        "<h1>depthmine report</h1><p>Filter: {}. Closer point of each pair red, farther blue.</p>",
-        tau.map_or("none (every reconstruction kept)".to_string(), |t| format!(
-            "QANet score ≥ τ = {t}"
-        ))
+        "<h1>depthmine report</h1><p>Filter: {filter}. Closer point of each pair red, farther blue.</p>"
     );
     counts_section(&mut html, manifests.len(), &t);
     scores_section(&mut html, layout, &t.scores, tau)?;
@@ -124,7 +128,7 @@ fn counts_section(html: &mut String, inputs: usize, t: &Totals) {
     if t.kept < t.reconstructed {
         let _ = write!(
             html,
-            "<tr><td>below τ (QANet)</td><td></td><td>{}</td></tr>",
+            "<tr><td>not kept by the filter (QANet)</td><td></td><td>{}</td></tr>",
             t.reconstructed - t.kept
         );
     }
@@ -138,32 +142,49 @@ pub struct MeanAgreement {
     pub count: usize,
 }
 
-/// The agreement of every reconstruction with a partner: all, and split at τ (score ≥ τ,
-/// below) when there is a τ.
+/// The agreement of every reconstruction with a partner: all, and split into kept and not
+/// kept when there is a rule (τ, a relative rule, or both).
 pub struct AgreementSplit {
     pub all: MeanAgreement,
+    /// [kept, not kept].
     pub at_tau: Option<[MeanAgreement; 2]>,
+    /// Whether a relative rule (`--keep-top-fraction`) took part in the split.
+    pub relative: bool,
+}
+
+/// Whether reconstruction `i` of `m` was kept: score ≥ τ and ≥ its relative cutoff, if any.
+fn was_kept(m: &VideoManifest, i: usize, tau: Option<f64>) -> bool {
+    let s = m.stats.scores[i];
+    tau.is_none_or(|t| s >= t) && m.stats.relative_cutoffs.get(i).is_none_or(|&c| s >= c)
 }
 
 pub fn agreement_split(manifests: &[VideoManifest], tau: Option<f64>) -> Option<AgreementSplit> {
-    let pairs: Vec<(f64, f64)> = manifests
+    let pairs: Vec<(bool, f64)> = manifests
         .iter()
-        .flat_map(|m| m.stats.scores.iter().zip(&m.stats.agreement))
-        .filter_map(|(s, a)| a.map(|a| (*s, a)))
+        .flat_map(|m| {
+            m.stats
+                .agreement
+                .iter()
+                .take(m.stats.scores.len())
+                .enumerate()
+                .filter_map(move |(i, a)| a.map(|a| (was_kept(m, i, tau), a)))
+        })
         .collect();
     if pairs.is_empty() {
         return None;
     }
-    let mean = |keep: &dyn Fn(f64) -> bool| {
+    let mean = |keep: &dyn Fn(bool) -> bool| {
         let v: Vec<f64> = pairs.iter().filter(|p| keep(p.0)).map(|p| p.1).collect();
         MeanAgreement {
             mean: v.iter().sum::<f64>() / v.len().max(1) as f64,
             count: v.len(),
         }
     };
+    let relative = manifests.iter().any(|m| !m.stats.relative_cutoffs.is_empty());
     Some(AgreementSplit {
         all: mean(&|_| true),
-        at_tau: tau.map(|t| [mean(&|s| s >= t), mean(&|s| s < t)]),
+        at_tau: (tau.is_some() || relative).then(|| [mean(&|k| k), mean(&|k| !k)]),
+        relative,
     })
 }
 
@@ -175,8 +196,13 @@ fn agreement_table(html: &mut String, split: &AgreementSplit) {
     );
     let mut rows = vec![("all", split.all)];
     if let Some([above, below]) = split.at_tau {
-        rows.push(("score ≥ τ", above));
-        rows.push(("score &lt; τ", below));
+        let (kept, not_kept) = if split.relative {
+            ("kept (relative rule)", "not kept")
+        } else {
+            ("score ≥ τ", "score &lt; τ")
+        };
+        rows.push((kept, above));
+        rows.push((not_kept, below));
     }
     for (name, m) in rows {
         let mean = if m.count > 0 {

@@ -154,6 +154,10 @@ fn synth_then_build_set_gives_scored_records() {
     assert_eq!(all["test_yield"].as_f64(), Some(1.0), "{all}");
     assert!(all["mae_calibrated"].as_f64().is_some_and(f64::is_finite));
     assert!(cal("1.01")["tau"].is_null());
+    // The relative rule keeps at least its share (ties round up), and all at a fraction of 1.
+    let top = all["top_fraction_test_yield"].as_f64().expect("top yield");
+    assert!((0.3..=1.0).contains(&top), "{all}");
+    assert!(all["top_fraction_test_precision"].as_f64().is_some_and(f64::is_finite));
     // The hand-made rankings of the set, against its upper bound and random.
     let v: serde_json::Value =
         serde_json::from_str(&ok(&depthmine(&["qanet", "baselines", "--data", s(&set), "--json"]))).expect("json");

@@ -827,3 +827,67 @@ fn mining_output_does_not_depend_on_cpu_dispatch_or_threads() {
         }
     }
 }
+
+#[test]
+fn a_relative_rule_keeps_a_share_of_every_shot_and_says_so() {
+    if !have_ffmpeg() {
+        return;
+    }
+    let dir = tmp_dir("top-fraction");
+    let (_, clip) = synth_video(&dir, "top", 41, "general", 60);
+    let out = dir.join("top");
+    ok(&depthmine(&[
+        "mine",
+        s(&clip),
+        "--out",
+        s(&out),
+        "--keep-top-fraction",
+        "0.5",
+        "--rank-per",
+        "shot",
+        "--no-progress",
+    ]));
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).expect("run.json")).expect("json");
+    assert!(run["threshold"].is_null(), "no τ unless asked: {run}");
+    let manifests: Vec<serde_json::Value> = std::fs::read_dir(out.join("manifests"))
+        .expect("manifests")
+        .map(|e| serde_json::from_str(&std::fs::read_to_string(e.expect("entry").path()).expect("read")).expect("json"))
+        .collect();
+    let stats = &manifests[0]["stats"];
+    let scores: Vec<f64> = stats["scores"]
+        .as_array()
+        .expect("scores")
+        .iter()
+        .filter_map(|v| v.as_f64())
+        .collect();
+    let cutoffs: Vec<f64> = stats["relative_cutoffs"]
+        .as_array()
+        .expect("relative_cutoffs")
+        .iter()
+        .filter_map(|v| v.as_f64())
+        .collect();
+    assert_eq!(cutoffs.len(), scores.len());
+    let kept = scores.iter().zip(&cutoffs).filter(|(s, c)| s >= c).count();
+    assert_eq!(stats["kept"].as_u64(), Some(kept as u64));
+    assert!(
+        2 * kept >= scores.len() && kept < scores.len(),
+        "{kept} of {}",
+        scores.len()
+    );
+    for image in manifests[0]["images"].as_array().expect("images") {
+        assert!(out.join(image["image_path"].as_str().expect("path")).is_file());
+    }
+    let report = std::fs::read_to_string(out.join("report.html")).expect("report");
+    assert!(report.contains("top fraction"), "the report names the rule");
+    // A fraction outside (0, 1] and --no-filter with it are refused.
+    let bad_out = dir.join("bad");
+    for bad in [
+        &["--keep-top-fraction", "1.5"][..],
+        &["--keep-top-fraction", "0.3", "--no-filter"],
+    ] {
+        let mut args = vec!["mine", s(&clip), "--out", s(&bad_out), "--no-progress"];
+        args.extend_from_slice(bad);
+        assert!(!depthmine(&args).status.success(), "{bad:?}");
+    }
+}

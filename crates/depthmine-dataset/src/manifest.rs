@@ -100,6 +100,11 @@ pub struct VideoStats {
     /// frames (no GT needed; `null` without a partner). Empty in manifests written before it existed.
     #[serde(default)]
     pub agreement: Vec<Option<f64>>,
+    /// Under a relative keep rule (`mine --keep-top-fraction`), the score cutoff that applied
+    /// to each reconstruction, in the order of `scores`: it was kept when its score reached both
+    /// this and τ. Empty under the absolute rule alone (and in older manifests).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub relative_cutoffs: Vec<f64>,
     /// Reconstructions kept by the filter.
     pub kept: usize,
     /// Images written.

@@ -68,6 +68,29 @@ fn noisy_general_motion_with_outliers_meets_accuracy_targets() {
     assert!(focal_med < 0.05, "median focal error {focal_med}");
 }
 
+/// Median rotation and focal errors at 1 px noise (as large as the threshold) and 30 % outliers.
+fn errors_at_one_pixel(options: &TwoViewOptions) -> (f64, f64) {
+    let (mut rot, mut focal) = (Vec::new(), Vec::new());
+    for seed in 0..24u64 {
+        let s = scene(Motion::General, 1.0, 0.3, 40.0 + 2.0 * seed as f64, 2000 + seed);
+        let r = reconstruct_two_view(&s.matches, s.options.size, &options.with_seed(seed)).expect("ok");
+        rot.push(rotation_angle_between_rad(&r.cam2_from_cam1.rotation, &s.cam2_from_cam1.rotation).to_degrees());
+        focal.push((r.focal_px / s.focal_px - 1.0).abs());
+    }
+    (median(rot), median(focal))
+}
+
+#[test]
+fn the_graded_final_fit_beats_the_truncated_one_when_noise_reaches_the_threshold() {
+    let graded = TwoViewOptions::default();
+    let mut truncated = graded;
+    truncated.fundamental.final_band = 0.0;
+    let (rot_g, focal_g) = errors_at_one_pixel(&graded);
+    let (rot_t, focal_t) = errors_at_one_pixel(&truncated);
+    assert!(rot_g < rot_t, "rotation: graded {rot_g}° vs truncated {rot_t}°");
+    assert!(focal_g < focal_t, "focal: graded {focal_g} vs truncated {focal_t}");
+}
+
 #[test]
 fn sideways_translation_and_pure_rotation_do_not_observe_focal() {
     for seed in 0..20u64 {
@@ -122,9 +145,10 @@ fn subset_inlier_set_is_a_fixed_point() {
         let s = scene(Motion::General, 0.8, 0.3, 60.0, seed);
         let r =
             reconstruct_two_view(&s.matches, s.options.size, &TwoViewOptions::default().with_seed(seed)).expect("ok");
-        for &i in &r.inliers {
-            let m = &s.matches[i];
-            assert!(sampson_distance(&r.fundamental, &m.point_in_image1, &m.point_in_image2) < 1.0);
+        // Exactly the matches within the threshold of the returned F: zero outliers, none left out.
+        for (i, m) in s.matches.iter().enumerate() {
+            let within = sampson_distance(&r.fundamental, &m.point_in_image1, &m.point_in_image2) < 1.0;
+            assert_eq!(within, r.inliers.binary_search(&i).is_ok(), "seed {seed}, match {i}");
         }
         for p in &r.points {
             assert!(

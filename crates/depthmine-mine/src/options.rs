@@ -80,6 +80,52 @@ pub enum FrameChoice {
     MostPoints,
 }
 
+/// Where a relative keep rule ranks the scores.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RankScope {
+    /// All reconstructions of the video.
+    #[default]
+    Video,
+    /// The reconstructions of each shot (a pair never spans a cut).
+    Shot,
+}
+
+/// A relative keep rule: a reconstruction is kept only when its score is among the top
+/// `fraction` of its video's (or shot's) reconstructions, ties included. Real footage scores
+/// lower than the renders τ was chosen on (docs/benchmarks.md), so an absolute τ keeps few of
+/// its images; a relative rule keeps a known share of every video whatever its score scale.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TopFraction {
+    /// In (0, 1]: the share of reconstructions kept, rounded up (at least one per group).
+    pub fraction: f64,
+    /// Per video or per shot.
+    pub scope: RankScope,
+}
+
+impl TopFraction {
+    /// The lowest kept score of each group: `scores` with `groups[i]` the group of `scores[i]`
+    /// (groups numbered from 0). A group without scores gets `+∞` (keeps nothing).
+    pub fn cutoffs(&self, scores: &[f64], groups: &[usize]) -> Vec<f64> {
+        let n_groups = groups.iter().max().map_or(0, |g| g + 1);
+        let mut by_group: Vec<Vec<f64>> = vec![Vec::new(); n_groups];
+        for (&s, &g) in scores.iter().zip(groups) {
+            by_group[g].push(s);
+        }
+        by_group
+            .into_iter()
+            .map(|mut v| {
+                if v.is_empty() {
+                    return f64::INFINITY;
+                }
+                v.sort_by(|a, b| b.total_cmp(a));
+                // Less a hair before rounding up: 0.6 · 5 is 3.0000000000000004 in floating point.
+                let k = ((self.fraction * v.len() as f64 - 1e-9).ceil() as usize).clamp(1, v.len());
+                v[k - 1]
+            })
+            .collect()
+    }
+}
+
 /// Everything [`crate::Miner`] needs besides the folder, the scorer and the reconstructor.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MineOptions {
@@ -100,6 +146,8 @@ pub struct MineOptions {
     /// Keep a reconstruction when its QANet score is ≥ this; `None` keeps all (YT_UF).
     /// Default [`MineOptions::DEFAULT_THRESHOLD`].
     pub threshold: Option<f64>,
+    /// A relative keep rule applied besides τ (a reconstruction must pass both). Default `None`.
+    pub top_fraction: Option<TopFraction>,
     /// Default [`FrameChoice::BestScore`].
     pub frame_choice: FrameChoice,
     /// Relative-depth pairs per image.
@@ -137,6 +185,7 @@ impl MineOptions {
             two_view: TwoViewOptions::default(),
             backend,
             threshold: Some(Self::DEFAULT_THRESHOLD),
+            top_fraction: None,
             frame_choice: FrameChoice::BestScore,
             relative: RelativeDepthOptions::default(),
             jpeg_quality: 92,
@@ -175,6 +224,21 @@ impl MineOptions {
                 "the threshold must be finite (or no filter)".to_string(),
             ));
         }
+        if let Some(t) = &self.top_fraction {
+            if !(t.fraction > 0.0 && t.fraction <= 1.0) {
+                return Err(MineError::Options(format!(
+                    "top fraction {} must be in (0, 1]",
+                    t.fraction
+                )));
+            }
+            // Images are written as their frames finish and pruned at the video's end, which
+            // equals choosing among the kept reconstructions only when a frame takes its best score.
+            if self.frame_choice != FrameChoice::BestScore {
+                return Err(MineError::Options(
+                    "a top-fraction rule needs the best-score frame choice".to_string(),
+                ));
+            }
+        }
         if self.jpeg_quality == 0 || self.jpeg_quality > 100 {
             return Err(MineError::Options(format!(
                 "JPEG quality {} outside 1..=100",
@@ -186,5 +250,52 @@ impl MineOptions {
             .validate()
             .map_err(|e| MineError::Options(e.to_string()))?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn top_fraction_cutoffs_round_up_include_ties_and_keep_groups_apart() {
+        let rule = |fraction| TopFraction {
+            fraction,
+            scope: RankScope::Shot,
+        };
+        let scores = [0.1, 3.0, 2.0, 2.0, -1.0, 5.0, 4.0];
+        let groups = [0, 0, 0, 0, 0, 1, 1];
+        // Group 0 sorted: 3, 2, 2, 0.1, -1: 40 % of 5 = 2 → the second score, 2.0 (a tie: both 2s
+        // pass); group 1: 40 % of 2 = 0.8 → 1 score.
+        assert_eq!(rule(0.4).cutoffs(&scores, &groups), vec![2.0, 5.0]);
+        assert_eq!(rule(0.5).cutoffs(&scores, &groups), vec![2.0, 5.0]);
+        // 60 % of 5 is exactly 3 (not 4, as 0.6 · 5 rounded up in floating point would give).
+        assert_eq!(rule(0.6).cutoffs(&scores, &groups), vec![2.0, 4.0]);
+        // 30 % of 5 = 1.5 → 2 scores; 30 % of 2 = 0.6 → 1 score.
+        assert_eq!(rule(0.3).cutoffs(&scores, &groups), vec![2.0, 5.0]);
+        assert_eq!(rule(1.0).cutoffs(&scores, &groups), vec![-1.0, 4.0]);
+        // A tiny fraction still keeps the best of each group.
+        assert_eq!(rule(1e-9).cutoffs(&scores, &groups), vec![3.0, 5.0]);
+        // An empty group keeps nothing.
+        assert_eq!(rule(0.5).cutoffs(&[1.0], &[1]), vec![f64::INFINITY, 1.0]);
+    }
+
+    #[test]
+    fn a_top_fraction_outside_zero_to_one_or_with_most_points_is_refused() {
+        let mut o = MineOptions::new(Backend::default_available().expect("a SIFT backend"));
+        for fraction in [0.0, -0.5, 1.5, f64::NAN] {
+            o.top_fraction = Some(TopFraction {
+                fraction,
+                scope: RankScope::Video,
+            });
+            assert!(o.validate().is_err(), "{fraction}");
+        }
+        o.top_fraction = Some(TopFraction {
+            fraction: 0.3,
+            scope: RankScope::Video,
+        });
+        assert!(o.validate().is_ok());
+        o.frame_choice = FrameChoice::MostPoints;
+        assert!(o.validate().is_err());
     }
 }

@@ -23,6 +23,7 @@ use crate::image_writer::{write_image, VideoOutput};
 use crate::miner::Miner;
 use crate::pair_job::{reconstruct_pair, PairContext, PairGeometry, PairOutcome};
 use crate::plan::{plan_pairs, FramePair};
+use crate::relative_rule::apply_top_fraction;
 
 /// Opens the frames of one input, once per pass.
 pub type OpenSource<'s> = &'s (dyn Fn() -> Result<Box<dyn FrameSource>, VideoError> + Sync);
@@ -142,6 +143,7 @@ impl Miner<'_> {
             schedule: PairSchedule::new(pairs),
             best: BestPerFrame::new(self.options.frame_choice),
             consistency: ConsistencyAccumulator::new(ConsistencyOptions::default()),
+            score_frames: Vec::new(),
             on_pair,
             suppressed: 0,
         };
@@ -152,6 +154,15 @@ impl Miner<'_> {
             .into_iter()
             .map(|c| c.map(|c| c.agreement))
             .collect();
+        if let Some(rule) = &self.options.top_fraction {
+            apply_top_fraction(
+                rule,
+                self.options.threshold,
+                &pass.score_frames,
+                &self.layout,
+                &mut manifest,
+            )?;
+        }
         if pass.suppressed > 0 {
             manifest
                 .warnings
@@ -243,6 +254,8 @@ struct VideoPass<'a> {
     best: BestPerFrame,
     /// Every reconstruction's agreement with the others of its frames (in score order).
     consistency: ConsistencyAccumulator,
+    /// The first frame of the pair behind each score (in the order of `stats.scores`).
+    score_frames: Vec<usize>,
     on_pair: &'a (dyn Fn(bool) + Sync),
     /// Warnings beyond [`MAX_WARNINGS`].
     suppressed: usize,
@@ -379,6 +392,7 @@ impl VideoPass<'_> {
         for ((record, (pair, mut timings, geometry)), score) in records.into_iter().zip(record_pairs).zip(scores) {
             stats.reconstructions += 1;
             stats.scores.push(score);
+            self.score_frames.push(pair.first);
             timings.scoring = per_record;
             let keep = self.miner.options.threshold.is_none_or(|tau| score >= tau);
             (self.on_pair)(keep);

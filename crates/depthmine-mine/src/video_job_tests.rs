@@ -10,7 +10,7 @@ use depthmine_features::Backend;
 use depthmine_synth::{draw_scene, render_frame, Scenario};
 use depthmine_video::{Frame, FrameSize, FrameSource, VideoError};
 
-use crate::{MineOptions, Miner, Reconstructor, Scorer};
+use crate::{MineOptions, Miner, RankScope, Reconstructor, Scorer, TopFraction};
 
 /// Frames from a list, failing with a decode error at `break_at` (if any).
 struct ListSource {
@@ -71,15 +71,25 @@ fn scratch(name: &str) -> PathBuf {
 
 /// Mines `frames` with the shipped model, breaking pass `k` (1 or 2) at `break_at[k - 1]`.
 fn mine(name: &str, frames: &[Frame], break_at: [Option<usize>; 2]) -> (VideoManifest, PathBuf) {
-    let out = scratch(name);
     let backend = Backend::default_available().expect("a SIFT backend");
-    let options = MineOptions::new(backend);
+    mine_with(name, name, frames, break_at, &MineOptions::new(backend))
+}
+
+/// [`mine`] into folder `name` with other options, the input named `clip`.mp4 (its name seeds the video).
+fn mine_with(
+    name: &str,
+    clip: &str,
+    frames: &[Frame],
+    break_at: [Option<usize>; 2],
+    options: &MineOptions,
+) -> (VideoManifest, PathBuf) {
+    let out = scratch(name);
     let device = depthmine_qanet::default_device(false);
     let scorer = Scorer::new(depthmine_qanet::shipped_model(&device).expect("shipped model"), device);
     let reconstructor = Reconstructor::TwoView;
-    let miner = Miner::new(Layout::new(&out), &options, &scorer, &reconstructor);
+    let miner = Miner::new(Layout::new(&out), options, &scorer, &reconstructor);
     let opens = AtomicUsize::new(0);
-    let input = out.join(format!("{name}.mp4"));
+    let input = out.join(format!("{clip}.mp4"));
     let open = || -> Result<Box<dyn FrameSource>, VideoError> {
         let pass = opens.fetch_add(1, Ordering::SeqCst);
         Ok(Box::new(ListSource {
@@ -200,4 +210,59 @@ fn frames_sift_cannot_use_are_warned_about_and_a_broken_first_frame_fails_the_vi
         m.reason
     );
     let _ = std::fs::remove_dir_all(out);
+}
+
+#[test]
+fn a_top_fraction_keeps_exactly_the_images_of_the_best_reconstructions() {
+    let frames = rendered(48);
+    let backend = Backend::default_available().expect("a SIFT backend");
+    let mut all = MineOptions::new(backend);
+    all.threshold = None;
+    let (every, every_out) = mine_with("top-all", "clip", &frames, [None, None], &all);
+    let mut top = all.clone();
+    top.top_fraction = Some(TopFraction {
+        fraction: 0.4,
+        scope: RankScope::Video,
+    });
+    let (m, out) = mine_with("top-40", "clip", &frames, [None, None], &top);
+    assert_eq!(m.stats.scores, every.stats.scores, "the rule changes no score");
+    assert_eq!(m.stats.relative_cutoffs.len(), m.stats.scores.len());
+    let n = m.stats.scores.len();
+    assert!(n >= 5, "enough reconstructions to rank: {n}");
+    let cutoff = m.stats.relative_cutoffs[0];
+    assert!(
+        m.stats.relative_cutoffs.iter().all(|&c| c == cutoff),
+        "one group per video"
+    );
+    let above = m.stats.scores.iter().filter(|&&s| s >= cutoff).count();
+    assert_eq!(m.stats.kept, above);
+    assert!(above >= (0.4 * n as f64).ceil() as usize && above < n, "{above} of {n}");
+    // The kept images are the unfiltered run's images whose score reaches the cutoff, byte for
+    // byte; the others are gone from the folder.
+    let expected: Vec<_> = every.images.iter().filter(|r| r.score >= cutoff).collect();
+    assert!(!expected.is_empty() && expected.len() < every.images.len());
+    assert_eq!(m.images.len(), expected.len());
+    assert_eq!(m.stats.images, m.images.len());
+    assert_eq!(m.stats.point_pairs, m.images.iter().map(|r| r.num_pairs).sum::<usize>());
+    for (r, e) in m.images.iter().zip(&expected) {
+        assert_eq!(
+            (r.frame, r.annotation_sha256.as_str()),
+            (e.frame, e.annotation_sha256.as_str())
+        );
+        // (The video id names the input's folder, so the two runs' paths differ.)
+        let read = |path: PathBuf| std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert_eq!(read(out.join(&r.image_path)), read(every_out.join(&e.image_path)));
+    }
+    let video_id = &m.images[0].video_id;
+    for r in every.images.iter().filter(|r| r.score < cutoff) {
+        let image = out.join(Layout::image_rel(video_id, r.frame));
+        let annotation = out.join(Layout::annotation_rel(video_id, r.frame));
+        assert!(
+            !image.exists() && !annotation.exists(),
+            "{} was not removed",
+            image.display()
+        );
+    }
+    let _ = std::fs::remove_dir_all(out);
+    let _ = std::fs::remove_dir_all(every_out);
 }

@@ -8,8 +8,8 @@ use anyhow::{Context, Result};
 use clap::Args;
 use depthmine_dataset::{DatasetError, Layout};
 use depthmine_mine::{
-    select_shard, ExternalRecords, FrameChoice, MineError, MineEvent, MineOptions, MineSummary, Miner, Reconstructor,
-    Scorer, Shard,
+    select_shard, ExternalRecords, FrameChoice, MineError, MineEvent, MineOptions, MineSummary, Miner, RankScope,
+    Reconstructor, Scorer, Shard, TopFraction,
 };
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -54,6 +54,14 @@ pub struct MineArgs {
     /// reconstruction with the most points, QANet plays no part (scores are still recorded).
     #[arg(long)]
     pub no_filter: bool,
+    /// A relative keep rule: keep a reconstruction only when its score is among the top F
+    /// (0 < F ≤ 1, rounded up) of its video's or shot's (--rank-per) reconstructions. Without
+    /// --threshold it replaces τ; with it, a reconstruction must pass both.
+    #[arg(long, conflicts_with = "no_filter")]
+    pub keep_top_fraction: Option<f64>,
+    /// Where --keep-top-fraction ranks: per video or per shot.
+    #[arg(long, value_enum, default_value = "video", requires = "keep_top_fraction")]
+    pub rank_per: RankPer,
     /// Use these reconstructions (JSON lines of depthmine records, e.g. from another SfM tool)
     /// instead of depthmine's own SIFT and two-view steps; a record's "sequence" is the input's
     /// path, file name or video id, its "frames" a planned pair. Unlisted pairs are rejected.
@@ -96,6 +104,15 @@ pub struct MineArgs {
     pub no_progress: bool,
     #[command(flatten)]
     pub features: FeatureArgs,
+}
+
+/// `--rank-per`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RankPer {
+    /// All reconstructions of a video.
+    Video,
+    /// The reconstructions of each shot.
+    Shot,
 }
 
 fn has_glob(s: &str) -> bool {
@@ -194,6 +211,16 @@ pub fn mine_options(args: &MineArgs) -> Result<MineOptions> {
         );
     }
     o.threshold = (!args.no_filter).then_some(args.threshold.unwrap_or(MineOptions::DEFAULT_THRESHOLD));
+    if let Some(fraction) = args.keep_top_fraction {
+        o.threshold = args.threshold;
+        o.top_fraction = Some(TopFraction {
+            fraction,
+            scope: match args.rank_per {
+                RankPer::Video => RankScope::Video,
+                RankPer::Shot => RankScope::Shot,
+            },
+        });
+    }
     if args.no_filter {
         o.frame_choice = FrameChoice::MostPoints;
     }
@@ -336,8 +363,13 @@ fn print_agreement(manifests: &[depthmine_dataset::manifest::VideoManifest], tau
                 format!("{:.3}", a.mean)
             }
         };
+        let (kept, not_kept) = if split.relative {
+            ("kept", "not kept")
+        } else {
+            ("score ≥ τ", "below")
+        };
         line.push_str(&format!(
-            "; score ≥ τ {} ({}), below {} ({})",
+            "; {kept} {} ({}), {not_kept} {} ({})",
             m(above),
             above.count,
             m(below),

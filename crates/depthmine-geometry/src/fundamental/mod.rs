@@ -4,8 +4,21 @@
 //! ```text
 //! matches ─► LO-RANSAC (7-point minimal, 8-point LO, Sampson px threshold)
 //!         ─► Sampson-weighted 8-point refit, iterated to a fixed point
+//!         ─► graded final fit: Tukey-weighted 8-point over a band of a few noise
+//!            sigmas (at least the threshold, at most `final_band` thresholds),
+//!            inliers re-classified at the threshold
 //!            (policy `subset`), or all-or-nothing (policy `strict`)
 //! ```
+//!
+//! Why the graded fit: when the noise is as large as the threshold, a fit to the
+//! matches within the threshold is a fit to a truncated sample that the current F
+//! chose, and it stays near that F; weights that fall smoothly to zero a few noise
+//! sigmas out (as MAGSAC++ does by marginalising the noise scale) use the whole
+//! noise distribution of the inliers. The band follows the noise (σ from the fixed
+//! point's median Sampson distance) so that with precise matches it stays at the
+//! threshold: a fixed wide band lets near-epipolar mismatches of real footage pull
+//! F. The returned set is still exactly the matches within the threshold of the
+//! returned F (zero outliers).
 
 mod eight_point;
 mod normalization;
@@ -49,6 +62,7 @@ pub enum OutlierPolicy {
 
 /// Options of [`estimate_fundamental`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct FundamentalOptions {
     /// RANSAC options; `threshold` is the Sampson distance in pixels (default 1.0).
     pub ransac: RansacOptions,
@@ -62,6 +76,15 @@ pub struct FundamentalOptions {
     pub max_fixed_point_iterations: usize,
     /// Fewest inliers accepted. Default 15.
     pub min_inliers: usize,
+    /// Largest half-width of the graded final fit, in thresholds: matches with a Sampson
+    /// distance below the band are weighted by Tukey's biweight. 0 turns the graded fit off
+    /// (the fixed point's F is returned). Default 3.
+    pub final_band: f64,
+    /// The band's half-width in noise sigmas (σ = median Sampson distance of the fixed point's
+    /// inliers / 0.6745), clamped to [threshold, `final_band` · threshold]. Default 4.
+    pub final_band_sigmas: f64,
+    /// Reweighting rounds of the graded final fit. Default 3.
+    pub final_iterations: usize,
 }
 
 impl Default for FundamentalOptions {
@@ -73,6 +96,9 @@ impl Default for FundamentalOptions {
             reweight_iterations: 2,
             max_fixed_point_iterations: 20,
             min_inliers: 15,
+            final_band: 3.0,
+            final_band_sigmas: 4.0,
+            final_iterations: 3,
         }
     }
 }
@@ -242,6 +268,65 @@ fn inliers_of(f: &Matrix3<f64>, points1: &[Point2<f64>], points2: &[Point2<f64>]
         .collect()
 }
 
+/// The half-width (px) of the graded fit's band for the inliers `kept` of `f` (module docs).
+fn graded_band_px(
+    f: &Matrix3<f64>,
+    points1: &[Point2<f64>],
+    points2: &[Point2<f64>],
+    kept: &[usize],
+    options: &FundamentalOptions,
+) -> f64 {
+    let threshold = options.ransac.threshold;
+    let mut d: Vec<f64> = kept
+        .iter()
+        .map(|&i| sampson_distance_sq(f, &points1[i], &points2[i]).sqrt())
+        .collect();
+    d.sort_by(f64::total_cmp);
+    // The median of |N(0, σ²)| is 0.6745 σ (the inliers are truncated at the threshold, so this
+    // underestimates σ when the noise reaches it; the upper clamp bounds the band anyway).
+    let sigma = d.get(d.len() / 2).copied().unwrap_or(0.0) / 0.6745;
+    let widest = options.final_band * threshold;
+    (options.final_band_sigmas * sigma).clamp(threshold.min(widest), widest)
+}
+
+/// The graded final fit (module docs): Tukey-weighted, Sampson-normalised 8-point over every
+/// match within `band_px` of the current F, `iterations` times, starting at `start`.
+/// `None` when a round has fewer than 8 weighted matches or no solution.
+fn graded_fit(
+    points1: &[Point2<f64>],
+    points2: &[Point2<f64>],
+    start: &Matrix3<f64>,
+    band_px: f64,
+    iterations: usize,
+) -> Option<Matrix3<f64>> {
+    let cutoff_sq = band_px * band_px;
+    let mut f = *start;
+    let (mut p1, mut p2, mut weights) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..iterations {
+        p1.clear();
+        p2.clear();
+        weights.clear();
+        for (a, b) in points1.iter().zip(points2) {
+            let l2 = f * a.to_homogeneous();
+            let l1 = f.transpose() * b.to_homogeneous();
+            let g = l2.x * l2.x + l2.y * l2.y + l1.x * l1.x + l1.y * l1.y;
+            let r = b.to_homogeneous().dot(&l2);
+            if g <= 1e-300 {
+                continue;
+            }
+            let d_sq = r * r / g;
+            if d_sq < cutoff_sq {
+                let u = 1.0 - d_sq / cutoff_sq;
+                p1.push(*a);
+                p2.push(*b);
+                weights.push(u * u / g);
+            }
+        }
+        f = eight_point_weighted(&p1, &p2, Some(&weights))?;
+    }
+    Some(f)
+}
+
 /// Refits F on its inliers and re-classifies every match until the inlier set is a fixed
 /// point; if that has not happened after `max_fixed_point_iterations` rounds (oscillation),
 /// the set may only shrink, which must terminate. Returns F, the set and the rounds, or the
@@ -290,6 +375,12 @@ pub fn estimate_fundamental(
     if options.min_inliers < MIN_MATCHES {
         return Err(InputError::InvalidOptions("min_inliers must be at least 8").into());
     }
+    if !(options.final_band.is_finite() && options.final_band >= 0.0) {
+        return Err(InputError::InvalidOptions("final_band must be finite and non-negative").into());
+    }
+    if !(options.final_band_sigmas.is_finite() && options.final_band_sigmas >= 0.0) {
+        return Err(InputError::InvalidOptions("final_band_sigmas must be finite and non-negative").into());
+    }
     if matches.len() < MIN_MATCHES {
         return Err(Rejection::TooFewMatches {
             found: matches.len(),
@@ -312,8 +403,20 @@ pub fn estimate_fundamental(
         })
     };
 
-    let (fundamental, kept, rounds) =
+    let (mut fundamental, mut kept, rounds) =
         fixed_point_inliers(&points1, &points2, ransac.model, &ransac.inliers, options).map_err(too_few)?;
+    if options.final_band > 0.0 && options.final_iterations > 0 {
+        let threshold = options.ransac.threshold;
+        let band_px = graded_band_px(&fundamental, &points1, &points2, &kept, options);
+        if let Some(graded) = graded_fit(&points1, &points2, &fundamental, band_px, options.final_iterations) {
+            let graded_inliers = inliers_of(&graded, &points1, &points2, threshold * threshold);
+            // Keep the fixed point when the graded F would lose the pair.
+            if graded_inliers.len() >= options.min_inliers {
+                fundamental = graded;
+                kept = graded_inliers;
+            }
+        }
+    }
     if kept.len() < options.min_inliers {
         return Err(too_few(kept.len()));
     }

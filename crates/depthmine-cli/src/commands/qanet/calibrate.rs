@@ -1,7 +1,8 @@
 //! `depthmine qanet calibrate`: QANet score → expected GT quality by isotonic regression on
 //! one labelled set, judged on another: how far its predictions are from the test set's GT
 //! quality (against predicting the training mean), and the τ a target quality gives, with its
-//! precision and yield on the test set beside the default τ's.
+//! precision and yield on the test set beside the default τ's and the relative rule's (the
+//! top fraction of each sequence, as `mine --keep-top-fraction` keeps per video).
 
 use std::path::PathBuf;
 
@@ -27,6 +28,9 @@ pub struct CalibrateArgs {
     /// The expected quality τ must reach.
     #[arg(long, default_value_t = 0.9)]
     pub target_quality: f64,
+    /// The relative rule judged beside τ: the top F of each test sequence's scores.
+    #[arg(long, default_value_t = 0.3)]
+    pub top_fraction: f64,
     /// Write the calibration (JSON) here.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -51,7 +55,40 @@ fn precision_yield(score: &[f64], quality: &[f64], tau: f64) -> (f64, f64) {
     (precision, kept.len() as f64 / score.len().max(1) as f64)
 }
 
+/// (precision, yield) of keeping the top `fraction` of each sequence's scores (ties included).
+fn top_fraction_precision_yield(
+    records: &[depthmine_dataset::ReconstructionRecord],
+    score: &[f64],
+    quality: &[f64],
+    fraction: f64,
+) -> (f64, f64) {
+    let mut names: Vec<&str> = records.iter().map(|r| r.sequence.as_str()).collect();
+    names.sort_unstable();
+    names.dedup();
+    let groups: Vec<usize> = records
+        .iter()
+        .map(|r| names.binary_search(&r.sequence.as_str()).unwrap_or(0))
+        .collect();
+    let rule = depthmine_mine::TopFraction {
+        fraction,
+        scope: depthmine_mine::RankScope::Video,
+    };
+    let cutoffs = rule.cutoffs(score, &groups);
+    let kept: Vec<f64> = (0..score.len())
+        .filter(|&i| score[i] >= cutoffs[groups[i]])
+        .map(|i| quality[i])
+        .collect();
+    let precision = kept.iter().sum::<f64>() / kept.len().max(1) as f64;
+    (precision, kept.len() as f64 / score.len().max(1) as f64)
+}
+
 pub fn run(args: &CalibrateArgs) -> Result<ExitStatus> {
+    if !(args.top_fraction > 0.0 && args.top_fraction <= 1.0) {
+        bail!(CliError::bad_input(anyhow::anyhow!(
+            "--top-fraction {} must be in (0, 1]",
+            args.top_fraction
+        )));
+    }
     let device = default_device(false);
     let model = load_model(args.model.as_ref(), &device)?;
     let (train, train_q) = read_set_with_quality(&args.train)?;
@@ -82,6 +119,7 @@ pub fn run(args: &CalibrateArgs) -> Result<ExitStatus> {
     let default_tau = depthmine_mine::MineOptions::DEFAULT_THRESHOLD;
     let (p_default, y_default) = precision_yield(&test_s, &test_q, default_tau);
     let calibrated = tau.map(|t| precision_yield(&test_s, &test_q, t));
+    let (p_top, y_top) = top_fraction_precision_yield(&test, &test_s, &test_q, args.top_fraction);
     if let Some(out) = &args.out {
         depthmine_dataset::write_atomically(out, serde_json::to_string_pretty(&calibration)?.as_bytes())?;
     }
@@ -91,6 +129,7 @@ pub fn run(args: &CalibrateArgs) -> Result<ExitStatus> {
         "target_quality": args.target_quality, "tau": tau,
         "test_precision": calibrated.map(|c| c.0), "test_yield": calibrated.map(|c| c.1),
         "default_tau": default_tau, "default_test_precision": p_default, "default_test_yield": y_default,
+        "top_fraction": args.top_fraction, "top_fraction_test_precision": p_top, "top_fraction_test_yield": y_top,
         "test_mean_quality": test_q.iter().sum::<f64>() / test_q.len() as f64,
     });
     if args.json {
@@ -111,10 +150,13 @@ pub fn run(args: &CalibrateArgs) -> Result<ExitStatus> {
     print_line(&format!(
         "calibrated on {} records, judged on {}: mean |expected − GT quality| {mae_calibrated:.3} (predicting the \
          training mean: {mae_constant:.3})\n{tau_text}\ndefault τ = {default_tau}: test precision {p_default:.3}, \
-         yield {:.0} % (test mean quality {:.3})",
+         yield {:.0} %\ntop {:.0} % of each test sequence: precision {p_top:.3}, yield {:.0} % (test mean quality {:.3}: \
+         what a random choice keeps)",
         train.len(),
         test.len(),
         100.0 * y_default,
+        100.0 * args.top_fraction,
+        100.0 * y_top,
         v["test_mean_quality"].as_f64().unwrap_or(f64::NAN)
     ))?;
     Ok(ExitStatus::Success)

@@ -1,0 +1,148 @@
+#!/usr/bin/env python3
+"""Table 1 on real footage (the real-data issue, item 5): does QANet filtering train a better depth
+network when the training videos are real?
+
+1. Mines every real video in ../shared/data/video (driving, a street, a hotel walk, a room, an
+   object arc, handheld and in-car clips) five ways: YT (the default τ), YT-top30 (the relative
+   rule `--keep-top-fraction 0.3 --rank-per shot`, no τ), YT_UF (`--no-filter`), YT_UF-random
+   (random subsets of YT_UF with YT-top30's image count, one per training seed) and YT_Col (the
+   pairs planned in YT_UF reconstructed by pycolmap, then `mine --reconstructions --no-filter`).
+2. Tests on every real RGB-D frame here (NYU, ICL-NUIM, TUM fr1/desk, TUM fr2, the TUM pairs,
+   SUN3D): 300 point pairs per frame drawn from GT depth (ratio ≥ 1.02). None of these frames,
+   and none of their scenes, is in a training video.
+3. Trains the same small hourglass on each set for the same wall-clock budget, once per training
+   seed, and prints WHDR (mean and range over seeds) with the trivial rules ("the lower point is
+   closer", a coin flip) as rows. Real videos have no GT depth, so there is no label-agreement
+   column. Nothing else should run meanwhile: the budget is wall-clock time.
+
+Usage: python3 bench/table1/real.py [--minutes 3] [--seeds 0,1]
+Results: bench/out/table1_real.{md,json}.
+"""
+import argparse
+import importlib.util
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import OUT, ROOT, build, ensure_venv  # noqa: E402
+
+# The synthetic Table 1's helpers (test-set writer, random subsets, mining), loaded under a name
+# of their own.
+_spec = importlib.util.spec_from_file_location("table1_synthetic", Path(__file__).resolve().parent / "run.py")
+synthetic = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(synthetic)
+
+VIDEOS = ["bikes.mp4", "kitti07.mp4", "solidWhiteRight.mp4", "cut3r_hotel.mp4", "cut3r_room_13", "apple.mp4",
+          "tree.avi", "carphone_pristine.mp4"]
+TOP = ["--keep-top-fraction", "0.3", "--rank-per", "shot"]
+
+
+def nearest(stamp, files):
+    return min(files, key=lambda f: abs(float(f.stem) - stamp))
+
+
+def real_test_frames(data):
+    """(rgb path, depth array; 0 = invalid, any unit) for every real RGB-D frame here."""
+    import cv2
+
+    def depth(path):
+        d = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        return None if d is None else d.astype("float64")
+
+    frames = synthetic.real_test_frames(data)  # NYU, ICL-NUIM, TUM fr2 pair
+    tum = data / "rgbd" / "tum_fr1_desk_9"
+    depths = sorted((tum / "depth").glob("*.png"))
+    for rgb in sorted((tum / "rgb").glob("*.png")):
+        if depths:
+            frames.append((rgb, depth(nearest(float(rgb.stem), depths))))
+    for case in sorted((data / "rgbd" / "tum_pairs_2").glob("case_*")):
+        for k in ("prev", "curr"):
+            frames.append((case / f"img_{k}.png", depth(case / f"dep_{k}.png")))
+    for rgb in sorted((data / "rgbd" / "sun3d_5" / "seq-01").glob("frame-*.color.png")):
+        frames.append((rgb, depth(rgb.with_name(rgb.name.replace(".color.", ".depth.")))))
+    return [(r, d) for r, d in frames if d is not None and r.exists()]
+
+
+def table(rows, test_name, rules, args, seconds):
+    md = [f"| Training set (real videos) | images | WHDR {test_name} |", "|---|---|---|"]
+    for r in rows:
+        v = r["whdr"]
+        cell = f"{statistics.mean(v):.2f} % ({min(v):.2f}–{max(v):.2f})" if len(v) > 1 else f"{v[0]:.2f} %"
+        md.append(f"| {r['training_set']} | {r['images']} | {cell} |")
+    for rule, v in rules.items():
+        md.append(f"| rule: {rule.replace('_', ' ')} | — | {v:.2f} % |")
+    md += ["", f"Mean (min–max) over training seeds {args.seeds}; {args.minutes} min of training per model on this "
+               f"machine; run of {seconds:.0f} s."]
+    return "\n".join(md)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--minutes", type=float, default=3.0)
+    ap.add_argument("--seeds", default="0,1")
+    args = ap.parse_args()
+    seeds = [int(x) for x in args.seeds.split(",")]
+    ensure_venv()
+    from colmap_pairs import reconstruct_planned_pairs
+
+    data = Path(os.environ.get("DEPTHMINE_SHARED_DATA", ROOT.parent / "shared" / "data"))
+    videos = [data / "video" / v for v in VIDEOS if (data / "video" / v).exists()]
+    if not videos:
+        sys.exit(f"no real video in {data / 'video'}")
+    binary = build("-p", "depthmine") / "depthmine"
+    work = OUT / "table1_real"
+    work.mkdir(parents=True, exist_ok=True)
+    t0 = time.time()
+    sets = {"YT": synthetic.mine(binary, videos, work / "YT", 0),
+            "YT-top30": synthetic.mine(binary, videos, work / "YT-top30", 0, *TOP),
+            "YT_UF": synthetic.mine(binary, videos, work / "YT_UF", 0, "--no-filter")}
+    col_records = work / "YT_Col_records.jsonl"
+    col_counts = reconstruct_planned_pairs(work / "YT_UF", col_records)
+    sets["YT_Col"] = synthetic.mine(binary, videos, work / "YT_Col", 0, "--no-filter", "--reconstructions", col_records)
+    counts = {k: synthetic.count_lines(v) for k, v in sets.items()}
+    counts["YT_UF-random"] = min(counts["YT-top30"], counts["YT_UF"])
+    print(f"mined ({time.time() - t0:.0f} s): {counts}; pycolmap: {col_counts}", flush=True)
+    test_name = "real RGB-D (NYU, ICL, TUM fr1/fr2/pairs, SUN3D)"
+    frames = real_test_frames(data)
+    test_dir = work / "test_real"
+    import shutil
+
+    shutil.rmtree(test_dir, ignore_errors=True)
+    test_index, test_frames = synthetic.make_test_set("real", frames, test_dir, 2)
+    print(f"test set: {test_frames} frames, up to 300 GT pairs each", flush=True)
+    rows, rules = [], {}
+    for name in ["YT", "YT-top30", "YT_UF", "YT_UF-random", "YT_Col"]:
+        if counts[name] == 0:
+            rows.append({"training_set": name, "images": 0, "whdr": [float("nan")], "runs": []})
+            continue
+        row = {"training_set": name, "images": counts[name], "whdr": [], "runs": []}
+        for seed in seeds:
+            index = (synthetic.random_subset(work / "YT_UF", counts["YT_UF-random"], seed) if name == "YT_UF-random"
+                     else sets[name])
+            model = work / f"model_{name}_seed{seed}.dmd"
+            subprocess.check_call([str(binary), "depth", "train", "--train", str(index), "--out", str(model),
+                                   "--minutes", str(args.minutes), "--seed", str(seed), "--no-progress"])
+            r = json.loads(subprocess.check_output([str(binary), "depth", "eval", "--model", str(model), "--test",
+                                                    str(test_index), "--json"]))
+            row["whdr"].append(r["whdr"])
+            row["runs"].append({"seed": seed, **r})
+            rules = r.get("rules", rules)
+            print(json.dumps({"training_set": name, "seed": seed, "whdr": r["whdr"]}), flush=True)
+        rows.append(row)
+    seconds = time.time() - t0
+    text = table(rows, test_name, rules, args, seconds)
+    print(text)
+    (OUT / "table1_real.md").write_text(text + "\n")
+    (OUT / "table1_real.json").write_text(json.dumps(
+        {"args": vars(args), "seconds": seconds, "counts": counts, "pycolmap": col_counts,
+         "test": {"frames": test_frames}, "rows": rows, "rules": rules}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
