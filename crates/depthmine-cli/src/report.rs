@@ -76,7 +76,7 @@ const HEAD: &str = "<!doctype html><html><head><meta charset=\"utf-8\"><title>de
 pub fn write_report(layout: &Layout, manifests: &[VideoManifest], tau: Option<f64>) -> Result<()> {
     let t = totals(manifests);
     let mut html = String::from(HEAD);
-    let relative = manifests.iter().any(|m| !m.stats.relative_cutoffs.is_empty());
+    let relative = uses_relative_rule(manifests);
     let filter = match (tau, relative) {
         (None, false) => "none (every reconstruction kept)".to_string(),
         (Some(t), false) => format!("QANet score ≥ τ = {t}"),
@@ -152,10 +152,9 @@ pub struct AgreementSplit {
     pub relative: bool,
 }
 
-/// Whether reconstruction `i` of `m` was kept: score ≥ τ and ≥ its relative cutoff, if any.
-fn was_kept(m: &VideoManifest, i: usize, tau: Option<f64>) -> bool {
-    let s = m.stats.scores[i];
-    tau.is_none_or(|t| s >= t) && m.stats.relative_cutoffs.get(i).is_none_or(|&c| s >= c)
+/// Whether any video was mined under a relative keep rule.
+fn uses_relative_rule(manifests: &[VideoManifest]) -> bool {
+    manifests.iter().any(|m| !m.stats.relative_cutoffs.is_empty())
 }
 
 pub fn agreement_split(manifests: &[VideoManifest], tau: Option<f64>) -> Option<AgreementSplit> {
@@ -167,7 +166,7 @@ pub fn agreement_split(manifests: &[VideoManifest], tau: Option<f64>) -> Option<
                 .iter()
                 .take(m.stats.scores.len())
                 .enumerate()
-                .filter_map(move |(i, a)| a.map(|a| (was_kept(m, i, tau), a)))
+                .filter_map(move |(i, a)| a.map(|a| (m.stats.reconstruction_kept(i, tau), a)))
         })
         .collect();
     if pairs.is_empty() {
@@ -180,7 +179,7 @@ pub fn agreement_split(manifests: &[VideoManifest], tau: Option<f64>) -> Option<
             count: v.len(),
         }
     };
-    let relative = manifests.iter().any(|m| !m.stats.relative_cutoffs.is_empty());
+    let relative = uses_relative_rule(manifests);
     Some(AgreementSplit {
         all: mean(&|_| true),
         at_tau: (tau.is_some() || relative).then(|| [mean(&|k| k), mean(&|k| !k)]),

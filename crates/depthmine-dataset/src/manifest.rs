@@ -177,6 +177,20 @@ pub struct VideoManifest {
     pub images: Vec<ImageRecord>,
 }
 
+/// The keep rule of a reconstruction's score: at least τ (if any) and at least its relative
+/// cutoff (if any; `mine --keep-top-fraction`).
+pub fn passes_keep_rule(score: f64, tau: Option<f64>, relative_cutoff: Option<f64>) -> bool {
+    tau.is_none_or(|t| score >= t) && relative_cutoff.is_none_or(|c| score >= c)
+}
+
+impl VideoStats {
+    /// Whether reconstruction `i` (in the order of `scores`) was kept under τ and its relative
+    /// cutoff, if the video had one.
+    pub fn reconstruction_kept(&self, i: usize, tau: Option<f64>) -> bool {
+        passes_keep_rule(self.scores[i], tau, self.relative_cutoffs.get(i).copied())
+    }
+}
+
 impl VideoManifest {
     /// An empty manifest of a video about to be processed.
     pub fn new(input: String, video_id: String) -> Self {

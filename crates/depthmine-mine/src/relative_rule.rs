@@ -5,7 +5,7 @@
 //! With the best-score frame choice this equals choosing among the kept reconstructions only:
 //! a frame's best score below the cutoff means all of its scores are.
 
-use depthmine_dataset::manifest::{ShotRange, VideoManifest};
+use depthmine_dataset::manifest::{passes_keep_rule, ShotRange, VideoManifest};
 use depthmine_dataset::Layout;
 
 use crate::error::MineError;
@@ -52,18 +52,14 @@ pub(crate) fn apply_top_fraction(
         .collect();
     let cutoffs = rule.cutoffs(&stats.scores, &groups);
     stats.relative_cutoffs = groups.iter().map(|&g| cutoffs[g]).collect();
-    let passes = |score: f64, cutoff: f64| score >= cutoff && tau.is_none_or(|t| score >= t);
-    stats.kept = stats
-        .scores
-        .iter()
-        .zip(&stats.relative_cutoffs)
-        .filter(|(&s, &c)| passes(s, c))
+    stats.kept = (0..stats.scores.len())
+        .filter(|&i| stats.reconstruction_kept(i, tau))
         .count();
     let mut kept_images = Vec::with_capacity(manifest.images.len());
     for image in std::mem::take(&mut manifest.images) {
         let group = group_of(rule.scope, &stats.shots, image.frame);
         let cutoff = cutoffs.get(group).copied().unwrap_or(f64::INFINITY);
-        if passes(image.score, cutoff) {
+        if passes_keep_rule(image.score, tau, Some(cutoff)) {
             kept_images.push(image);
             continue;
         }

@@ -27,6 +27,7 @@ mod seven_point;
 
 pub use eight_point::{eight_point, eight_point_weighted, enforce_rank2};
 pub use normalization::{scale_to_unit_frobenius, Normalization};
+use sampson::epipolar_residual;
 pub use sampson::{sampson_correct, sampson_distance, sampson_distance_sq};
 pub use seven_point::{real_cubic_roots, seven_point};
 
@@ -249,9 +250,7 @@ fn refit(
     let mut weights = vec![0.0; p1.len()];
     for _ in 0..reweight_iterations.max(1) {
         for ((w, a), b) in weights.iter_mut().zip(&p1).zip(&p2) {
-            let l2 = f * a.to_homogeneous();
-            let l1 = f.transpose() * b.to_homogeneous();
-            let g = l2.x * l2.x + l2.y * l2.y + l1.x * l1.x + l1.y * l1.y;
+            let g = epipolar_residual(&f, a, b).gradient_sq;
             *w = if g > 1e-300 { 1.0 / g } else { 0.0 };
         }
         match eight_point_weighted(&p1, &p2, Some(&weights)) {
@@ -279,7 +278,7 @@ fn graded_band_px(
     let threshold = options.ransac.threshold;
     let mut d: Vec<f64> = kept
         .iter()
-        .map(|&i| sampson_distance_sq(f, &points1[i], &points2[i]).sqrt())
+        .map(|&i| sampson_distance(f, &points1[i], &points2[i]))
         .collect();
     d.sort_by(f64::total_cmp);
     // The median of |N(0, σ²)| is 0.6745 σ (the inliers are truncated at the threshold, so this
@@ -307,14 +306,12 @@ fn graded_fit(
         p2.clear();
         weights.clear();
         for (a, b) in points1.iter().zip(points2) {
-            let l2 = f * a.to_homogeneous();
-            let l1 = f.transpose() * b.to_homogeneous();
-            let g = l2.x * l2.x + l2.y * l2.y + l1.x * l1.x + l1.y * l1.y;
-            let r = b.to_homogeneous().dot(&l2);
+            let e = epipolar_residual(&f, a, b);
+            let g = e.gradient_sq;
             if g <= 1e-300 {
                 continue;
             }
-            let d_sq = r * r / g;
+            let d_sq = e.residual * e.residual / g;
             if d_sq < cutoff_sq {
                 let u = 1.0 - d_sq / cutoff_sq;
                 p1.push(*a);

@@ -3,18 +3,36 @@
 
 use nalgebra::{Matrix3, Point2};
 
-/// Squared Sampson distance (px²) of the correspondence `x1 ↔ x2` under `fundamental`.
+/// The algebraic residual `x2ᵀ F x1` of a correspondence and the squared norm of its gradient
+/// in the four pixel coordinates: the Sampson distance² is `residual² / gradient_sq`, and
+/// `1 / gradient_sq` is the weight that turns the algebraic error into it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct EpipolarResidual {
+    pub residual: f64,
+    pub gradient_sq: f64,
+}
+
 #[inline]
-pub fn sampson_distance_sq(fundamental: &Matrix3<f64>, x1: &Point2<f64>, x2: &Point2<f64>) -> f64 {
-    let f = fundamental;
+pub(crate) fn epipolar_residual(f: &Matrix3<f64>, x1: &Point2<f64>, x2: &Point2<f64>) -> EpipolarResidual {
     // Epipolar line of x1 in image 2 (F x1) and of x2 in image 1 (Fᵀ x2).
     let l2x = f[(0, 0)] * x1.x + f[(0, 1)] * x1.y + f[(0, 2)];
     let l2y = f[(1, 0)] * x1.x + f[(1, 1)] * x1.y + f[(1, 2)];
     let l2z = f[(2, 0)] * x1.x + f[(2, 1)] * x1.y + f[(2, 2)];
     let l1x = f[(0, 0)] * x2.x + f[(1, 0)] * x2.y + f[(2, 0)];
     let l1y = f[(0, 1)] * x2.x + f[(1, 1)] * x2.y + f[(2, 1)];
-    let residual = x2.x * l2x + x2.y * l2y + l2z;
-    let denom = l2x * l2x + l2y * l2y + l1x * l1x + l1y * l1y;
+    EpipolarResidual {
+        residual: x2.x * l2x + x2.y * l2y + l2z,
+        gradient_sq: l2x * l2x + l2y * l2y + l1x * l1x + l1y * l1y,
+    }
+}
+
+/// Squared Sampson distance (px²) of the correspondence `x1 ↔ x2` under `fundamental`.
+#[inline]
+pub fn sampson_distance_sq(fundamental: &Matrix3<f64>, x1: &Point2<f64>, x2: &Point2<f64>) -> f64 {
+    let EpipolarResidual {
+        residual,
+        gradient_sq: denom,
+    } = epipolar_residual(fundamental, x1, x2);
     if denom > 0.0 {
         residual * residual / denom
     } else if residual == 0.0 {

@@ -39,20 +39,20 @@ pub struct CalibrateArgs {
     pub json: bool,
 }
 
-/// (mean quality of the records scoring ≥ τ, their share), NaN quality when none does.
-fn precision_yield(score: &[f64], quality: &[f64], tau: f64) -> (f64, f64) {
-    let kept: Vec<f64> = score
-        .iter()
-        .zip(quality)
-        .filter(|(s, _)| **s >= tau)
-        .map(|(_, q)| *q)
-        .collect();
+/// (mean quality of the records `keep` takes, their share), NaN quality when it takes none.
+fn precision_yield(quality: &[f64], keep: impl Fn(usize) -> bool) -> (f64, f64) {
+    let kept: Vec<f64> = (0..quality.len()).filter(|&i| keep(i)).map(|i| quality[i]).collect();
     let precision = if kept.is_empty() {
         f64::NAN
     } else {
         kept.iter().sum::<f64>() / kept.len() as f64
     };
-    (precision, kept.len() as f64 / score.len().max(1) as f64)
+    (precision, kept.len() as f64 / quality.len().max(1) as f64)
+}
+
+/// (precision, yield) of the records scoring ≥ τ.
+fn tau_precision_yield(score: &[f64], quality: &[f64], tau: f64) -> (f64, f64) {
+    precision_yield(quality, |i| score[i] >= tau)
 }
 
 /// (precision, yield) of keeping the top `fraction` of each sequence's scores (ties included).
@@ -74,12 +74,7 @@ fn top_fraction_precision_yield(
         scope: depthmine_mine::RankScope::Video,
     };
     let cutoffs = rule.cutoffs(score, &groups);
-    let kept: Vec<f64> = (0..score.len())
-        .filter(|&i| score[i] >= cutoffs[groups[i]])
-        .map(|i| quality[i])
-        .collect();
-    let precision = kept.iter().sum::<f64>() / kept.len().max(1) as f64;
-    (precision, kept.len() as f64 / score.len().max(1) as f64)
+    precision_yield(quality, |i| score[i] >= cutoffs[groups[i]])
 }
 
 pub fn run(args: &CalibrateArgs) -> Result<ExitStatus> {
@@ -117,8 +112,8 @@ pub fn run(args: &CalibrateArgs) -> Result<ExitStatus> {
     let (mae_calibrated, mae_constant) = (mae(&|s| calibration.predict(s)), mae(&|_| train_mean));
     let tau = calibration.threshold_for(args.target_quality);
     let default_tau = depthmine_mine::MineOptions::DEFAULT_THRESHOLD;
-    let (p_default, y_default) = precision_yield(&test_s, &test_q, default_tau);
-    let calibrated = tau.map(|t| precision_yield(&test_s, &test_q, t));
+    let (p_default, y_default) = tau_precision_yield(&test_s, &test_q, default_tau);
+    let calibrated = tau.map(|t| tau_precision_yield(&test_s, &test_q, t));
     let (p_top, y_top) = top_fraction_precision_yield(&test, &test_s, &test_q, args.top_fraction);
     if let Some(out) = &args.out {
         depthmine_dataset::write_atomically(out, serde_json::to_string_pretty(&calibration)?.as_bytes())?;
