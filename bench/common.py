@@ -28,9 +28,15 @@ def sh(*args, **kw):
     return subprocess.check_call([str(a) for a in args], **kw)
 
 
-def build(*cargo_args):
-    """Builds with cargo (release) and returns the target directory."""
-    sh("cargo", "build", "--release", "-q", *cargo_args, cwd=ROOT)
+# The quick start's (and CI's) build: a benchmark built with other packages or features would
+# resolve other features for the shared crates and rebuild burn and OpenCV's bindings (minutes).
+WORKSPACE_BUILD = ["--workspace", "--features", "depthmine-features/kornia"]
+
+
+def build():
+    """Builds the workspace as the quick start does (release; a no-op when it is built) and
+    returns the folder of its binaries (depthmine, depthmine-bench)."""
+    sh("cargo", "build", "--release", "-q", *WORKSPACE_BUILD, cwd=ROOT)
     return Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "release"
 
 

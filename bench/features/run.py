@@ -254,7 +254,7 @@ def main():
     args = ap.parse_args()
     ensure_venv()
     parts = args.parts.split(",")
-    release = build("-p", "depthmine-bench", "-p", "depthmine", "--features", "depthmine-features/kornia")
+    release = build()
     bench, cli = release / "depthmine-bench", release / "depthmine"
     lines = []
     result = {"extraction": [], "matching": [], "correct": []}

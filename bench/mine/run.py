@@ -170,13 +170,13 @@ def main():
     ap.add_argument("--memory", action="store_true", help="only the peak-RSS check on 1- and 10-minute 720p clips")
     args = ap.parse_args()
     if args.memory:
-        bin_dir = build("-p", "depthmine")
+        bin_dir = build()
         work = OUT / "mine"
         work.mkdir(parents=True, exist_ok=True)
         memory(bin_dir, work, Path(os.environ.get("DEPTHMINE_SHARED_DATA", ROOT.parent / "shared" / "data")))
         return
     ensure_venv()
-    bin_dir = build("-p", "depthmine")
+    bin_dir = build()
     work = OUT / "mine"
     work.mkdir(parents=True, exist_ok=True)
     data = Path(os.environ.get("DEPTHMINE_SHARED_DATA", ROOT.parent / "shared" / "data"))

@@ -248,7 +248,7 @@ def main():
     args = ap.parse_args()
     if not DATA.exists():
         sys.exit(f"{DATA} not found: the real data is needed")
-    cli = build("-p", "depthmine", "--features", "depthmine-features/kornia") / "depthmine"
+    cli = build() / "depthmine"
     args.out.mkdir(parents=True, exist_ok=True)
     sets = qanet_sets(cli, args.out)
     calib = calibrations(cli, args.out, sets)

@@ -95,7 +95,7 @@ def main():
     videos = [data / "video" / v for v in VIDEOS if (data / "video" / v).exists()]
     if not videos:
         sys.exit(f"no real video in {data / 'video'}")
-    binary = build("-p", "depthmine") / "depthmine"
+    binary = build() / "depthmine"
     work = OUT / "table1_real"
     work.mkdir(parents=True, exist_ok=True)
     t0 = time.time()

@@ -266,7 +266,7 @@ def main():
         (OUT / "table1.md").write_text(text + "\n")
         (OUT / "table1.json").write_text(json.dumps(saved, indent=1))
         return
-    binary = build("-p", "depthmine") / "depthmine"
+    binary = build() / "depthmine"
     work.mkdir(parents=True, exist_ok=True)
     data = Path(os.environ.get("DEPTHMINE_SHARED_DATA", ROOT.parent / "shared" / "data"))
     t0 = time.time()

@@ -167,7 +167,7 @@ def main():
     args = ap.parse_args()
     ensure_venv()
     OUT.mkdir(parents=True, exist_ok=True)
-    bench = build("-p", "depthmine-bench") / "depthmine-bench"
+    bench = build() / "depthmine-bench"
     scenes_path = OUT / "two_view_scenes.jsonl"
     sh(bench, "make-scenes", scenes_path, args.seeds_per_config)
     scenes = read_jsonl(scenes_path)

@@ -891,3 +891,114 @@ fn a_relative_rule_keeps_a_share_of_every_shot_and_says_so() {
         assert!(!depthmine(&args).status.success(), "{bad:?}");
     }
 }
+
+#[test]
+fn saved_records_replay_the_mining_and_pseudo_label_qanet() {
+    if !have_ffmpeg() {
+        return;
+    }
+    let dir = tmp_dir("save-records");
+    let (seq, clip) = synth_video(&dir, "saved", 41, "general", 60);
+    let first = dir.join("first");
+    ok(&depthmine(&[
+        "mine",
+        s(&clip),
+        "--out",
+        s(&first),
+        "--no-filter",
+        "--save-records",
+        "--no-progress",
+    ]));
+    let folder = first.join("qanet-records");
+    let files: Vec<PathBuf> = std::fs::read_dir(&folder)
+        .expect("qanet-records/")
+        .map(|e| e.expect("entry").path())
+        .collect();
+    assert_eq!(files.len(), 1, "one file per video, no temporary left: {files:?}");
+    let manifest: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            std::fs::read_dir(first.join("manifests"))
+                .expect("manifests")
+                .next()
+                .expect("one")
+                .expect("entry")
+                .path(),
+        )
+        .expect("read"),
+    )
+    .expect("json");
+    let lines = std::fs::read_to_string(&files[0]).expect("records");
+    let reconstructed = manifest["stats"]["reconstructions"].as_u64().expect("count");
+    assert!(reconstructed > 3);
+    assert_eq!(
+        lines.lines().count() as u64,
+        reconstructed,
+        "every reconstruction, kept or not"
+    );
+    // The saved records replayed instead of SIFT and two-view give the same dataset.
+    let replay = dir.join("replay");
+    ok(&depthmine(&[
+        "mine",
+        s(&clip),
+        "--out",
+        s(&replay),
+        "--no-filter",
+        "--reconstructions",
+        s(&files[0]),
+        "--no-progress",
+    ]));
+    let (a, b) = (output_fingerprint(&first), output_fingerprint(&replay));
+    assert!(a.len() > 10 && a.len() == b.len(), "{} vs {} files", a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert!(x == y, "replay: {} differs from {}", y.0, x.0);
+    }
+    // They pseudo-label QANet's training (no GT read from them).
+    let set = dir.join("set.jsonl");
+    ok(&depthmine(&[
+        "qanet",
+        "build-set",
+        "--rgbd",
+        s(&seq),
+        "--pairs-per-sequence",
+        "12",
+        "--out",
+        s(&set),
+        "--no-progress",
+    ]));
+    let model = dir.join("model.json");
+    let out = ok(&depthmine(&[
+        "qanet",
+        "train",
+        "--train",
+        s(&set),
+        "--pseudo",
+        s(&files[0]),
+        "--epochs",
+        "1",
+        "--out",
+        s(&model),
+        "--no-progress",
+    ]));
+    assert!(out.contains("pseudo-labelled"), "{out}");
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&model).expect("model")).expect("json");
+    let pseudo = json["training"]["pseudo_records"].as_u64().expect("pseudo_records");
+    assert!(pseudo > 0 && pseudo <= reconstructed, "{pseudo} of {reconstructed}");
+    // Records that share no frame cannot be pseudo-labelled: a named error, not a silent no-op.
+    let lonely = dir.join("lonely.jsonl");
+    std::fs::write(&lonely, format!("{}\n", lines.lines().next().expect("a line"))).expect("write");
+    let refused = depthmine(&[
+        "qanet",
+        "train",
+        "--train",
+        s(&set),
+        "--pseudo",
+        s(&lonely),
+        "--epochs",
+        "1",
+        "--out",
+        s(&dir.join("m2.json")),
+        "--no-progress",
+    ]);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("lonely.jsonl"));
+}

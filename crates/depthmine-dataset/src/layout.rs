@@ -73,6 +73,12 @@ impl Layout {
         format!("reconstructions/{video_id}/{frame:06}")
     }
 
+    /// Where every reconstruction of a video goes as QANet records, one JSON line each
+    /// (`mine --save-records`), relative to the folder.
+    pub fn qanet_records_rel(video_id: &str) -> String {
+        format!("qanet-records/{video_id}.jsonl")
+    }
+
     /// `rel` inside the folder.
     pub fn path(&self, rel: &str) -> PathBuf {
         self.root.join(rel)
@@ -113,8 +119,13 @@ impl Layout {
         self.root.join("report.html")
     }
 
-    /// Removes what a killed run may have left of one video's images and annotations.
+    /// Removes what a killed run may have left of one video's images, annotations, COLMAP
+    /// models and QANet records.
     pub fn clear_video(&self, video_id: &str) -> Result<(), DatasetError> {
+        let records = self.path(&Self::qanet_records_rel(video_id));
+        if records.exists() {
+            std::fs::remove_file(&records).map_err(|e| DatasetError::io(&records, e))?;
+        }
         for dir in [
             self.root.join("images").join(video_id),
             self.root.join("annotations").join(video_id),

@@ -139,11 +139,12 @@ impl ExternalRecords {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use depthmine_dataset::TimingsRecord;
 
-    fn record(sequence: &str, frames: [u32; 2]) -> ReconstructionRecord {
+    /// A record without points of `sequence`'s `frames` (also used by `record_sink`'s tests).
+    pub(crate) fn record(sequence: &str, frames: [u32; 2]) -> ReconstructionRecord {
         ReconstructionRecord {
             sequence: sequence.into(),
             frames,

@@ -24,6 +24,8 @@ pub struct FrameWindow {
     /// Frame → the latest frame it is paired with: it can go once that frame has arrived.
     last_use: BTreeMap<usize, usize>,
     held: BTreeMap<usize, HeldFrame>,
+    /// The last frame any pair uses (pass 2 need not decode further).
+    last_wanted: Option<usize>,
 }
 
 impl FrameWindow {
@@ -37,9 +39,15 @@ impl FrameWindow {
             }
         }
         Self {
+            last_wanted: last_use.keys().next_back().copied(),
             last_use,
             held: BTreeMap::new(),
         }
+    }
+
+    /// The last frame any planned pair uses; `None` without pairs.
+    pub fn last_wanted(&self) -> Option<usize> {
+        self.last_wanted
     }
 
     /// Whether a planned pair uses frame `index` (others are not kept at all).

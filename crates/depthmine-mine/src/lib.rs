@@ -37,6 +37,7 @@ mod miner;
 mod options;
 mod pair_job;
 mod plan;
+mod record_sink;
 mod relative_depth;
 mod relative_rule;
 mod run;

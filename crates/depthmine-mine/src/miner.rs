@@ -23,6 +23,10 @@ pub struct Miner<'a> {
     /// dataset itself does not change, so this is not one of the options `run.json`
     /// fingerprints (a run may resume or merge with and without it).
     pub keep_reconstructions: bool,
+    /// Also write every reconstruction (kept or not) as a QANet record line in
+    /// `qanet-records/<video_id>.jsonl` (`record_sink.rs`). Default false; not fingerprinted,
+    /// for the same reason.
+    pub save_records: bool,
 }
 
 impl<'a> Miner<'a> {
@@ -34,12 +38,19 @@ impl<'a> Miner<'a> {
             scorer,
             reconstructor,
             keep_reconstructions: false,
+            save_records: false,
         }
     }
 
     /// The same miner, keeping (or not) each written image's COLMAP model.
     pub fn keeping_reconstructions(mut self, keep: bool) -> Self {
         self.keep_reconstructions = keep;
+        self
+    }
+
+    /// The same miner, saving (or not) every reconstruction's QANet record.
+    pub fn saving_records(mut self, save: bool) -> Self {
+        self.save_records = save;
         self
     }
 }

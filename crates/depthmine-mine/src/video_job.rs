@@ -23,6 +23,7 @@ use crate::image_writer::{write_image, VideoOutput};
 use crate::miner::Miner;
 use crate::pair_job::{reconstruct_pair, PairContext, PairGeometry, PairOutcome};
 use crate::plan::{plan_pairs, FramePair};
+use crate::record_sink::RecordSink;
 use crate::relative_rule::apply_top_fraction;
 
 /// Opens the frames of one input, once per pass.
@@ -143,11 +144,20 @@ impl Miner<'_> {
             schedule: PairSchedule::new(pairs),
             best: BestPerFrame::new(self.options.frame_choice),
             consistency: ConsistencyAccumulator::new(ConsistencyOptions::default()),
+            records: match self.save_records {
+                true => Some(RecordSink::create(
+                    &self.layout.path(&Layout::qanet_records_rel(&video_id)),
+                )?),
+                false => None,
+            },
             score_frames: Vec::new(),
             on_pair,
             suppressed: 0,
         };
         pass.run(source.as_mut(), scanned.frames, &mut manifest)?;
+        if let Some(sink) = pass.records.take() {
+            sink.finish()?;
+        }
         manifest.stats.agreement = pass
             .consistency
             .finish()
@@ -254,6 +264,8 @@ struct VideoPass<'a> {
     best: BestPerFrame,
     /// Every reconstruction's agreement with the others of its frames (in score order).
     consistency: ConsistencyAccumulator,
+    /// Where every reconstruction goes with `--save-records`.
+    records: Option<RecordSink>,
     /// The first frame of the pair behind each score (in the order of `stats.scores`).
     score_frames: Vec<usize>,
     on_pair: &'a (dyn Fn(bool) + Sync),
@@ -273,14 +285,22 @@ impl VideoPass<'_> {
         let block = self.miner.options.block_frames.max(1);
         let mut pending: Vec<Frame> = Vec::new();
         let (mut decoded, mut eof) = (0, false);
+        let last_wanted = self.window.last_wanted();
         while !eof {
             let t = Instant::now();
-            match source.next_frame() {
-                Ok(Some(f)) => {
+            // Frames no pair uses are decoded (later frames depend on them) but not converted,
+            // and nothing after the last used frame is decoded at all.
+            let next = if last_wanted.is_none_or(|last| decoded > last) {
+                Ok(None)
+            } else if self.window.wants(decoded) {
+                source.next_frame().map(|f| f.map(Some))
+            } else {
+                source.skip_frame().map(|more| more.then_some(None))
+            };
+            match next {
+                Ok(Some(frame)) => {
                     decoded += 1;
-                    if self.window.wants(f.index) {
-                        pending.push(f);
-                    }
+                    pending.extend(frame);
                 }
                 Ok(None) => eof = true,
                 Err(e) => {
@@ -302,7 +322,7 @@ impl VideoPass<'_> {
             } else {
                 self.window.latest().unwrap_or(0)
             };
-            self.reconstruct_ready(latest, manifest);
+            self.reconstruct_ready(latest, manifest)?;
             self.write_done(latest, manifest)?;
         }
         Ok(())
@@ -350,7 +370,7 @@ impl VideoPass<'_> {
 
     /// Reconstructs (in parallel) every pair whose later frame is at most `latest`, scores the
     /// reconstructions in one batch and offers the kept ones to their frames.
-    fn reconstruct_ready(&mut self, latest: usize, manifest: &mut VideoManifest) {
+    fn reconstruct_ready(&mut self, latest: usize, manifest: &mut VideoManifest) -> Result<(), MineError> {
         let ready: Vec<FramePair> = self.schedule.ready(latest).to_vec();
         let (window, context) = (&self.window, &self.context);
         let outcomes: Vec<PairOutcome> = ready
@@ -379,10 +399,13 @@ impl VideoPass<'_> {
             }
         }
         if records.is_empty() {
-            return;
+            return Ok(());
         }
         for r in &records {
             self.consistency.add(r);
+            if let Some(sink) = &mut self.records {
+                sink.write(r)?;
+            }
         }
         let t = Instant::now();
         let scores = self.miner.scorer.score(&records);
@@ -401,6 +424,7 @@ impl VideoPass<'_> {
                 self.best.offer(pair, record, score, timings, geometry);
             }
         }
+        Ok(())
     }
 
     /// Releases the frames no pair after `latest` needs; writes those with a kept

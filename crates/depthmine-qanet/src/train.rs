@@ -28,6 +28,20 @@ pub struct TrainOptions {
     pub seed: u64,
     /// Cues left out (paper Table 3).
     pub ablation: Ablation,
+    /// Weight of a pseudo-labelled batch's loss ([`train_with_pseudo`]). Default 1.
+    #[serde(default = "default_pseudo_weight")]
+    pub pseudo_weight: f64,
+    /// δ of pseudo-labelled pairs (their labels are noisier than GT). Default 0.05.
+    #[serde(default = "default_pseudo_min_gap")]
+    pub pseudo_min_gap: f32,
+}
+
+fn default_pseudo_weight() -> f64 {
+    1.0
+}
+
+fn default_pseudo_min_gap() -> f32 {
+    0.05
 }
 
 impl Default for TrainOptions {
@@ -39,6 +53,8 @@ impl Default for TrainOptions {
             learning_rate: 1e-3,
             seed: 0,
             ablation: Ablation::default(),
+            pseudo_weight: default_pseudo_weight(),
+            pseudo_min_gap: default_pseudo_min_gap(),
         }
     }
 }
@@ -94,10 +110,47 @@ pub(crate) fn read_back(data: burn::tensor::TensorData) -> Result<Vec<f32>, Read
     data.try_to_vec::<f32>().map_err(|e| ReadBackError(format!("{e:?}")))
 }
 
+/// A reconstruction without GT trained on a stand-in label (issue #15: its
+/// cross-reconstruction consistency on unlabelled real video). It is ranked only against the
+/// other pseudo-labelled examples of its `group` (its video: agreement is a video's own
+/// scale), never against GT-labelled ones.
+#[derive(Debug, Clone)]
+pub struct PseudoExample {
+    /// Its cues.
+    pub cues: RecordCues,
+    /// The stand-in quality (0–1).
+    pub label: f32,
+    /// Examples are compared within a group only.
+    pub group: usize,
+}
+
 /// Trains QANet on (`train`, quality) and keeps the epoch with the best validation AUC
 /// (the last epoch without a validation set). Deterministic per seed.
 pub fn train(
     train: &[(RecordCues, f32)],
+    validation: Option<&[(RecordCues, f32)]>,
+    options: &TrainOptions,
+    device: &Device,
+    on_epoch: impl FnMut(&EpochReport),
+) -> Result<Trained, ReadBackError> {
+    train_with_pseudo(train, &[], validation, options, device, on_epoch)
+}
+
+/// One batch: indices into the GT examples or into the pseudo-labelled ones.
+enum BatchOf {
+    Gt(Vec<usize>),
+    Pseudo(Vec<usize>),
+}
+
+/// [`train`] with pseudo-labelled examples beside the GT ones: each epoch has the GT batches
+/// (as [`train`]) and batches of one group's pseudo-labelled examples each, in a shuffled order;
+/// a pseudo batch's loss is weighted by [`TrainOptions::pseudo_weight`] and its pairs need a
+/// label gap above [`TrainOptions::pseudo_min_gap`]. The cue standardisation and the
+/// validation (hence the epoch kept) are the GT examples' only. Without pseudo examples this is
+/// exactly [`train`] (the same random stream).
+pub fn train_with_pseudo(
+    train: &[(RecordCues, f32)],
+    pseudo: &[PseudoExample],
     validation: Option<&[(RecordCues, f32)]>,
     options: &TrainOptions,
     device: &Device,
@@ -110,27 +163,42 @@ pub fn train(
     let mut optim: ModuleOptimizer = AdamConfig::new().init();
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
     let mut order: Vec<usize> = (0..train.len()).collect();
+    let mut groups: std::collections::BTreeMap<usize, Vec<usize>> = std::collections::BTreeMap::new();
+    for (i, p) in pseudo.iter().enumerate() {
+        groups.entry(p.group).or_default().push(i);
+    }
+    let batch_size = options.batch_size.max(2);
     let mut best = depthmine_dataset::BestEpoch::new(depthmine_dataset::Goal::Maximize);
     let mut history = Vec::new();
     for epoch in 0..options.epochs {
         order.shuffle(&mut rng);
-        let (mut loss_sum, mut batches) = (0.0, 0usize);
-        for chunk in order.chunks(options.batch_size.max(2)) {
-            let (mut ia, mut ib, mut sign) = (Vec::new(), Vec::new(), Vec::new());
-            for a in 0..chunk.len() {
-                for b in a + 1..chunk.len() {
-                    let d = train[chunk[a]].1 - train[chunk[b]].1;
-                    if d.abs() > options.min_quality_gap {
-                        ia.push(a as i64);
-                        ib.push(b as i64);
-                        sign.push(d.signum());
-                    }
-                }
+        let mut batches: Vec<BatchOf> = order.chunks(batch_size).map(|c| BatchOf::Gt(c.to_vec())).collect();
+        if !groups.is_empty() {
+            for members in groups.values_mut() {
+                members.shuffle(&mut rng);
+                batches.extend(members.chunks(batch_size).map(|c| BatchOf::Pseudo(c.to_vec())));
             }
-            if ia.is_empty() {
+            batches.shuffle(&mut rng);
+        }
+        let (mut loss_sum, mut weight_sum) = (0.0, 0.0);
+        for batch in &batches {
+            let (refs, labels, min_gap, weight): (Vec<&RecordCues>, Vec<f32>, f32, f64) = match batch {
+                BatchOf::Gt(ix) => (
+                    ix.iter().map(|&i| &train[i].0).collect(),
+                    ix.iter().map(|&i| train[i].1).collect(),
+                    options.min_quality_gap,
+                    1.0,
+                ),
+                BatchOf::Pseudo(ix) => (
+                    ix.iter().map(|&i| &pseudo[i].cues).collect(),
+                    ix.iter().map(|&i| pseudo[i].label).collect(),
+                    options.pseudo_min_gap,
+                    options.pseudo_weight,
+                ),
+            };
+            let Some((ia, ib, sign)) = ranking_pairs(&labels, min_gap) else {
                 continue;
-            }
-            let refs: Vec<&RecordCues> = chunk.iter().map(|&i| &train[i].0).collect();
+            };
             let scores = model.forward(&Batch::new(&refs, &standardization, &options.ablation, device));
             let n = ia.len();
             let idx = |v: Vec<i64>| Tensor::<1, Int>::from_data(TensorData::new(v, [n]), device);
@@ -138,8 +206,9 @@ pub fn train(
             let sb = scores.select(0, idx(ib));
             let sg = Tensor::<1>::from_data(TensorData::new(sign, [n]), device);
             let loss = softplus(-(sg * (sa - sb)), 1.0).mean();
-            loss_sum += f64::from(loss.clone().into_scalar::<f32>());
-            batches += 1;
+            loss_sum += weight * f64::from(loss.clone().into_scalar::<f32>());
+            weight_sum += weight;
+            let loss = if weight == 1.0 { loss } else { loss * weight as f32 };
             let grads = GradientsParams::from_grads(loss.backward(), &model);
             model = optim.step(options.learning_rate, model, grads);
         }
@@ -152,7 +221,7 @@ pub fn train(
         let val_auc = val_auc.transpose()?;
         let report = EpochReport {
             epoch,
-            mean_loss: loss_sum / batches.max(1) as f64,
+            mean_loss: if weight_sum > 0.0 { loss_sum / weight_sum } else { 0.0 },
             val_auc,
         };
         on_epoch(&report);
@@ -166,4 +235,21 @@ pub fn train(
         ablation: options.ablation,
         history,
     })
+}
+
+/// The pairs (a, b) of a batch whose labels differ by more than `min_gap`, with the sign of
+/// `label_a − label_b`; `None` when there is none.
+fn ranking_pairs(labels: &[f32], min_gap: f32) -> Option<(Vec<i64>, Vec<i64>, Vec<f32>)> {
+    let (mut ia, mut ib, mut sign) = (Vec::new(), Vec::new(), Vec::new());
+    for a in 0..labels.len() {
+        for b in a + 1..labels.len() {
+            let d = labels[a] - labels[b];
+            if d.abs() > min_gap {
+                ia.push(a as i64);
+                ib.push(b as i64);
+                sign.push(d.signum());
+            }
+        }
+    }
+    (!ia.is_empty()).then_some((ia, ib, sign))
 }

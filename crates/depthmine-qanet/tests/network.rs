@@ -2,7 +2,8 @@
 
 use depthmine_dataset::{PointRecord, ReconstructionRecord, TimingsRecord};
 use depthmine_qanet::{
-    default_device, evaluate_ranking, score, train, Ablation, RecordCues, Standardization, TrainOptions,
+    default_device, evaluate_ranking, score, train, train_with_pseudo, Ablation, PseudoExample, RecordCues,
+    Standardization, TrainOptions,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -167,4 +168,69 @@ fn cpu_scoring_equals_the_burn_network() {
         cpu.iter().any(|&s| (s - cpu[0]).abs() > 1e-3),
         "scores differ between records"
     );
+}
+
+/// Gap share of `trained` on `set`.
+fn gap_share(trained: &depthmine_qanet::Trained, set: &[(RecordCues, f32)], device: &depthmine_qanet::Device) -> f64 {
+    let cues: Vec<RecordCues> = set.iter().map(|(c, _)| c.clone()).collect();
+    let q: Vec<f64> = set.iter().map(|(_, q)| f64::from(*q)).collect();
+    let s = score(
+        &trained.model,
+        &cues,
+        &trained.standardization,
+        &trained.ablation,
+        device,
+    )
+    .expect("scores");
+    evaluate_ranking(&s, &q).gap_share
+}
+
+#[test]
+fn pseudo_labels_teach_what_scarce_gt_does_not() {
+    let device = default_device(true);
+    // 4 GT examples: too few to learn the ranking; 384 unlabelled ones in 12 "videos" whose
+    // stand-in label follows the true quality with noise (as consistency does on real video).
+    let (gt, val_set) = (toy_set(21, 4), toy_set(22, 128));
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    let pseudo: Vec<PseudoExample> = toy_set(24, 384)
+        .into_iter()
+        .enumerate()
+        .map(|(i, (cues, q))| PseudoExample {
+            cues,
+            label: (q + rng.random_range(-0.1..0.1)).clamp(0.0, 1.0),
+            group: i % 12,
+        })
+        .collect();
+    let options = TrainOptions {
+        epochs: 8,
+        seed: 3,
+        ..Default::default()
+    };
+    let alone = train(&gt, Some(&val_set), &options, &device, |_| {}).expect("trains");
+    let with = train_with_pseudo(&gt, &pseudo, Some(&val_set), &options, &device, |_| {}).expect("trains");
+    let (a, w) = (
+        gap_share(&alone, &val_set, &device),
+        gap_share(&with, &val_set, &device),
+    );
+    // Labels that contradict the truth, weighted heavily, make it worse than GT alone: the
+    // pseudo batches are trained on, not ignored.
+    let inverted: Vec<PseudoExample> = pseudo
+        .iter()
+        .map(|p| PseudoExample {
+            label: 1.0 - p.label,
+            ..p.clone()
+        })
+        .collect();
+    let heavy = TrainOptions {
+        pseudo_weight: 4.0,
+        ..options.clone()
+    };
+    let misled = train_with_pseudo(&gt, &inverted, None, &heavy, &device, |_| {}).expect("trains");
+    let m = gap_share(&misled, &val_set, &device);
+    eprintln!("gap share: 4 GT records {a:.3}, with 384 pseudo-labelled {w:.3}, inverted labels {m:.3}");
+    assert!(w > a + 0.05 && w > 0.5, "pseudo-labels did not help: {a:.3} -> {w:.3}");
+    assert!(m < a && m < 0.0, "inverted pseudo-labels: {m:.3} (GT alone {a:.3})");
+    // No pseudo examples: exactly `train`.
+    let same = train_with_pseudo(&gt, &[], Some(&val_set), &options, &device, |_| {}).expect("trains");
+    assert_eq!(gap_share(&same, &val_set, &device), a);
 }

@@ -114,4 +114,13 @@ impl FrameSource for ImageFolder {
         self.next += 1;
         Ok(Some(frame))
     }
+
+    fn skip_frame(&mut self) -> Result<bool, VideoError> {
+        // Pass 1 has read every image; an unused one need not be read again.
+        if self.next >= self.files.len() || self.options.max_frames.is_some_and(|m| self.next >= m) {
+            return Ok(false);
+        }
+        self.next += 1;
+        Ok(true)
+    }
 }

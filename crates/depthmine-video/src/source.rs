@@ -51,6 +51,12 @@ pub trait FrameSource {
     fn size(&self) -> FrameSize;
     /// The next frame, `Ok(None)` at the end.
     fn next_frame(&mut self) -> Result<Option<Frame>, VideoError>;
+    /// Moves past the next frame without making its pixels (a frame nobody needs: the miner's
+    /// second pass holds about one frame in three); `Ok(false)` at the end. The frames after it
+    /// are the same as without the skip. By default it makes the frame and drops it.
+    fn skip_frame(&mut self) -> Result<bool, VideoError> {
+        self.next_frame().map(|f| f.is_some())
+    }
 }
 
 /// Opens a video file or an image folder.

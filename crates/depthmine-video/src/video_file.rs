@@ -165,13 +165,31 @@ impl FrameSource for VideoFile {
     }
 
     fn next_frame(&mut self) -> Result<Option<Frame>, VideoError> {
+        match self.decode_next()? {
+            Some(decoded) => self.convert(&decoded).map(Some),
+            None => Ok(None),
+        }
+    }
+
+    fn skip_frame(&mut self) -> Result<bool, VideoError> {
+        // Decoding cannot be skipped (later frames predict from this one), the colour
+        // conversion can: it is ~45 % of a frame's time (BITEXACT swscale at 640×272).
+        let more = self.decode_next()?.is_some();
+        self.next_index += usize::from(more);
+        Ok(more)
+    }
+}
+
+impl VideoFile {
+    /// The next decoded frame in the stream's own format, `None` at the end.
+    fn decode_next(&mut self) -> Result<Option<Video>, VideoError> {
         if self.finished || self.options.max_frames.is_some_and(|m| self.next_index >= m) {
             return Ok(None);
         }
         let mut decoded = Video::empty();
         loop {
             if self.decoder.receive_frame(&mut decoded).is_ok() {
-                return self.convert(&decoded).map(Some);
+                return Ok(Some(decoded));
             }
             if self.flushed {
                 self.finished = true;

@@ -48,6 +48,41 @@ fn decodes_every_clip_at_its_size() {
 }
 
 #[test]
+fn skipped_frames_leave_the_others_unchanged() {
+    for name in ["bikes.mp4", "cut3r_room_13"] {
+        let Some(path) = video(name) else { return };
+        let all = decode_all(open_input(&path, &VideoOptions::default()).expect("opens").as_mut());
+        let mut src = open_input(&path, &VideoOptions::default()).expect("opens");
+        let (mut kept, mut skipped) = (Vec::new(), 0);
+        for i in 0.. {
+            if i % 3 == 0 {
+                match src.next_frame().expect("decodes") {
+                    Some(f) => kept.push(f),
+                    None => break,
+                }
+            } else if src.skip_frame().expect("skips") {
+                skipped += 1;
+            } else {
+                break;
+            }
+        }
+        assert_eq!(
+            kept.len() + skipped,
+            all.len(),
+            "{name}: every frame read or skipped once"
+        );
+        for f in &kept {
+            assert_eq!(f.index % 3, 0, "{name}");
+            assert!(
+                f.rgb == all[f.index].rgb,
+                "{name}: frame {} differs after skips",
+                f.index
+            );
+        }
+    }
+}
+
+#[test]
 fn downscales_to_the_working_size() {
     let Some(path) = video("bikes.mp4") else { return };
     let options = VideoOptions {

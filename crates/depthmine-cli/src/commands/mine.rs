@@ -74,6 +74,11 @@ pub struct MineArgs {
     /// `DIR/reconstructions/<video_id>/<frame>/` (open it in COLMAP's GUI to debug a dataset).
     #[arg(long, conflicts_with = "reconstructions")]
     pub keep_reconstructions: bool,
+    /// Also write every reconstruction, kept or not, as a QANet record (the `qanet build-set`
+    /// format, no GT) in `DIR/qanet-records/<video_id>.jsonl`: score it with another model,
+    /// pseudo-label it (`qanet train --pseudo`) or mine again without SIFT (`--reconstructions`).
+    #[arg(long)]
+    pub save_records: bool,
     /// Working size: the long side of the frames in pixels (never upscaled); 0 keeps the native size.
     #[arg(long, default_value_t = 640)]
     pub max_long_side: u32,
@@ -261,6 +266,8 @@ pub struct RunSettings<'a> {
     pub force_resume: bool,
     /// Write each image's COLMAP model beside it.
     pub keep_reconstructions: bool,
+    /// Write every reconstruction's QANet record (`qanet-records/`).
+    pub save_records: bool,
 }
 
 /// Runs the miner with progress bars (unless hidden) on a pool of `jobs` threads.
@@ -277,6 +284,7 @@ pub fn run_miner(
         progress,
         force_resume,
         keep_reconstructions,
+        save_records,
     } = settings;
     let device = depthmine_qanet::default_device(false);
     let scorer = Scorer::new(load_model(model, &device)?, device);
@@ -324,8 +332,9 @@ pub fn run_miner(
             }
         }
     };
-    let miner =
-        Miner::new(Layout::new(out), options, &scorer, reconstructor).keeping_reconstructions(keep_reconstructions);
+    let miner = Miner::new(Layout::new(out), options, &scorer, reconstructor)
+        .keeping_reconstructions(keep_reconstructions)
+        .saving_records(save_records);
     let summary = pool
         .install(|| miner.run(inputs, force_resume, &on_event))
         .map_err(|e| match e {
@@ -487,6 +496,7 @@ pub fn run(args: &MineArgs) -> Result<ExitStatus> {
             progress: !args.no_progress,
             force_resume: args.force_resume,
             keep_reconstructions: args.keep_reconstructions,
+            save_records: args.save_records,
         },
     )?;
     print_summary(&summary, &args.out)?;

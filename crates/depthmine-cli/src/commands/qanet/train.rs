@@ -1,13 +1,16 @@
 //! `depthmine qanet train`: train QANet on a set from `build-set`, split by sequence.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Result;
 use clap::{Args, ValueEnum};
 use depthmine_dataset::ReconstructionRecord;
-use depthmine_qanet::{default_device, train, Ablation, RecordCues, TrainOptions, MAX_POINTS};
+use depthmine_qanet::{
+    cross_reconstruction_consistency, default_device, train_with_pseudo, Ablation, ConsistencyOptions, PseudoExample,
+    RecordCues, TrainOptions, MAX_POINTS,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::commands::qanet::baselines::read_set;
@@ -41,8 +44,54 @@ pub struct TrainArgs {
     /// Train without these cues (paper Table 3).
     #[arg(long, value_enum)]
     pub ablate: Vec<AblateArg>,
+    /// Records without GT (e.g. `mine --save-records` on unlabelled real video) trained on
+    /// pseudo-labels: each record's cross-reconstruction consistency (`qanet consistency`),
+    /// ranked only against the other records of its video.
+    #[arg(long, num_args = 1..)]
+    pub pseudo: Vec<PathBuf>,
+    /// Weight of a pseudo-labelled batch's loss against a GT batch's.
+    #[arg(long, default_value_t = 1.0)]
+    pub pseudo_weight: f64,
+    /// A record is pseudo-labelled only when at least this many keypoint pairs were compared
+    /// with its partners (fewer give a noisy agreement).
+    #[arg(long, default_value_t = 100)]
+    pub pseudo_min_compared: usize,
     #[arg(long)]
     pub no_progress: bool,
+}
+
+/// The pseudo-labelled examples of `paths`: every record with at least `min_compared`
+/// keypoint pairs compared with the other records of its frames, labelled by its agreement,
+/// grouped by sequence.
+pub fn pseudo_examples(paths: &[PathBuf], min_compared: usize) -> Result<Vec<PseudoExample>> {
+    let mut records = Vec::new();
+    for path in paths {
+        records.extend(read_set(path).map_err(CliError::bad_input)?);
+    }
+    let consistency = cross_reconstruction_consistency(&records, &ConsistencyOptions::default());
+    let mut groups: BTreeMap<&str, usize> = BTreeMap::new();
+    let mut out = Vec::new();
+    for (r, c) in records.iter().zip(consistency) {
+        let Some(c) = c.filter(|c| c.compared_pairs >= min_compared) else {
+            continue;
+        };
+        let next = groups.len();
+        let group = *groups.entry(r.sequence.as_str()).or_insert(next);
+        out.push(PseudoExample {
+            cues: RecordCues::from_record(r, MAX_POINTS),
+            label: c.agreement as f32,
+            group,
+        });
+    }
+    if out.is_empty() && !paths.is_empty() {
+        let names: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+        return Err(CliError::bad_input(anyhow::anyhow!(
+            "{}: no record shares a frame with another ({min_compared}+ keypoint pairs compared), so none can be pseudo-labelled",
+            names.join(", ")
+        ))
+        .into());
+    }
+    Ok(out)
 }
 
 pub fn to_examples(records: &[ReconstructionRecord]) -> Vec<(RecordCues, f32)> {
@@ -100,6 +149,7 @@ pub fn ablation_of(flags: &[AblateArg]) -> Ablation {
 /// Trains with a progress bar (hidden when `progress` is false) and returns the model file's JSON.
 pub fn train_to_json(
     tr: &[(RecordCues, f32)],
+    pseudo: &[PseudoExample],
     va: &[(RecordCues, f32)],
     options: &TrainOptions,
     train_path: &std::path::Path,
@@ -116,7 +166,7 @@ pub fn train_to_json(
     );
     let t = Instant::now();
     let device = default_device(true);
-    let trained = train(tr, (!va.is_empty()).then_some(va), options, &device, |e| {
+    let trained = train_with_pseudo(tr, pseudo, (!va.is_empty()).then_some(va), options, &device, |e| {
         bar.set_message(format!(
             "loss {:.4} val AUC {}",
             e.mean_loss,
@@ -130,6 +180,7 @@ pub fn train_to_json(
         "command": std::env::args().collect::<Vec<_>>().join(" "),
         "train": train_path.display().to_string(),
         "train_records": tr.len(),
+        "pseudo_records": pseudo.len(),
         "validation_records": va.len(),
         "options": options,
         "history": trained.history,
@@ -143,21 +194,30 @@ pub fn train_to_json(
 
 pub fn run(args: &TrainArgs) -> Result<ExitStatus> {
     let (tr, va) = split_examples(&args.train, args.val.as_deref())?;
+    if !(args.pseudo_weight.is_finite() && args.pseudo_weight >= 0.0) {
+        return Err(CliError::bad_input(anyhow::anyhow!("--pseudo-weight {} is not ≥ 0", args.pseudo_weight)).into());
+    }
+    let pseudo = pseudo_examples(&args.pseudo, args.pseudo_min_compared)?;
     let options = TrainOptions {
         epochs: args.epochs,
         seed: args.seed,
         ablation: ablation_of(&args.ablate),
+        pseudo_weight: args.pseudo_weight,
         ..Default::default()
     };
-    let (json, trained, seconds) = train_to_json(&tr, &va, &options, &args.train, !args.no_progress)?;
+    let (json, trained, seconds) = train_to_json(&tr, &pseudo, &va, &options, &args.train, !args.no_progress)?;
     depthmine_dataset::write_atomically(&args.out, json.as_bytes())?;
     let best = trained
         .history
         .iter()
         .filter_map(|e| e.val_auc)
         .fold(f64::NAN, f64::max);
+    let with_pseudo = match pseudo.len() {
+        0 => String::new(),
+        n => format!(" and {n} pseudo-labelled"),
+    };
     print_line(&format!(
-        "trained on {} reconstructions ({} validation) in {:.1} s; best validation AUC {best:.2} % -> {}",
+        "trained on {} reconstructions{with_pseudo} ({} validation) in {:.1} s; best validation AUC {best:.2} % -> {}",
         tr.len(),
         va.len(),
         seconds,
