@@ -35,7 +35,10 @@ WORKSPACE_BUILD = ["--workspace", "--features", "depthmine-features/kornia"]
 
 def build():
     """Builds the workspace as the quick start does (release; a no-op when it is built) and
-    returns the folder of its binaries (depthmine, depthmine-bench)."""
+    returns the folder of its binaries (depthmine, depthmine-bench); with $DEPTHMINE_BIN_DIR set,
+    that folder's binaries, without calling cargo (e.g. while another build holds the target)."""
+    if os.environ.get("DEPTHMINE_BIN_DIR"):
+        return Path(os.environ["DEPTHMINE_BIN_DIR"])
     sh("cargo", "build", "--release", "-q", *WORKSPACE_BUILD, cwd=ROOT)
     return Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "release"
 

@@ -144,7 +144,7 @@ def mine_videos(cli, out):
             "focal_px_median": statistics.median(focals) if focals else None,
         }
         # Cross-reconstruction agreement (no GT) of the reconstructions with a partner, split at τ.
-        tau = 2.63
+        tau = json.loads((folders["filtered"] / "run.json").read_text())["threshold"]  # the default τ
         pairs = [(sc, a) for sc, a in zip(scores, f["stats"].get("agreement", [])) if a is not None]
         mean = lambda v: statistics.fmean(v) if v else None  # noqa: E731
         row["agreement"] = {"with_partner": len(pairs), "all": mean([a for _, a in pairs]),

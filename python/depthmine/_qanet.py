@@ -34,7 +34,7 @@ class QANet:
     def score(self, reconstructions: Iterable[Any], max_points: Optional[int] = None) -> List[float]:
         """One score per reconstruction: a :class:`TwoViewResult` that succeeded, a record
         dict or a JSON text (a line of ``depthmine qanet build-set``'s output). Higher is
-        better; ``depthmine mine`` keeps scores above τ = 2.63."""
+        better; ``depthmine mine`` keeps scores above τ = 5.61 (the shipped model's)."""
         texts = []
         for k, r in enumerate(reconstructions):
             if isinstance(r, TwoViewResult):

@@ -200,7 +200,7 @@ fn real_clips_mine_into_a_valid_dataset() {
     assert!(out.join("report.html").is_file());
     let report = std::fs::read_to_string(out.join("report.html")).expect("report");
     assert!(
-        report.contains("τ = 2.630") && report.contains("<img src=\"report/"),
+        report.contains("τ = 5.610") && report.contains("<img src=\"report/"),
         "histogram with τ and a gallery"
     );
     // bikes.mp4 has reconstructions sharing a frame: their agreement is in the report and the

@@ -163,11 +163,12 @@ pub struct MineOptions {
 
 impl MineOptions {
     /// The default τ for the shipped model, chosen for high precision on a validation set of
-    /// synthetic sequences (seeds 3000–3029, used neither to train nor to test the model):
-    /// `depthmine qanet threshold --data VAL.jsonl --min-mean-quality 0.9` gives 2.627 (the
-    /// reconstructions scoring ≥ τ, 23 % of all, have a mean GT quality of 0.90 against 0.66
-    /// overall). Retrained models need their own τ.
-    pub const DEFAULT_THRESHOLD: f64 = 2.63;
+    /// synthetic sequences passed through H.264 as its training renders were (seeds 3000–3029,
+    /// CRF 28, used neither to train nor to test the model; `scripts/train-default-qanet.sh`):
+    /// `depthmine qanet threshold --data VAL.jsonl --min-mean-quality 0.9` gives 5.610 (the
+    /// reconstructions scoring ≥ τ, 22 % of all, have a mean GT quality of 0.90 against 0.65
+    /// overall; 5.66 on the same scenes uncompressed). Retrained models need their own τ.
+    pub const DEFAULT_THRESHOLD: f64 = 5.61;
 
     /// The defaults with the SIFT implementation `backend`.
     pub fn new(backend: Backend) -> Self {

@@ -46,7 +46,7 @@ pub struct MineArgs {
     /// (its options and model must still match).
     #[arg(long)]
     pub force_resume: bool,
-    /// Keep reconstructions whose QANet score is at least this [default: 2.63, the shipped
+    /// Keep reconstructions whose QANet score is at least this [default: 5.61, the shipped
     /// model's τ; another model needs its own, from `qanet threshold`].
     #[arg(long, conflicts_with = "no_filter")]
     pub threshold: Option<f64>,

@@ -1,0 +1,77 @@
+#!/usr/bin/env python3
+"""Generator realism ablation (the real-data issue, item 2): does QANet trained on renders that
+went through a real video codec rank real reconstructions better?
+
+The synthetic training sequences (seeds 1000-1119, built as scripts/build-synthetic-set.sh
+builds them) are encoded as H.264 and decoded back (scripts/h264-sequences.sh: libx264 at CRF
+--crf, 4:2:0, bit-exact flags), so SIFT, matching and the
+two-view step see compression artefacts as on real footage; depth and poses are unchanged.
+`qanet build-set` makes records of them with the same flags, QANet is trained on them per seed,
+and each model is evaluated as bench/real/pseudo.py evaluates: the (clean) synthetic test set and
+every real RGB-D set, beside the same run on the clean renders.
+
+Usage: python3 bench/real/realism.py [--crf 28] [--seeds 0,1,2,3] [--coded-only] [--out bench/out/realism]
+"""
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import OUT, ROOT, build  # noqa: E402
+from pseudo import evaluate, synthetic_sets, train  # noqa: E402
+from run import qanet_sets, run  # noqa: E402
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--crf", type=int, default=28)
+    ap.add_argument("--seeds", default="0,1,2,3")
+    ap.add_argument("--data", type=Path, default=ROOT / "target" / "qanet-data")
+    ap.add_argument("--out", type=Path, default=OUT / "realism")
+    ap.add_argument("--coded-only", action="store_true",
+                    help="train only on the H.264 renders (the clean rows are bench/real/pseudo.py's GT-only rows)")
+    args = ap.parse_args()
+    cli = build() / "depthmine"
+    args.out.mkdir(parents=True, exist_ok=True)
+    clean_train, test_set = synthetic_sets(cli, args.data)
+    coded = args.data / f"train-h264-crf{args.crf}"
+    subprocess.check_call(["bash", "scripts/h264-sequences.sh", str(args.data / "train" / "sequences"),
+                           str(coded / "sequences"), str(args.crf)], cwd=ROOT)
+    coded_train = coded / "set.jsonl"
+    if not coded_train.exists():
+        r = run([cli, "-q", "qanet", "build-set", "--rgbd", *sorted((coded / "sequences").glob("seq*")),
+                 "--pairs-per-sequence", "30", "--gap", "1:20", "--seed", "1000", "--out", coded_train,
+                 "--no-progress"])
+        if r.returncode != 0:
+            sys.exit(f"build-set: {r.stderr}")
+    real_dir = args.out / "real_sets"
+    real_dir.mkdir(exist_ok=True)
+    sets = [s for s in qanet_sets(cli, real_dir) if "skipped" not in s]
+    real = {s["set"]: real_dir / ("pooled.jsonl" if s["set"] == "pooled" else f"{s['set']}.jsonl") for s in sets}
+    results = {}
+    variants = [("clean renders", clean_train), (f"H.264 CRF {args.crf}", coded_train)]
+    for name, train_set in variants[1:] if args.coded_only else variants:
+        for seed in args.seeds.split(","):
+            model = args.out / f"model_{'clean' if train_set == clean_train else 'h264'}_s{seed}.json"
+            row = {"log": train(cli, model, train_set, seed), "synthetic": evaluate(cli, model, test_set)}
+            row.update({n: evaluate(cli, model, p) for n, p in real.items()})
+            results.setdefault(name, []).append(row)
+            print(f"{name} seed {seed}: synthetic {row['synthetic']['gap_share']:.3f}, "
+                  f"pooled real {row.get('pooled', {}).get('gap_share', float('nan')):.3f}", flush=True)
+    (args.out / "results.json").write_text(json.dumps({"crf": args.crf, "results": results}, indent=1))
+    names = ["synthetic"] + [s["set"] for s in sets]
+    print("| training renders | " + " | ".join(names) + " |")
+    print("|---|" + "---|" * len(names))
+    for name, rows in results.items():
+        cells = []
+        for n in names:
+            v = [r[n]["gap_share"] for r in rows if r.get(n, {}).get("gap_share") is not None]
+            cells.append(f"{statistics.fmean(v):.3f} ({min(v):.3f}–{max(v):.3f})" if v else "—")
+        print(f"| {name} | " + " | ".join(cells) + " |")
+
+
+if __name__ == "__main__":
+    main()
