@@ -10,7 +10,8 @@ two-view step see compression artefacts as on real footage; depth and poses are 
 and each model is evaluated as bench/real/pseudo.py evaluates: the (clean) synthetic test set and
 every real RGB-D set, beside the same run on the clean renders.
 
-Usage: python3 bench/real/realism.py [--crf 28] [--seeds 0,1,2,3] [--coded-only] [--out bench/out/realism]
+Usage: python3 bench/real/realism.py [--crf 28] [--vf FILTER] [--seeds 0,1,2,3] [--coded-only]
+                                     [--out bench/out/realism]
 """
 import argparse
 import json
@@ -28,6 +29,7 @@ from run import qanet_sets, run  # noqa: E402
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--crf", type=int, default=28)
+    ap.add_argument("--vf", default="", help="an ffmpeg filter before encoding, e.g. noise=alls=6:allf=t (sensor noise)")
     ap.add_argument("--seeds", default="0,1,2,3")
     ap.add_argument("--data", type=Path, default=ROOT / "target" / "qanet-data")
     ap.add_argument("--out", type=Path, default=OUT / "realism")
@@ -37,9 +39,10 @@ def main():
     cli = build() / "depthmine"
     args.out.mkdir(parents=True, exist_ok=True)
     clean_train, test_set = synthetic_sets(cli, args.data)
-    coded = args.data / f"train-h264-crf{args.crf}"
+    tag = "".join(c if c.isalnum() else "-" for c in args.vf)
+    coded = args.data / (f"train-h264-crf{args.crf}" + (f"-{tag}" if tag else ""))
     subprocess.check_call(["bash", "scripts/h264-sequences.sh", str(args.data / "train" / "sequences"),
-                           str(coded / "sequences"), str(args.crf)], cwd=ROOT)
+                           str(coded / "sequences"), str(args.crf), args.vf], cwd=ROOT)
     coded_train = coded / "set.jsonl"
     if not coded_train.exists():
         r = run([cli, "-q", "qanet", "build-set", "--rgbd", *sorted((coded / "sequences").glob("seq*")),
@@ -52,10 +55,11 @@ def main():
     sets = [s for s in qanet_sets(cli, real_dir) if "skipped" not in s]
     real = {s["set"]: real_dir / ("pooled.jsonl" if s["set"] == "pooled" else f"{s['set']}.jsonl") for s in sets}
     results = {}
-    variants = [("clean renders", clean_train), (f"H.264 CRF {args.crf}", coded_train)]
+    variants = [("clean renders", clean_train), (f"H.264 CRF {args.crf}" + (f" after {args.vf}" if args.vf else ""),
+                                                coded_train)]
     for name, train_set in variants[1:] if args.coded_only else variants:
         for seed in args.seeds.split(","):
-            model = args.out / f"model_{'clean' if train_set == clean_train else 'h264'}_s{seed}.json"
+            model = args.out / f"model_{'clean' if train_set == clean_train else 'h264' + tag}_s{seed}.json"
             row = {"log": train(cli, model, train_set, seed), "synthetic": evaluate(cli, model, test_set)}
             row.update({n: evaluate(cli, model, p) for n, p in real.items()})
             results.setdefault(name, []).append(row)
