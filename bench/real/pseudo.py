@@ -80,6 +80,35 @@ def train(cli, out_model, train_set, seed, pseudo=(), weight=None):
     return r.stdout.strip()
 
 
+def real_set_files(cli, real_dir):
+    """Every real RGB-D set built as bench/real/run.py builds it: (its rows, {name: jsonl})."""
+    real_dir.mkdir(parents=True, exist_ok=True)
+    sets = [s for s in qanet_sets(cli, real_dir) if "skipped" not in s]
+    return sets, {s["set"]: real_dir / ("pooled.jsonl" if s["set"] == "pooled" else f"{s['set']}.jsonl")
+                  for s in sets}
+
+
+def train_and_evaluate(cli, model, train_set, seed, test_set, real, label, pseudo=(), weight=None):
+    """Trains one model and evaluates it on the synthetic test set and every real set."""
+    row = {"log": train(cli, model, train_set, seed, pseudo, weight), "synthetic": evaluate(cli, model, test_set)}
+    row.update({name: evaluate(cli, model, jsonl) for name, jsonl in real.items()})
+    print(f"{label} seed {seed}: synthetic {row['synthetic']['gap_share']:.3f}, "
+          f"real pooled {row.get('pooled', {}).get('gap_share', float('nan')):.3f}", flush=True)
+    return row
+
+
+def gap_share_rows(results, names):
+    """Markdown rows: per model, the mean (min–max) gap share over its seeds on each set."""
+    md = []
+    for name, rows in results.items():
+        cells = []
+        for n in names:
+            v = [r[n]["gap_share"] for r in rows if n in r and r[n].get("gap_share") is not None]
+            cells.append(f"{statistics.fmean(v):.3f} ({min(v):.3f}–{max(v):.3f})" if v else "—")
+        md.append(f"| {name} | " + " | ".join(cells) + " |")
+    return md
+
+
 def evaluate(cli, model, data):
     r = run([cli, "qanet", "eval", "--model", model, "--data", data, "--json"])
     if r.returncode != 0:
@@ -104,24 +133,16 @@ def main():
     cli = build() / "depthmine"
     args.out.mkdir(parents=True, exist_ok=True)
     train_set, test_set = synthetic_sets(cli, args.data)
-    real_dir = args.out / "real_sets"
-    real_dir.mkdir(exist_ok=True)
-    sets = [s for s in qanet_sets(cli, real_dir) if "skipped" not in s]
-    real = {s["set"]: (real_dir / f"{s['set']}.jsonl" if s["set"] != "pooled" else real_dir / "pooled.jsonl", s)
-            for s in sets}
+    sets, real = real_set_files(cli, args.out / "real_sets")
     pseudo, mined = mine_pseudo(cli, args.out, VIDEOS if args.videos == "all" else PERMISSIVE)
     variants = [("GT only", None)] + [(f"+ pseudo × {w}", w) for w in args.weights.split(",")]
     results = {}
     for name, weight in variants:
         for seed in args.seeds.split(","):
             model = args.out / f"model_{'gt' if weight is None else 'w' + weight}_s{seed}.json"
-            log = train(cli, model, train_set, seed, pseudo if weight else (), weight)
-            row = {"log": log, "synthetic": evaluate(cli, model, test_set)}
-            for set_name, (jsonl, _) in real.items():
-                row[set_name] = evaluate(cli, model, jsonl)
+            row = train_and_evaluate(cli, model, train_set, seed, test_set, real, name,
+                                     pseudo if weight else (), weight)
             results.setdefault(name, []).append(row)
-            print(f"{name} seed {seed}: synthetic {row['synthetic']['gap_share']:.3f}, "
-                  f"real pooled {row.get('pooled', {}).get('gap_share', float('nan')):.3f}", flush=True)
     (args.out / "results.json").write_text(json.dumps({"mined": mined, "sets": sets, "results": results}, indent=1))
     print(markdown(mined, sets, results))
 
@@ -133,12 +154,7 @@ def markdown(mined, sets, results):
     md += [f"| {m['video']} | {m['reconstructions']} | {m['with_partner']} |" for m in mined]
     md += ["", "### Gap share of each QANet (mean over seeds; min–max)", "",
            "| model | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
-    for name, rows in results.items():
-        cells = []
-        for n in names:
-            v = [r[n]["gap_share"] for r in rows if n in r and r[n].get("gap_share") is not None]
-            cells.append(f"{statistics.fmean(v):.3f} ({min(v):.3f}–{max(v):.3f})" if v else "—")
-        md.append(f"| {name} | " + " | ".join(cells) + " |")
+    md += gap_share_rows(results, names)
     md += ["", "### Baselines on the same sets (gap share)", "",
            "| ranking | " + " | ".join(names[1:]) + " |", "|---|" + "---|" * (len(names) - 1)]
     first = next(iter(results.values()))[0]

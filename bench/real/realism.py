@@ -15,7 +15,6 @@ Usage: python3 bench/real/realism.py [--crf 28] [--vf FILTER] [--seeds 0,1,2,3] 
 """
 import argparse
 import json
-import statistics
 import subprocess
 import sys
 from pathlib import Path
@@ -23,8 +22,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import OUT, ROOT, build  # noqa: E402
-from pseudo import evaluate, synthetic_sets, train  # noqa: E402
-from run import qanet_sets, run  # noqa: E402
+from pseudo import gap_share_rows, real_set_files, synthetic_sets, train_and_evaluate  # noqa: E402
+from run import run  # noqa: E402
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -50,31 +49,19 @@ def main():
                  "--no-progress"])
         if r.returncode != 0:
             sys.exit(f"build-set: {r.stderr}")
-    real_dir = args.out / "real_sets"
-    real_dir.mkdir(exist_ok=True)
-    sets = [s for s in qanet_sets(cli, real_dir) if "skipped" not in s]
-    real = {s["set"]: real_dir / ("pooled.jsonl" if s["set"] == "pooled" else f"{s['set']}.jsonl") for s in sets}
+    sets, real = real_set_files(cli, args.out / "real_sets")
     results = {}
     variants = [("clean renders", clean_train), (f"H.264 CRF {args.crf}" + (f" after {args.vf}" if args.vf else ""),
                                                 coded_train)]
     for name, train_set in variants[1:] if args.coded_only else variants:
         for seed in args.seeds.split(","):
             model = args.out / f"model_{'clean' if train_set == clean_train else 'h264' + tag}_s{seed}.json"
-            row = {"log": train(cli, model, train_set, seed), "synthetic": evaluate(cli, model, test_set)}
-            row.update({n: evaluate(cli, model, p) for n, p in real.items()})
-            results.setdefault(name, []).append(row)
-            print(f"{name} seed {seed}: synthetic {row['synthetic']['gap_share']:.3f}, "
-                  f"pooled real {row.get('pooled', {}).get('gap_share', float('nan')):.3f}", flush=True)
+            results.setdefault(name, []).append(train_and_evaluate(cli, model, train_set, seed, test_set, real, name))
     (args.out / "results.json").write_text(json.dumps({"crf": args.crf, "results": results}, indent=1))
     names = ["synthetic"] + [s["set"] for s in sets]
     print("| training renders | " + " | ".join(names) + " |")
     print("|---|" + "---|" * len(names))
-    for name, rows in results.items():
-        cells = []
-        for n in names:
-            v = [r[n]["gap_share"] for r in rows if r.get(n, {}).get("gap_share") is not None]
-            cells.append(f"{statistics.fmean(v):.3f} ({min(v):.3f}–{max(v):.3f})" if v else "—")
-        print(f"| {name} | " + " | ".join(cells) + " |")
+    print("\n".join(gap_share_rows(results, names)))
 
 
 if __name__ == "__main__":

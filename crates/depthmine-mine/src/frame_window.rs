@@ -24,8 +24,6 @@ pub struct FrameWindow {
     /// Frame → the latest frame it is paired with: it can go once that frame has arrived.
     last_use: BTreeMap<usize, usize>,
     held: BTreeMap<usize, HeldFrame>,
-    /// The last frame any pair uses (pass 2 need not decode further).
-    last_wanted: Option<usize>,
 }
 
 impl FrameWindow {
@@ -39,15 +37,15 @@ impl FrameWindow {
             }
         }
         Self {
-            last_wanted: last_use.keys().next_back().copied(),
             last_use,
             held: BTreeMap::new(),
         }
     }
 
-    /// The last frame any planned pair uses; `None` without pairs.
+    /// The last frame any planned pair uses (pass 2 need not decode further); `None` without
+    /// pairs.
     pub fn last_wanted(&self) -> Option<usize> {
-        self.last_wanted
+        self.last_use.keys().next_back().copied()
     }
 
     /// Whether a planned pair uses frame `index` (others are not kept at all).

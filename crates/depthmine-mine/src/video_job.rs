@@ -144,12 +144,10 @@ impl Miner<'_> {
             schedule: PairSchedule::new(pairs),
             best: BestPerFrame::new(self.options.frame_choice),
             consistency: ConsistencyAccumulator::new(ConsistencyOptions::default()),
-            records: match self.save_records {
-                true => Some(RecordSink::create(
-                    &self.layout.path(&Layout::qanet_records_rel(&video_id)),
-                )?),
-                false => None,
-            },
+            records: self
+                .save_records
+                .then(|| RecordSink::create(&self.layout.path(&Layout::qanet_records_rel(&video_id))))
+                .transpose()?,
             score_frames: Vec::new(),
             on_pair,
             suppressed: 0,

@@ -107,6 +107,45 @@ impl VideoFile {
         }
     }
 
+    /// The next decoded frame in the stream's own format, `None` at the end.
+    fn decode_next(&mut self) -> Result<Option<Video>, VideoError> {
+        if self.finished || self.options.max_frames.is_some_and(|m| self.next_index >= m) {
+            return Ok(None);
+        }
+        let mut decoded = Video::empty();
+        loop {
+            if self.decoder.receive_frame(&mut decoded).is_ok() {
+                return Ok(Some(decoded));
+            }
+            if self.flushed {
+                self.finished = true;
+                return Ok(None);
+            }
+            let mut packet = ffmpeg::Packet::empty();
+            match packet.read(&mut self.input) {
+                Ok(()) => {
+                    if packet.stream() == self.stream_index {
+                        // A damaged packet is skipped, as players do; a file with no
+                        // decodable frame at all still fails (0 frames) further up.
+                        self.decoder.send_packet(&packet).ok();
+                    }
+                }
+                Err(ffmpeg::Error::Eof) => {
+                    self.decoder.send_eof().ok();
+                    self.flushed = true;
+                }
+                Err(e) => {
+                    // A truncated file ends the stream: flush what was decoded.
+                    if self.next_index == 0 {
+                        return Err(self.decode_error(e));
+                    }
+                    self.decoder.send_eof().ok();
+                    self.flushed = true;
+                }
+            }
+        }
+    }
+
     /// Converts a decoded frame to RGB8 at the working size (rebuilding the scaler when the
     /// stream changes format or size mid-way).
     fn convert(&mut self, decoded: &Video) -> Result<Frame, VideoError> {
@@ -177,46 +216,5 @@ impl FrameSource for VideoFile {
         let more = self.decode_next()?.is_some();
         self.next_index += usize::from(more);
         Ok(more)
-    }
-}
-
-impl VideoFile {
-    /// The next decoded frame in the stream's own format, `None` at the end.
-    fn decode_next(&mut self) -> Result<Option<Video>, VideoError> {
-        if self.finished || self.options.max_frames.is_some_and(|m| self.next_index >= m) {
-            return Ok(None);
-        }
-        let mut decoded = Video::empty();
-        loop {
-            if self.decoder.receive_frame(&mut decoded).is_ok() {
-                return Ok(Some(decoded));
-            }
-            if self.flushed {
-                self.finished = true;
-                return Ok(None);
-            }
-            let mut packet = ffmpeg::Packet::empty();
-            match packet.read(&mut self.input) {
-                Ok(()) => {
-                    if packet.stream() == self.stream_index {
-                        // A damaged packet is skipped, as players do; a file with no
-                        // decodable frame at all still fails (0 frames) further up.
-                        self.decoder.send_packet(&packet).ok();
-                    }
-                }
-                Err(ffmpeg::Error::Eof) => {
-                    self.decoder.send_eof().ok();
-                    self.flushed = true;
-                }
-                Err(e) => {
-                    // A truncated file ends the stream: flush what was decoded.
-                    if self.next_index == 0 {
-                        return Err(self.decode_error(e));
-                    }
-                    self.decoder.send_eof().ok();
-                    self.flushed = true;
-                }
-            }
-        }
     }
 }
