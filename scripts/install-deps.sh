@@ -5,6 +5,7 @@ set -euo pipefail
 PACKAGES=(
   clang libclang-dev pkg-config                      # bindgen (ffmpeg-next, opencv)
   libopencv-dev                                      # SIFT and matching (features crate)
+  libturbojpeg0-dev                                  # JPEG writing (mine crate)
   libavcodec-dev libavformat-dev libavutil-dev libswscale-dev libavfilter-dev libavdevice-dev
   ffmpeg                                             # the CLI encodes test videos
   libfontconfig1-dev fonts-dejavu-core               # plots

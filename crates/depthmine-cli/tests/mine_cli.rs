@@ -784,8 +784,8 @@ fn output_fingerprint(out: &Path) -> Vec<(String, Vec<u8>)> {
 /// Issue #12, finding 11: the same clips gave other bytes on another CPU dispatch level
 /// (OpenCV's SIFT picks AVX2 or SSE kernels at run time; swscale's SIMD colour conversion
 /// rounds differently; QANet scores depended on their batch). Mined with OpenCV's dispatched
-/// kernels disabled, with glibc's FMA/AVX2 maths disabled, and with 1 or 2 worker threads, the
-/// output must be byte-identical.
+/// kernels disabled, with glibc's FMA/AVX2 maths disabled, with libjpeg-turbo's SIMD disabled,
+/// and with 1 or 2 worker threads, the output must be byte-identical.
 #[test]
 fn mining_output_does_not_depend_on_cpu_dispatch_or_threads() {
     if !have_ffmpeg() {
@@ -819,6 +819,8 @@ fn mining_output_does_not_depend_on_cpu_dispatch_or_threads() {
             "2",
             vec![("GLIBC_TUNABLES", "glibc.cpu.hwcaps=-AVX2,-FMA,-AVX512F")],
         ),
+        // libjpeg-turbo's JPEG encoder without its SIMD kernels.
+        ("jpeg-no-simd", "2", vec![("JSIMD_FORCENONE", "1")]),
     ] {
         let other = run(name, jobs, &env);
         assert_eq!(other.len(), reference.len(), "{name}: another number of files");

@@ -49,7 +49,7 @@ impl Reconstructor {
         }
         let mut shared: Vec<(&String, &Vec<&Path>)> = by_name
             .iter()
-            .filter(|(name, paths)| paths.len() > 1 && records.sequences.contains(*name))
+            .filter(|(name, paths)| paths.len() > 1 && records.by_sequence.contains_key(*name))
             .collect();
         shared.sort();
         if let Some((name, paths)) = shared.first() {
@@ -66,12 +66,12 @@ impl Reconstructor {
     }
 }
 
-/// Records keyed by (sequence, first frame, second frame).
+/// Records keyed by sequence, then by (first frame, second frame).
 #[derive(Debug, Clone)]
 pub struct ExternalRecords {
-    by_pair: HashMap<(String, u32, u32), ReconstructionRecord>,
-    /// Every `sequence` named in the file.
-    sequences: std::collections::HashSet<String>,
+    by_sequence: HashMap<String, HashMap<(u32, u32), ReconstructionRecord>>,
+    /// How many records the file holds.
+    len: usize,
     /// The records file.
     pub path: PathBuf,
     /// Its SHA-256 (part of the run's fingerprint).
@@ -87,12 +87,12 @@ impl ExternalRecords {
             path: path.into(),
             message: e.to_string(),
         })?;
-        let mut by_pair = HashMap::new();
-        let mut sequences = std::collections::HashSet::new();
+        let mut by_sequence: HashMap<String, HashMap<(u32, u32), ReconstructionRecord>> = HashMap::new();
+        let len = records.len();
         for (line, record) in records {
-            sequences.insert(record.sequence.clone());
-            let key = (record.sequence.clone(), record.frames[0], record.frames[1]);
-            if by_pair.insert(key, record).is_some() {
+            let frames = (record.frames[0], record.frames[1]);
+            let pairs = by_sequence.entry(record.sequence.clone()).or_default();
+            if pairs.insert(frames, record).is_some() {
                 return Err(MineError::Format {
                     path: path.into(),
                     message: format!("line {line}: a second record of the same sequence and frames"),
@@ -100,8 +100,8 @@ impl ExternalRecords {
             }
         }
         Ok(Self {
-            by_pair,
-            sequences,
+            by_sequence,
+            len,
             path: path.into(),
             sha256: sha256_hex(&bytes),
         })
@@ -109,32 +109,56 @@ impl ExternalRecords {
 
     /// How many records the file holds.
     pub fn len(&self) -> usize {
-        self.by_pair.len()
+        self.len
     }
 
     /// Whether the file holds none.
     pub fn is_empty(&self) -> bool {
-        self.by_pair.is_empty()
+        self.len == 0
     }
 
-    /// The record of frames (first, second) of `input`, if the file has one: by the path as
-    /// given, the canonical path, the file name (see [`Reconstructor::check_inputs`]) or the video id.
-    pub fn get(&self, input: &Path, first: usize, second: usize) -> Option<&ReconstructionRecord> {
-        let (Ok(a), Ok(b)) = (u32::try_from(first), u32::try_from(second)) else {
-            return None;
-        };
+    /// The records of `input` (`video_id` = [`Layout::video_id`] of it), found once per video
+    /// under the names a record may give it, in this order: the path as given, the canonical
+    /// path, the file name (see [`Reconstructor::check_inputs`]), the video id.
+    pub fn of_input(&self, input: &Path, video_id: &str) -> InputRecords<'_> {
         let names = [
             Some(input.to_string_lossy().into_owned()),
             std::fs::canonicalize(input)
                 .ok()
                 .map(|p| p.to_string_lossy().into_owned()),
             input.file_name().map(|n| n.to_string_lossy().into_owned()),
-            Some(Layout::video_id(input)),
+            Some(video_id.to_string()),
         ];
-        names
-            .into_iter()
-            .flatten()
-            .find_map(|name| self.by_pair.get(&(name, a, b)))
+        InputRecords {
+            by_name: names
+                .into_iter()
+                .flatten()
+                .filter_map(|name| self.by_sequence.get(&name))
+                .collect(),
+        }
+    }
+
+    /// The record of frames (first, second) of `input`, if the file has one (see
+    /// [`ExternalRecords::of_input`]; a video's pairs are better looked up through that).
+    pub fn get(&self, input: &Path, first: usize, second: usize) -> Option<&ReconstructionRecord> {
+        self.of_input(input, &Layout::video_id(input)).get(first, second)
+    }
+}
+
+/// One input's records ([`ExternalRecords::of_input`]): a lookup per pair without path work.
+#[derive(Debug, Clone)]
+pub struct InputRecords<'a> {
+    /// The record groups of the names the input matched, in priority order.
+    by_name: Vec<&'a HashMap<(u32, u32), ReconstructionRecord>>,
+}
+
+impl<'a> InputRecords<'a> {
+    /// The record of frames (first, second), if any name of the input has one.
+    pub fn get(&self, first: usize, second: usize) -> Option<&'a ReconstructionRecord> {
+        let (Ok(a), Ok(b)) = (u32::try_from(first), u32::try_from(second)) else {
+            return None;
+        };
+        self.by_name.iter().find_map(|pairs| pairs.get(&(a, b)))
     }
 }
 
@@ -191,6 +215,29 @@ pub(crate) mod tests {
         assert!(r.get(input, 9, 3).is_none());
         assert!(r.get(Path::new("/data/clips/run.mp4"), 3, 9).is_none());
         assert_eq!(r.sha256.len(), 64);
+        // Resolved once per video, the input finds the same records.
+        let of_input = r.of_input(input, &Layout::video_id(input));
+        for frames in [[3, 9], [10, 20], [21, 30]] {
+            assert_eq!(of_input.get(frames[0] as usize, frames[1] as usize).unwrap().frames, frames);
+        }
+        assert!(of_input.get(9, 3).is_none());
+    }
+
+    /// A pair recorded under two of an input's names: the path as given wins over the file name.
+    #[test]
+    fn the_path_as_given_wins_over_the_file_name() {
+        let dir = scratch("priority");
+        let input = Path::new("/data/clips/walk.mp4");
+        let mut by_path = record("/data/clips/walk.mp4", [3, 9]);
+        by_path.num_matches = 111;
+        let mut by_name = record("walk.mp4", [3, 9]);
+        by_name.num_matches = 222;
+        let lines = [serde_json::to_string(&by_name).unwrap(), serde_json::to_string(&by_path).unwrap()];
+        let r = ExternalRecords::read(&write(dir.as_path(), &lines)).unwrap();
+        assert_eq!(r.len(), 2);
+        assert_eq!(r.of_input(input, "walk-00000000").get(3, 9).unwrap().num_matches, 111);
+        let other = Path::new("/elsewhere/walk.mp4");
+        assert_eq!(r.of_input(other, "walk-11111111").get(3, 9).unwrap().num_matches, 222);
     }
 
     #[test]

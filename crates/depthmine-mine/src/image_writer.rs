@@ -91,13 +91,10 @@ pub fn write_image(
     let npy = annotation(&pairs, w, h);
     let image_path = Layout::image_rel(out.video_id, frame.index);
     let annotation_path = Layout::annotation_rel(out.video_id, frame.index);
-    let mut jpeg = Vec::new();
-    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, options.jpeg_quality)
-        .encode(&frame.rgb, w, h, image::ExtendedColorType::Rgb8)
-        .map_err(|e| MineError::Format {
-            path: out.layout.path(&image_path),
-            message: format!("JPEG encoding failed: {e}"),
-        })?;
+    let jpeg = crate::jpeg::encode_rgb(&frame.rgb, w, h, options.jpeg_quality).map_err(|e| MineError::Format {
+        path: out.layout.path(&image_path),
+        message: format!("JPEG encoding failed: {e}"),
+    })?;
     write_atomically(&out.layout.path(&image_path), &jpeg)?;
     write_atomically(&out.layout.path(&annotation_path), &npy)?;
     if let Some(geometry) = &chosen.geometry {

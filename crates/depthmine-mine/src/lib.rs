@@ -33,6 +33,7 @@ mod external;
 mod frame_choice;
 mod frame_window;
 mod image_writer;
+mod jpeg;
 mod miner;
 mod options;
 mod pair_job;
@@ -47,7 +48,7 @@ mod video_job;
 
 pub use draw::{draw_pairs, BadAnnotation};
 pub use error::MineError;
-pub use external::{ExternalRecords, Reconstructor};
+pub use external::{ExternalRecords, InputRecords, Reconstructor};
 pub use frame_choice::{BestPerFrame, Candidate};
 pub use frame_window::{FrameWindow, HeldFrame, PairSchedule};
 pub use miner::Miner;

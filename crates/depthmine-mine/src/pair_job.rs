@@ -1,7 +1,6 @@
 //! One planned pair: its reconstruction from the held frames' features (or from an external
 //! records file), or the reason it has none.
 
-use std::path::Path;
 use std::sync::Arc;
 
 use depthmine_dataset::manifest::PairTimings;
@@ -9,7 +8,7 @@ use depthmine_dataset::{seed, PairRejection, ReconstructionRecord};
 use depthmine_geometry::{Match, Reconstruction, Rejection, TwoViewError};
 use depthmine_pipeline::{reconstruct_features, PairReconstruction};
 
-use crate::external::{ExternalRecords, Reconstructor};
+use crate::external::{InputRecords, Reconstructor};
 use crate::frame_window::FrameWindow;
 use crate::options::MineOptions;
 use crate::plan::FramePair;
@@ -17,8 +16,6 @@ use crate::plan::FramePair;
 /// What every pair of one video shares.
 #[derive(Clone, Copy)]
 pub struct PairContext<'a> {
-    /// The input as given.
-    pub input: &'a Path,
     /// Its video id (the records' sequence name for depthmine's own reconstructions).
     pub video_id: &'a str,
     /// The video's seed ([`seed::video_seed`]).
@@ -27,6 +24,9 @@ pub struct PairContext<'a> {
     pub options: &'a MineOptions,
     /// Where reconstructions come from.
     pub reconstructor: &'a Reconstructor,
+    /// This input's external records, resolved once per video (`Some` exactly when the
+    /// reconstructor is [`Reconstructor::Records`]).
+    pub records: Option<&'a InputRecords<'a>>,
     /// Whether kept reconstructions carry their geometry (for COLMAP models).
     pub keep_geometry: bool,
 }
@@ -79,8 +79,8 @@ pub fn rejection_of(why: &Rejection) -> PairRejection {
 }
 
 /// A pair's record from an external file, checked against the frames it must describe.
-fn external_pair(pair: FramePair, window: &FrameWindow, input: &Path, records: &ExternalRecords) -> PairOutcome {
-    let Some(record) = records.get(input, pair.first, pair.second) else {
+fn external_pair(pair: FramePair, window: &FrameWindow, records: &InputRecords) -> PairOutcome {
+    let Some(record) = records.get(pair.first, pair.second) else {
         return PairOutcome::Rejected(PairRejection::NotInRecords);
     };
     let size = window.get(pair.first).map(|h| h.frame.size);
@@ -99,8 +99,8 @@ pub fn reconstruct_pair(pair: FramePair, window: &FrameWindow, context: &PairCon
     let (Some(a), Some(b)) = (window.get(pair.first), window.get(pair.second)) else {
         return PairOutcome::Rejected(PairRejection::FrameUnavailable);
     };
-    if let Reconstructor::Records(records) = context.reconstructor {
-        return external_pair(pair, window, context.input, records);
+    if let Some(records) = context.records {
+        return external_pair(pair, window, records);
     }
     let (Some(fa), Some(fb)) = (&a.features, &b.features) else {
         return PairOutcome::Rejected(PairRejection::FeaturesFailed);

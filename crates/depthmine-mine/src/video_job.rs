@@ -123,13 +123,17 @@ impl Miner<'_> {
             Ok(s) => s,
             Err(e) => return Ok(manifest.failed(e.to_string())),
         };
+        let input_records = match self.reconstructor {
+            Reconstructor::Records(records) => Some(records.of_input(input, &video_id)),
+            Reconstructor::TwoView => None,
+        };
         let mut pass = VideoPass {
             context: PairContext {
-                input,
                 video_id: &video_id,
                 video_seed,
                 options: self.options,
                 reconstructor: self.reconstructor,
+                records: input_records.as_ref(),
                 keep_geometry: self.keep_reconstructions,
             },
             output: VideoOutput {
