@@ -10,8 +10,16 @@ two-view step see compression artefacts as on real footage; depth and poses are 
 and each model is evaluated as bench/real/pseudo.py evaluates: the (clean) synthetic test set and
 every real RGB-D set, beside the same run on the clean renders.
 
-Usage: python3 bench/real/realism.py [--crf 28] [--vf FILTER] [--seeds 0,1,2,3] [--coded-only]
-                                     [--out bench/out/realism]
+--offcentre DX,DY first crops every sequence by DX columns and DY rows, off-centre by a
+per-sequence amount (scripts/offcentre-sequences.sh): the principal point is then not the image
+centre, as on real cameras, while SfM assumes it is.
+
+--mix SET,... also trains on those record sets (folders under --data, e.g. train,train-h264-crf35),
+concatenated with the coded one; records of one sequence share its name in every set, so a
+sequence stays on one side of the train/validation split.
+
+Usage: python3 bench/real/realism.py [--crf 28] [--vf FILTER] [--offcentre DX,DY] [--mix SET,...]
+                                     [--seeds 0,1,2,3] [--coded-only] [--out bench/out/realism]
 """
 import argparse
 import json
@@ -29,6 +37,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--crf", type=int, default=28)
     ap.add_argument("--vf", default="", help="an ffmpeg filter before encoding, e.g. noise=alls=6:allf=t (sensor noise)")
+    ap.add_argument("--offcentre", default="", help="DX,DY: crop each sequence off-centre first")
+    ap.add_argument("--mix", default="", help="SET,...: record sets under --data to train on with the coded one")
     ap.add_argument("--seeds", default="0,1,2,3")
     ap.add_argument("--data", type=Path, default=ROOT / "target" / "qanet-data")
     ap.add_argument("--out", type=Path, default=OUT / "realism")
@@ -39,9 +49,17 @@ def main():
     args.out.mkdir(parents=True, exist_ok=True)
     clean_train, test_set = synthetic_sets(cli, args.data)
     tag = "".join(c if c.isalnum() else "-" for c in args.vf)
+    sequences = args.data / "train" / "sequences"
+    if args.offcentre:
+        dx, dy = (int(v) for v in args.offcentre.split(","))
+        tag = f"offcentre{dx}x{dy}" + (f"-{tag}" if tag else "")
+        cropped = args.data / f"train-offcentre{dx}x{dy}" / "sequences"
+        subprocess.check_call(["bash", "scripts/offcentre-sequences.sh", str(sequences), str(cropped), str(dx), str(dy)],
+                              cwd=ROOT)
+        sequences = cropped
     coded = args.data / (f"train-h264-crf{args.crf}" + (f"-{tag}" if tag else ""))
-    subprocess.check_call(["bash", "scripts/h264-sequences.sh", str(args.data / "train" / "sequences"),
-                           str(coded / "sequences"), str(args.crf), args.vf], cwd=ROOT)
+    subprocess.check_call(["bash", "scripts/h264-sequences.sh", str(sequences), str(coded / "sequences"),
+                           str(args.crf), args.vf], cwd=ROOT)
     coded_train = coded / "set.jsonl"
     if not coded_train.exists():
         r = run([cli, "-q", "qanet", "build-set", "--rgbd", *sorted((coded / "sequences").glob("seq*")),
@@ -49,10 +67,18 @@ def main():
                  "--no-progress"])
         if r.returncode != 0:
             sys.exit(f"build-set: {r.stderr}")
+    if args.mix:
+        mixed = args.out / "mixed_train.jsonl"
+        with open(mixed, "wb") as out:
+            for path in [coded_train] + [args.data / name / "set.jsonl" for name in args.mix.split(",")]:
+                out.write(path.read_bytes())
+        coded_train, tag = mixed, tag + "-mix-" + args.mix.replace(",", "-")
     sets, real = real_set_files(cli, args.out / "real_sets")
     results = {}
-    variants = [("clean renders", clean_train), (f"H.264 CRF {args.crf}" + (f" after {args.vf}" if args.vf else ""),
-                                                coded_train)]
+    coded_name = (f"H.264 CRF {args.crf}" + (f" after {args.vf}" if args.vf else "")
+                  + (f", cropped off-centre by {args.offcentre}" if args.offcentre else "")
+                  + (f", mixed with {args.mix}" if args.mix else ""))
+    variants = [("clean renders", clean_train), (coded_name, coded_train)]
     for name, train_set in variants[1:] if args.coded_only else variants:
         for seed in args.seeds.split(","):
             model = args.out / f"model_{'clean' if train_set == clean_train else 'h264' + tag}_s{seed}.json"

@@ -4,7 +4,10 @@ inliers), PoseLib's shared-focal relative pose and pycolmap's two-view geometry,
 same synthetic correspondence sets (written by `depthmine-bench make-scenes`), in one run,
 one thread each. Prints medians per motion type and writes bench/out/two_view.{md,json}.
 
-Usage: python3 bench/two_view/run.py [--seeds-per-config K] [--reps R]
+Usage: python3 bench/two_view/run.py [--seeds-per-config K] [--reps R] [--noise-rows]
+--noise-rows: only the throughput issue's rows (general motion, 1000 matches, 30 % outliers, each
+noise level) and only depthmine and OpenCV MAGSAC + focal, so that many seeds per row are cheap;
+it adds per-scene wins (in how many scenes depthmine's error is the smaller).
 The anchors come from PyPI into bench/.venv (created here); they are never product dependencies.
 """
 import argparse
@@ -156,6 +159,22 @@ def metrics(scene, r):
     }
 
 
+def is_noise_row(scene):
+    """The throughput issue's two-view rows: general motion, 1000 matches, 30 % outliers."""
+    return scene["motion"] == "general" and scene["num_matches"] == 1000 and scene["outlier_ratio"] == 0.3
+
+
+def noise_row_wins(scenes, results, other="opencv_magsac+focal"):
+    """Per noise level: in how many scenes depthmine's rotation / focal error is below `other`'s."""
+    lines = [f"| noise px | scenes | rot err smaller than {other} | focal err smaller | time smaller |", "|---|---|---|---|---|"]
+    for noise in sorted({s["noise_px"] for s in scenes}):
+        cell = [s for s in scenes if s["noise_px"] == noise]
+        pairs = [(metrics(s, results["depthmine"].get(s["id"])), metrics(s, results[other].get(s["id"]))) for s in cell]
+        wins = {k: sum(a[k] < b[k] for a, b in pairs) for k in ("rot_deg", "focal_rel", "time_ms")}
+        lines.append(f"| {noise} | {len(cell)} | {wins['rot_deg']} | {wins['focal_rel']} | {wins['time_ms']} |")
+    return "\n".join(lines)
+
+
 def main():
     if len(sys.argv) > 1 and sys.argv[1] == "--worker":
         _, _, method, scenes_path, start, out_path, reps = sys.argv
@@ -164,6 +183,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds-per-config", type=int, default=2)
     ap.add_argument("--reps", type=int, default=5)
+    ap.add_argument("--noise-rows", action="store_true",
+                    help="only general motion / 1000 matches / 30 %% outliers, depthmine and OpenCV only")
     args = ap.parse_args()
     ensure_venv()
     OUT.mkdir(parents=True, exist_ok=True)
@@ -171,6 +192,10 @@ def main():
     scenes_path = OUT / "two_view_scenes.jsonl"
     sh(bench, "make-scenes", scenes_path, args.seeds_per_config)
     scenes = read_jsonl(scenes_path)
+    if args.noise_rows:
+        scenes = [s for s in scenes if is_noise_row(s)]
+        scenes_path = OUT / "two_view_scenes_noise_rows.jsonl"
+        write_jsonl(scenes_path, scenes)
 
     results = {}
     sh(bench, "run-depthmine", scenes_path, OUT / "two_view_depthmine.jsonl", args.reps)
@@ -194,15 +219,16 @@ def main():
                   "rotation": None, "translation": None, "focal_px": None}
         for c in cv_rows
     }
-    results["poselib_shared_focal"] = {r["id"]: r for r in run_isolated("poselib", scenes_path, scenes, args.reps)}
-    results["pycolmap_two_view"] = {r["id"]: r for r in run_isolated("pycolmap", scenes_path, scenes, args.reps)}
+    if not args.noise_rows:
+        results["poselib_shared_focal"] = {r["id"]: r for r in run_isolated("poselib", scenes_path, scenes, args.reps)}
+        results["pycolmap_two_view"] = {r["id"]: r for r in run_isolated("pycolmap", scenes_path, scenes, args.reps)}
 
     table = {}
     for method, res in results.items():
         by_motion = {}
         for s in scenes:
             by_motion.setdefault(s["motion"], []).append(metrics(s, res.get(s["id"])))
-            if s["motion"] == "general" and s["num_matches"] == 1000 and s["outlier_ratio"] == 0.3:
+            if is_noise_row(s):
                 key = f"general, 1000 matches, 30% outliers, {s['noise_px']} px noise"
                 by_motion.setdefault(key, []).append(metrics(s, res.get(s["id"])))
         table[method] = {
@@ -219,10 +245,13 @@ def main():
             }
             for motion, ms in by_motion.items()
         }
-    (OUT / "two_view.json").write_text(json.dumps(table, indent=1))
+    name = "two_view_noise_rows" if args.noise_rows else "two_view"
+    (OUT / f"{name}.json").write_text(json.dumps(table, indent=1))
     lines = [
-        f"{len(scenes)} scenes (motions × 200/1000/2000 matches × 0/30/50 % outliers × 0/0.5/1 px noise × "
-        f"{args.seeds_per_config} seeds, FOV 30°–100°), {args.reps} repetitions, 1 thread.",
+        (f"{len(scenes)} scenes (general motion, 1000 matches, 30 % outliers, 0/0.5/1 px noise × "
+         if args.noise_rows else
+         f"{len(scenes)} scenes (motions × 200/1000/2000 matches × 0/30/50 % outliers × 0/0.5/1 px noise × ")
+        + f"{args.seeds_per_config} seeds, FOV 30°–100°), {args.reps} repetitions, 1 thread.",
         "",
         "| method | motion | ok / n | median time ms | × depthmine time | inlier recall | inlier precision | rot err ° | t dir err ° | focal err % |",
         "|---|---|---|---|---|---|---|---|---|---|",
@@ -236,8 +265,10 @@ def main():
                 f"{r['mean_recall']:.4f} | {r['mean_precision']:.4f} | {r['median_rot_deg']:.3f} | "
                 f"{r['median_t_deg']:.3f} | {r['median_focal_rel_pct']:.2f} |"
             )
+    if args.noise_rows:
+        lines += ["", noise_row_wins(scenes, results)]
     md = "\n".join(lines)
-    (OUT / "two_view.md").write_text(md + "\n")
+    (OUT / f"{name}.md").write_text(md + "\n")
     print(md)
 
 
