@@ -218,7 +218,10 @@ pub(crate) mod tests {
         // Resolved once per video, the input finds the same records.
         let of_input = r.of_input(input, &Layout::video_id(input));
         for frames in [[3, 9], [10, 20], [21, 30]] {
-            assert_eq!(of_input.get(frames[0] as usize, frames[1] as usize).unwrap().frames, frames);
+            assert_eq!(
+                of_input.get(frames[0] as usize, frames[1] as usize).unwrap().frames,
+                frames
+            );
         }
         assert!(of_input.get(9, 3).is_none());
     }
@@ -232,7 +235,10 @@ pub(crate) mod tests {
         by_path.num_matches = 111;
         let mut by_name = record("walk.mp4", [3, 9]);
         by_name.num_matches = 222;
-        let lines = [serde_json::to_string(&by_name).unwrap(), serde_json::to_string(&by_path).unwrap()];
+        let lines = [
+            serde_json::to_string(&by_name).unwrap(),
+            serde_json::to_string(&by_path).unwrap(),
+        ];
         let r = ExternalRecords::read(&write(dir.as_path(), &lines)).unwrap();
         assert_eq!(r.len(), 2);
         assert_eq!(r.of_input(input, "walk-00000000").get(3, 9).unwrap().num_matches, 111);
