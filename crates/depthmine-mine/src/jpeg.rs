@@ -2,9 +2,10 @@
 //! image-rs's pure-Rust encoder without it.
 //!
 //! libjpeg-turbo is ~5× faster here (640×360 at quality 92, 4:4:4: 1.7 vs 9.5 ms per frame; the
-//! writing stage was 12 % of mining a textured clip) and gives the same bytes at every SIMD level
-//! (its integer DCT and colour conversion are exact). Both encoders write baseline 4:4:4 JPEGs at
-//! the same quality, but not the same bytes, so a dataset's digest depends on the build.
+//! writing stage was 7–12 % of mining a textured clip), and its SIMD and plain-C paths write the
+//! same bytes (its default integer DCT is exact; the determinism test runs with
+//! `JSIMD_FORCENONE=1`). Both encoders write baseline 4:4:4 JPEGs at the same quality, but not
+//! the same bytes, so a dataset's digest depends on the build.
 
 /// Encodes an RGB8 frame of `width`×`height` as a baseline 4:4:4 JPEG at `quality` (1–100).
 pub fn encode_rgb(rgb: &[u8], width: u32, height: u32, quality: u8) -> Result<Vec<u8>, String> {
