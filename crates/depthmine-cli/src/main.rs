@@ -2,6 +2,7 @@
 //! settings and wires the library stages together; it owns printing,
 //! progress and exit codes.
 
+mod allocator;
 mod commands;
 mod exit;
 mod matches_io;
@@ -78,6 +79,7 @@ fn init_logging(quiet: bool, verbose: u8) {
 }
 
 fn main() -> ExitCode {
+    allocator::tune();
     let cli = Cli::parse();
     init_logging(cli.quiet, cli.verbose);
     let result = match &cli.command {

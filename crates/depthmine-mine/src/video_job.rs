@@ -56,7 +56,7 @@ pub fn scan(source: &mut dyn FrameSource, options: &depthmine_video::ShotOptions
     let mut frames = 0;
     let mut stopped_by = None;
     loop {
-        match source.next_frame() {
+        match source.next_preview() {
             Ok(Some(f)) => {
                 detector.push(&f);
                 frames += 1;

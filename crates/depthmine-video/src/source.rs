@@ -57,6 +57,12 @@ pub trait FrameSource {
     fn skip_frame(&mut self) -> Result<bool, VideoError> {
         self.next_frame().map(|f| f.is_some())
     }
+    /// The next frame at about half the working size each way (its `size` says which), for
+    /// statistics of the whole frame such as shot detection, which need not pay for a
+    /// full-size colour conversion; `Ok(None)` at the end. By default the full-size frame.
+    fn next_preview(&mut self) -> Result<Option<Frame>, VideoError> {
+        self.next_frame()
+    }
 }
 
 /// Opens a video file or an image folder.

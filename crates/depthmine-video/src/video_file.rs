@@ -25,13 +25,18 @@ pub struct VideoFile {
     stream_index: usize,
     time_base: f64,
     decoder: ffmpeg::decoder::Video,
-    scaler: Option<(Scaler, Pixel, u32, u32)>,
+    scaler: Option<CachedScaler>,
+    /// The scaler of `next_preview` (half the working size).
+    preview_scaler: Option<CachedScaler>,
     size: FrameSize,
     options: VideoOptions,
     next_index: usize,
     flushed: bool,
     finished: bool,
 }
+
+/// A scaler with the (format, width, height) of the decoded frames it was built for.
+type CachedScaler = (Scaler, Pixel, u32, u32);
 
 fn init() {
     static INIT: Once = Once::new();
@@ -91,6 +96,7 @@ impl VideoFile {
             time_base,
             decoder,
             scaler: None,
+            preview_scaler: None,
             size: native.fit_long_side(options.max_long_side),
             options: *options,
             next_index: 0,
@@ -146,28 +152,38 @@ impl VideoFile {
         }
     }
 
-    /// Converts a decoded frame to RGB8 at the working size (rebuilding the scaler when the
-    /// stream changes format or size mid-way).
-    fn convert(&mut self, decoded: &Video) -> Result<Frame, VideoError> {
+    /// Converts a decoded frame to RGB8 at the working size, or at the preview size
+    /// (rebuilding the scaler when the stream changes format or size mid-way).
+    fn convert(&mut self, decoded: &Video, preview: bool) -> Result<Frame, VideoError> {
+        let size = if preview { preview_size(self.size) } else { self.size };
         let key = (decoded.format(), decoded.width(), decoded.height());
-        if self.scaler.as_ref().is_none_or(|(_, f, w, h)| (*f, *w, *h) != key) {
+        let cached = if preview {
+            &mut self.preview_scaler
+        } else {
+            &mut self.scaler
+        };
+        if cached.as_ref().is_none_or(|(_, f, w, h)| (*f, *w, *h) != key) {
             let scaler = Scaler::get(
                 key.0,
                 key.1,
                 key.2,
                 Pixel::RGB24,
-                self.size.width,
-                self.size.height,
+                size.width,
+                size.height,
                 // BITEXACT | ACCURATE_RND: swscale's SIMD colour conversion otherwise rounds
                 // differently from its C path (bikes.mp4 to RGB: other bytes with
                 // `ffmpeg -cpuflags 0`), so frames, and all that follows, would depend on the CPU.
                 Flags::AREA | Flags::BITEXACT | Flags::ACCURATE_RND,
             )
-            .map_err(|e| self.decode_error(e))?;
-            self.scaler = Some((scaler, key.0, key.1, key.2));
+            .map_err(|e| VideoError::Decode {
+                path: self.path.clone(),
+                frame: self.next_index,
+                message: e.to_string(),
+            })?;
+            *cached = Some((scaler, key.0, key.1, key.2));
         }
         let mut rgb = Video::empty();
-        if let Some((scaler, ..)) = self.scaler.as_mut() {
+        if let Some((scaler, ..)) = cached.as_mut() {
             scaler.run(decoded, &mut rgb).map_err(|e| VideoError::Decode {
                 path: self.path.clone(),
                 frame: self.next_index,
@@ -175,7 +191,7 @@ impl VideoFile {
             })?;
         }
         // Rows are padded to the stride: copy width·3 bytes of each.
-        let (w, h) = (self.size.width as usize, self.size.height as usize);
+        let (w, h) = (size.width as usize, size.height as usize);
         let stride = rgb.stride(0);
         let data = rgb.data(0);
         let mut packed = Vec::with_capacity(w * h * 3);
@@ -185,12 +201,22 @@ impl VideoFile {
         let time_s = decoded.timestamp().map(|t| t as f64 * self.time_base);
         let frame = Frame {
             index: self.next_index,
-            size: self.size,
+            size,
             rgb: packed,
             time_s,
         };
         self.next_index += 1;
         Ok(frame)
+    }
+}
+
+/// The size of [`FrameSource::next_preview`]'s frames: half the working size each way,
+/// rounded up, at least 16×16 (the shot detector's thumbnail) unless the frames are smaller.
+fn preview_size(size: FrameSize) -> FrameSize {
+    let half = |v: u32| v.div_ceil(2).max(v.min(16));
+    FrameSize {
+        width: half(size.width),
+        height: half(size.height),
     }
 }
 
@@ -205,7 +231,16 @@ impl FrameSource for VideoFile {
 
     fn next_frame(&mut self) -> Result<Option<Frame>, VideoError> {
         match self.decode_next()? {
-            Some(decoded) => self.convert(&decoded).map(Some),
+            Some(decoded) => self.convert(&decoded, false).map(Some),
+            None => Ok(None),
+        }
+    }
+
+    fn next_preview(&mut self) -> Result<Option<Frame>, VideoError> {
+        // Half the size each way: a quarter of the colour conversion (pass 1 converts every
+        // frame of the video only for shot detection).
+        match self.decode_next()? {
+            Some(decoded) => self.convert(&decoded, true).map(Some),
             None => Ok(None),
         }
     }

@@ -96,15 +96,28 @@ fn downscales_to_the_working_size() {
     assert_eq!((frames[0].size.width, frames[0].size.height), (320, 136));
 }
 
+/// Shots of bikes.mp4 from its full-size frames, or from the half-size previews the miner's
+/// first pass uses: both at the cuts, and the same.
 #[test]
 fn bikes_shots_are_at_its_cuts() {
     let Some(path) = video("bikes.mp4") else { return };
-    let mut src = open_input(&path, &VideoOptions::default()).expect("opens");
-    let mut detector = ShotDetector::new(ShotOptions::default());
-    while let Some(f) = src.next_frame().expect("decodes") {
-        detector.push(&f);
-    }
-    let starts: Vec<usize> = detector.finish().iter().map(|s| s.start).collect();
+    let shot_starts = |preview: bool| {
+        let mut src = open_input(&path, &VideoOptions::default()).expect("opens");
+        let mut detector = ShotDetector::new(ShotOptions::default());
+        let next = |src: &mut dyn FrameSource| if preview { src.next_preview() } else { src.next_frame() };
+        let mut frames = 0;
+        while let Some(f) = next(src.as_mut()).expect("decodes") {
+            let expected_size = if preview { (320, 136) } else { (640, 272) };
+            assert_eq!((f.size.width, f.size.height), expected_size);
+            assert_eq!(f.rgb.len(), 3 * expected_size.0 as usize * expected_size.1 as usize);
+            assert_eq!(f.index, frames);
+            detector.push(&f);
+            frames += 1;
+        }
+        assert_eq!(frames, 250);
+        detector.finish().iter().map(|s| s.start).collect::<Vec<usize>>()
+    };
+    let starts = shot_starts(false);
     println!("bikes.mp4 shot starts: {starts:?}");
     // The cuts, checked by eye; FFmpeg's scene filter (`select='gt(scene,0.3)'`) finds all but 76.
     let expected = [0usize, 30, 76, 137, 187, 242];
@@ -112,6 +125,7 @@ fn bikes_shots_are_at_its_cuts() {
     for (s, e) in starts.iter().zip(expected) {
         assert!(s.abs_diff(e) <= 1, "{starts:?} vs {expected:?}");
     }
+    assert_eq!(shot_starts(true), starts, "half-size previews give other shots");
 }
 
 #[test]
