@@ -3,9 +3,10 @@
 //!
 //! By default glibc serves allocations above a dynamic threshold (128 KiB at start) with
 //! `mmap` and gives the memory back on `free`, and trims the heap's top when it holds more than
-//! twice that free. Mining allocates and frees a frame's SIFT scale space (~13 MiB at 640×360)
-//! for every frame, so every frame paid fresh, zeroed pages: 68 500 page faults for mining
-//! bikes.mp4, 12 100 with the fixed thresholds below, and 6–10 % less CPU time
+//! twice that free. Mining allocates and frees a frame's SIFT scale space for every frame
+//! (~13 MiB at 640×360 by our count: 6 Gaussian and 5 difference levels of floats per octave),
+//! so every frame paid fresh, zeroed pages: 68 500 page faults for mining bikes.mp4, 12 100
+//! with the fixed thresholds below, and 6–10 % less CPU time
 //! (docs/benchmarks.md). Peak memory is the live data plus at most the trim threshold per
 //! arena (mining a 10-minute 720p clip: 130 MiB instead of 119).
 
