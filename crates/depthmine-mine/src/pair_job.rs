@@ -8,7 +8,7 @@ use depthmine_dataset::{seed, PairRejection, ReconstructionRecord};
 use depthmine_geometry::{Match, Reconstruction, Rejection, TwoViewError};
 use depthmine_pipeline::{reconstruct_features, PairReconstruction};
 
-use crate::external::{InputRecords, Reconstructor};
+use crate::external::InputRecords;
 use crate::frame_window::FrameWindow;
 use crate::options::MineOptions;
 use crate::plan::FramePair;
@@ -22,10 +22,8 @@ pub struct PairContext<'a> {
     pub video_seed: u64,
     /// The run's options.
     pub options: &'a MineOptions,
-    /// Where reconstructions come from.
-    pub reconstructor: &'a Reconstructor,
-    /// This input's external records, resolved once per video (`Some` exactly when the
-    /// reconstructor is [`Reconstructor::Records`]).
+    /// Where reconstructions come from: this input's external records, resolved once per video
+    /// ([`Reconstructor::Records`]), or `None` for depthmine's own two-view step.
     pub records: Option<&'a InputRecords<'a>>,
     /// Whether kept reconstructions carry their geometry (for COLMAP models).
     pub keep_geometry: bool,

@@ -132,7 +132,6 @@ impl Miner<'_> {
                 video_id: &video_id,
                 video_seed,
                 options: self.options,
-                reconstructor: self.reconstructor,
                 records: input_records.as_ref(),
                 keep_geometry: self.keep_reconstructions,
             },
@@ -333,7 +332,7 @@ impl VideoPass<'_> {
     /// SIFT on a block of frames, in parallel, and holds them.
     fn extract(&mut self, frames: Vec<Frame>, manifest: &mut VideoManifest) {
         // External records need the frames (to write them), not their features.
-        let need_features = matches!(self.context.reconstructor, Reconstructor::TwoView);
+        let need_features = self.context.records.is_none();
         let options = self.miner.options;
         let input = self.output.input;
         type Extracted = (Frame, Option<Result<Features, FeatureError>>, f64);

@@ -38,6 +38,16 @@ pub struct VideoFile {
 /// A scaler with the (format, width, height) of the decoded frames it was built for.
 type CachedScaler = (Scaler, Pixel, u32, u32);
 
+/// A decoding error at frame `frame` of `path` (a free function: `convert` holds a mutable
+/// borrow of one scaler field while it needs the error).
+fn decode_error(path: &Path, frame: usize, e: ffmpeg::Error) -> VideoError {
+    VideoError::Decode {
+        path: path.to_path_buf(),
+        frame,
+        message: e.to_string(),
+    }
+}
+
 fn init() {
     static INIT: Once = Once::new();
     INIT.call_once(|| {
@@ -106,11 +116,7 @@ impl VideoFile {
     }
 
     fn decode_error(&self, e: ffmpeg::Error) -> VideoError {
-        VideoError::Decode {
-            path: self.path.clone(),
-            frame: self.next_index,
-            message: e.to_string(),
-        }
+        decode_error(&self.path, self.next_index, e)
     }
 
     /// The next decoded frame in the stream's own format, `None` at the end.
@@ -175,20 +181,14 @@ impl VideoFile {
                 // `ffmpeg -cpuflags 0`), so frames, and all that follows, would depend on the CPU.
                 Flags::AREA | Flags::BITEXACT | Flags::ACCURATE_RND,
             )
-            .map_err(|e| VideoError::Decode {
-                path: self.path.clone(),
-                frame: self.next_index,
-                message: e.to_string(),
-            })?;
+            .map_err(|e| decode_error(&self.path, self.next_index, e))?;
             *cached = Some((scaler, key.0, key.1, key.2));
         }
         let mut rgb = Video::empty();
         if let Some((scaler, ..)) = cached.as_mut() {
-            scaler.run(decoded, &mut rgb).map_err(|e| VideoError::Decode {
-                path: self.path.clone(),
-                frame: self.next_index,
-                message: e.to_string(),
-            })?;
+            scaler
+                .run(decoded, &mut rgb)
+                .map_err(|e| decode_error(&self.path, self.next_index, e))?;
         }
         // Rows are padded to the stride: copy width·3 bytes of each.
         let (w, h) = (size.width as usize, size.height as usize);
