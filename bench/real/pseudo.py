@@ -30,8 +30,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import OUT, ROOT, build  # noqa: E402
 from run import DATA, VIDEOS, qanet_sets, run  # noqa: E402
 
-# Denser than the miner's default plan (one pair per 6 frames, 40 per shot): training data only.
-PSEUDO_MINE_FLAGS = ["--no-filter", "--save-records", "--frames-per-pair", "2", "--max-pairs-per-shot", "120"]
+# Denser than the miner's plan of the time (one pair per 6 frames, 40 per shot): training data only;
+# any frame and gaps 4–20 as in its documented run (the default plan has shared frames since).
+PSEUDO_MINE_FLAGS = ["--no-filter", "--save-records", "--frames-per-pair", "2", "--max-pairs-per-shot", "120",
+                     "--frame-stride", "1", "--gap", "4:20"]
 EPOCHS = 8
 # The real videos whose licences allow training a model that ships (BSD, MIT, Apache); KITTI,
 # the CUT3R clips and apple.mp4 are non-commercial: evaluation figures only

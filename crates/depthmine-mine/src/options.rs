@@ -9,32 +9,35 @@ use crate::error::MineError;
 /// How frame pairs are drawn within a shot (docs/architecture.md §6).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PairOptions {
-    /// Temporal gap between the two frames, in frames. Default 4..=20 (0.13–0.67 s at 30 fps:
-    /// enough baseline for parallax, little enough for overlap).
+    /// Temporal gap between the two frames, in frames. Default 8..=20 (0.27–0.67 s at 30 fps:
+    /// enough baseline for parallax, little enough for overlap; on the mining GT clips QANet
+    /// kept no pair of gap 4–5, docs/benchmarks.md).
     pub gap_min: usize,
     /// The largest gap (see `gap_min`).
     pub gap_max: usize,
-    /// One pair per this many frames of a shot. Default 6.
+    /// One pair per this many frames of a shot. Default 3.
     pub frames_per_pair: usize,
     /// At most this many pairs per shot. Default 40.
     pub max_pairs_per_shot: usize,
     /// A pair is reconstructed only with at least this many feature matches. Default 30.
     pub min_matches: usize,
     /// Pair frames lie on a grid of this stride (and gaps are multiples of it), so pairs share
-    /// frames and SIFT runs on fewer of them. Default 1 (any frame): 4 makes bikes.mp4 mine at
-    /// 5.9× instead of 4.5× real time but yields 30 % fewer images (docs/benchmarks.md).
+    /// frames and SIFT runs on fewer of them. Default 4: with one pair per 3 frames, each frame
+    /// SIFT'd is in ~2 pairs, so a frame is written when either reconstruction passes τ. Against
+    /// the former plan (stride 1, one pair per 6 frames, gaps 4–20) it SIFTs 18–24 % fewer
+    /// frames for as many kept images (docs/benchmarks.md).
     pub frame_stride: usize,
 }
 
 impl Default for PairOptions {
     fn default() -> Self {
         Self {
-            gap_min: 4,
+            gap_min: 8,
             gap_max: 20,
-            frames_per_pair: 6,
+            frames_per_pair: 3,
             max_pairs_per_shot: 40,
             min_matches: 30,
-            frame_stride: 1,
+            frame_stride: 4,
         }
     }
 }

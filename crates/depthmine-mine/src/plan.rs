@@ -62,10 +62,8 @@ mod tests {
             Shot { start: 100, end: 103 },
             Shot { start: 103, end: 400 },
         ];
-        let o = PairOptions {
-            frame_stride: 4,
-            ..PairOptions::default()
-        };
+        let o = PairOptions::default();
+        assert!(o.frame_stride > 1, "the default plan shares frames");
         let pairs = plan_pairs(&shots, &o, 7);
         assert!(!pairs.is_empty());
         for p in &pairs {
@@ -77,8 +75,8 @@ mod tests {
                 .expect("in a shot");
             assert!(p.second < shot.end, "{p:?} crosses the cut at {}", shot.end);
         }
-        // The 3-frame shot is shorter than the smallest gap; budgets: ⌈100/6⌉ = 17, min(⌈297/6⌉, 40) = 40.
-        assert_eq!(pairs.iter().filter(|p| p.first < 100).count(), 17);
+        // The 3-frame shot is shorter than the smallest gap; budgets: ⌈100/3⌉ = 34, min(⌈297/3⌉, 40) = 40.
+        assert_eq!(pairs.iter().filter(|p| p.first < 100).count(), 34);
         assert_eq!(pairs.iter().filter(|p| p.first >= 103).count(), 40);
         assert!(pairs
             .windows(2)

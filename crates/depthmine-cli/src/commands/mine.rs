@@ -8,8 +8,8 @@ use anyhow::{Context, Result};
 use clap::Args;
 use depthmine_dataset::{DatasetError, Layout};
 use depthmine_mine::{
-    select_shard, ExternalRecords, FrameChoice, MineError, MineEvent, MineOptions, MineSummary, Miner, RankScope,
-    Reconstructor, Scorer, Shard, TopFraction,
+    select_shard, ExternalRecords, FrameChoice, MineError, MineEvent, MineOptions, MineSummary, Miner, PairOptions,
+    RankScope, Reconstructor, Scorer, Shard, TopFraction,
 };
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -83,16 +83,16 @@ pub struct MineArgs {
     #[arg(long, default_value_t = 640)]
     pub max_long_side: u32,
     /// Temporal gap range of the frame pairs, MIN:MAX frames.
-    #[arg(long, default_value = "4:20")]
+    #[arg(long, default_value_t = default_gap())]
     pub gap: String,
     /// One pair per this many frames of a shot.
-    #[arg(long, default_value_t = 6)]
+    #[arg(long, default_value_t = PairOptions::default().frames_per_pair)]
     pub frames_per_pair: usize,
-    /// Pair frames on a grid of this stride (pairs share frames: fewer SIFT runs, fewer images); 1 = any frame.
-    #[arg(long, default_value_t = 1)]
+    /// Pair frames on a grid of this stride, so pairs share frames (fewer SIFT runs); 1 = any frame.
+    #[arg(long, default_value_t = PairOptions::default().frame_stride)]
     pub frame_stride: usize,
     /// At most this many pairs per shot.
-    #[arg(long, default_value_t = 40)]
+    #[arg(long, default_value_t = PairOptions::default().max_pairs_per_shot)]
     pub max_pairs_per_shot: usize,
     /// At most this many relative-depth pairs per image.
     #[arg(long, default_value_t = 300)]
@@ -198,6 +198,12 @@ pub fn shard_of(shard: Option<&str>, shards: Option<usize>) -> Result<Shard> {
         }
     };
     Shard::new(index, count).map_err(|e| CliError::bad_input(anyhow::anyhow!(e)).into())
+}
+
+/// `--gap`'s default, from the library's.
+fn default_gap() -> String {
+    let p = PairOptions::default();
+    format!("{}:{}", p.gap_min, p.gap_max)
 }
 
 pub fn mine_options(args: &MineArgs) -> Result<MineOptions> {
