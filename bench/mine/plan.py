@@ -8,7 +8,7 @@ mine_cli.rs: 60 frames, 25 fps, libx264 CRF 16, bit-exact), the 640×360 clip of
 confirm, as the mining GT test counts it) and the real videos of ../shared/data/video (no GT:
 frames, images and CPU only). CPU = user + system of the `depthmine mine --jobs 1` process.
 
-Usage: python3 bench/mine/plan.py [--plan NAME=FLAGS ...]
+Usage: python3 bench/mine/plan.py [--plan NAME=FLAGS ...] [--filtered-only]
 Default plans: `former` (stride 1, one pair per 6 frames, gaps 4–20: the plan before
 2026-12-18) and `default` (no flags). Writes bench/out/plan.{md,json}.
 """
@@ -99,6 +99,8 @@ def gt_agreement(out, clips):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--plan", action="append", default=[], help="NAME=FLAGS (mine flags; repeatable)")
+    ap.add_argument("--filtered-only", action="store_true",
+                    help="no --no-filter runs (e.g. for plans with --keep-top-fraction, which refuses it)")
     args = ap.parse_args()
     ensure_venv()
     plans = [p.split("=", 1) for p in args.plan] or [["former", FORMER], ["default", ""]]
@@ -112,7 +114,7 @@ def main():
         print(f"real videos skipped: {data} not found")
     rows = []
     for name, flags in plans:
-        for filtered in (True, False):
+        for filtered in (True,) if args.filtered_only else (True, False):
             f = flags.split() + ([] if filtered else ["--no-filter"])
             synth = mine(bin_dir, f, [c[2] for c in clips], work / "ds")
             synth["agree"], synth["compared"] = gt_agreement(work / "ds", clips)

@@ -115,9 +115,10 @@ def mine_videos(cli, out):
             continue
         stem = video.split(".")[0]
         folders = {"filtered": out / f"mine_{stem}", "unfiltered": out / f"mine_{stem}_uf",
-                   "top": out / f"mine_{stem}_top"}
+                   "top": out / f"mine_{stem}_top", "fused": out / f"mine_{stem}_fused"}
         flags_of = {"filtered": [], "unfiltered": ["--no-filter"],
-                    "top": ["--keep-top-fraction", TOP_FRACTION, "--rank-per", "shot"]}
+                    "top": ["--keep-top-fraction", TOP_FRACTION, "--rank-per", "shot"],
+                    "fused": ["--keep-top-fraction", TOP_FRACTION, "--rank-per", "shot", "--rank-by", "fused"]}
         for kind, folder in folders.items():
             shutil.rmtree(folder, ignore_errors=True)
             flags = flags_of[kind]
@@ -125,7 +126,7 @@ def mine_videos(cli, out):
             if r.returncode not in (0, 3):
                 sys.exit(f"mine {video}: {r.stderr}")
         f, u = manifests(folders["filtered"])[0], manifests(folders["unfiltered"])[0]
-        top = manifests(folders["top"])[0]
+        top, fused = manifests(folders["top"])[0], manifests(folders["fused"])[0]
         scores = f["stats"]["scores"]
         focals = [r["focal_px"] for r in u["images"]]
         width = f["stats"]["width"]
@@ -139,6 +140,7 @@ def mine_videos(cli, out):
             "images_kept": f["stats"]["images"],
             "images_unfiltered": u["stats"]["images"],
             "images_top": top["stats"]["images"],
+            "images_fused": fused["stats"]["images"],
             "rejections": f["stats"]["rejections"],
             "score_quartiles": statistics.quantiles(scores, n=4) if len(scores) >= 2 else scores,
             "focal_px_median": statistics.median(focals) if focals else None,
@@ -154,6 +156,10 @@ def mine_videos(cli, out):
         rel = [(sc >= c, a) for sc, c, a in zip(top["stats"]["scores"], cut, top["stats"].get("agreement", []))
                if a is not None]
         row["agreement_top"] = {"kept": mean([a for k, a in rel if k]), "rejected": mean([a for k, a in rel if not k])}
+        fs = fused["stats"]
+        rel = [(k >= c, a) for k, c, a in zip(fs.get("relative_keys", []), fs.get("relative_cutoffs", []),
+                                               fs.get("agreement", [])) if a is not None]
+        row["agreement_fused"] = {"kept": mean([a for k, a in rel if k]), "rejected": mean([a for k, a in rel if not k])}
         if stem == "kitti07" and focals:
             truth = KITTI_FOCAL_PX * width / KITTI_WIDTH
             row["focal_truth_px"] = truth
@@ -207,23 +213,25 @@ def markdown(sets, calib, videos):
            f"Precision = mean GT quality of what is kept; the set's mean quality is what a random choice keeps. "
            f"Relative rule: the top {100 * TOP_FRACTION:.0f} % of each sequence's scores.", "",
            "| test set | records | mean quality (random) | default τ: precision | yield | calibrated τ (0.9) | precision | yield | "
-           f"top {100 * TOP_FRACTION:.0f} %: precision | yield | MAE calibrated | MAE constant |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           f"top {100 * TOP_FRACTION:.0f} %: precision | yield | top {100 * TOP_FRACTION:.0f} % fused: precision | yield | "
+           "MAE calibrated | MAE constant |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in calib:
         if "skipped" in r:
-            md.append(f"| {r['set']} | skipped: {r['skipped']} | | | | | | | | | | |")
+            md.append(f"| {r['set']} | skipped: {r['skipped']} | | | | | | | | | | | | |")
             continue
         pct = lambda v: "—" if v is None else f"{100 * v:.0f} %"  # noqa: E731
         md.append(f"| {r['set']} | {r['test']} | {num(r['test_mean_quality'])} | {num(r['default_test_precision'])} | "
                   f"{pct(r['default_test_yield'])} | {num(r['tau'], 2)} | {num(r['test_precision'])} | "
                   f"{pct(r['test_yield'])} | {num(r['top_fraction_test_precision'])} | "
-                  f"{pct(r['top_fraction_test_yield'])} | {num(r['mae_calibrated'])} | {num(r['mae_constant'])} |")
-    md += ["", f"### Real videos mined (default τ, --no-filter, --keep-top-fraction {TOP_FRACTION} --rank-per shot)", "",
-           "| video | size | frames | pairs | reconstructed | images kept | unfiltered | kept share | top-fraction images | score quartiles | focal px (median) |",
-           "|---|---|---|---|---|---|---|---|---|---|---|"]
+                  f"{pct(r['top_fraction_test_yield'])} | {num(r['top_fraction_fused_test_precision'])} | "
+                  f"{pct(r['top_fraction_fused_test_yield'])} | {num(r['mae_calibrated'])} | {num(r['mae_constant'])} |")
+    md += ["", f"### Real videos mined (default τ, --no-filter, --keep-top-fraction {TOP_FRACTION} --rank-per shot [--rank-by fused])", "",
+           "| video | size | frames | pairs | reconstructed | images kept | unfiltered | kept share | top-fraction images | fused top-fraction images | score quartiles | focal px (median) |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in videos:
         if "skipped" in r:
-            md.append(f"| {r['video']} | skipped: {r['skipped']} | | | | | | | | | |")
+            md.append(f"| {r['video']} | skipped: {r['skipped']} | | | | | | | | | | |")
             continue
         share = r["images_kept"] / r["images_unfiltered"] if r["images_unfiltered"] else float("nan")
         q = ", ".join(f"{x:.2f}" for x in r["score_quartiles"])
@@ -231,14 +239,17 @@ def markdown(sets, calib, videos):
         if "focal_truth_px" in r:
             focal += f" (truth {r['focal_truth_px']:.0f}; median error {r['focal_error_median_pct']:.0f} %)"
         md.append(f"| {r['video']} | {r['size']} | {r['frames']} | {r['pairs_planned']} | {r['reconstructed']} | "
-                  f"{r['images_kept']} | {r['images_unfiltered']} | {share:.2f} | {r['images_top']} | {q} | {focal} |")
+                  f"{r['images_kept']} | {r['images_unfiltered']} | {share:.2f} | {r['images_top']} | {r['images_fused']} | "
+                  f"{q} | {focal} |")
     md += ["", "Cross-reconstruction agreement (no GT) of the reconstructions that share a frame, split by each rule:", "",
-           "| video | with a partner | all | score ≥ τ | score < τ | top fraction | not top |", "|---|---|---|---|---|---|---|"]
+           "| video | with a partner | all | score ≥ τ | score < τ | top fraction | not top | fused top | not fused top |",
+           "|---|---|---|---|---|---|---|---|---|"]
     for r in videos:
         if "agreement" in r:
-            a, t = r["agreement"], r["agreement_top"]
+            a, t, fu = r["agreement"], r["agreement_top"], r["agreement_fused"]
             md.append(f"| {r['video']} | {a['with_partner']} of {r['reconstructed']} | {num(a['all'])} | "
-                      f"{num(a['kept'])} | {num(a['rejected'])} | {num(t['kept'])} | {num(t['rejected'])} |")
+                      f"{num(a['kept'])} | {num(a['rejected'])} | {num(t['kept'])} | {num(t['rejected'])} | "
+                      f"{num(fu['kept'])} | {num(fu['rejected'])} |")
     return "\n".join(md)
 
 

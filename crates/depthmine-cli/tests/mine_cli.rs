@@ -882,11 +882,57 @@ fn a_relative_rule_keeps_a_share_of_every_shot_and_says_so() {
     }
     let report = std::fs::read_to_string(out.join("report.html")).expect("report");
     assert!(report.contains("top fraction"), "the report names the rule");
-    // A fraction outside (0, 1] and --no-filter with it are refused.
+    // Ranked by score and agreement: the cutoff applies to the recorded keys, not the scores.
+    let fused = dir.join("fused");
+    ok(&depthmine(&[
+        "mine",
+        s(&clip),
+        "--out",
+        s(&fused),
+        "--keep-top-fraction",
+        "0.5",
+        "--rank-by",
+        "fused",
+        "--no-progress",
+    ]));
+    let manifest: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            std::fs::read_dir(fused.join("manifests"))
+                .expect("manifests")
+                .next()
+                .expect("one manifest")
+                .expect("entry")
+                .path(),
+        )
+        .expect("read"),
+    )
+    .expect("json");
+    let numbers = |key: &str| -> Vec<f64> {
+        manifest["stats"][key]
+            .as_array()
+            .unwrap_or_else(|| panic!("{key}"))
+            .iter()
+            .filter_map(|v| v.as_f64())
+            .collect()
+    };
+    let (keys, fused_cutoffs) = (numbers("relative_keys"), numbers("relative_cutoffs"));
+    assert_eq!(keys.len(), numbers("scores").len());
+    assert!(keys.iter().all(|k| (0.0..=1.0).contains(k)), "{keys:?}");
+    let kept = keys.iter().zip(&fused_cutoffs).filter(|(k, c)| k >= c).count();
+    assert_eq!(manifest["stats"]["kept"].as_u64(), Some(kept as u64));
+    // A fraction outside (0, 1], --no-filter with it and --rank-by without it are refused.
     let bad_out = dir.join("bad");
     for bad in [
         &["--keep-top-fraction", "1.5"][..],
         &["--keep-top-fraction", "0.3", "--no-filter"],
+        &["--rank-by", "fused"],
+        &[
+            "--keep-top-fraction",
+            "0.3",
+            "--rank-by",
+            "fused",
+            "--keep-reconstructions",
+        ],
     ] {
         let mut args = vec!["mine", s(&clip), "--out", s(&bad_out), "--no-progress"];
         args.extend_from_slice(bad);

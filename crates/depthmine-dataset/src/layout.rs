@@ -67,6 +67,13 @@ impl Layout {
         format!("annotations/{video_id}/{frame:06}.npy")
     }
 
+    /// Where the annotation of frame `frame` from its reconstruction with `paired_frame` waits
+    /// while a keep rule may still prefer it to the frame's best-scoring one (`mine --rank-by
+    /// fused`); renamed to [`Self::annotation_rel`] or removed at the video's end.
+    pub fn annotation_alternative_rel(video_id: &str, frame: usize, paired_frame: usize) -> String {
+        format!("annotations/{video_id}/{frame:06}.alt-{paired_frame:06}.npy")
+    }
+
     /// Where the COLMAP model of frame `frame`'s reconstruction goes (`mine
     /// --keep-reconstructions`), relative to the folder.
     pub fn reconstruction_rel(video_id: &str, frame: usize) -> String {

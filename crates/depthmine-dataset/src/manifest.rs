@@ -105,6 +105,11 @@ pub struct VideoStats {
     /// this and τ. Empty under the absolute rule alone (and in older manifests).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub relative_cutoffs: Vec<f64>,
+    /// When the relative rule ranks by something other than the score (`mine --rank-by
+    /// fused`), the value each reconstruction was ranked by, in the order of `scores`: the
+    /// cutoff applies to it instead of the score. Empty otherwise.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub relative_keys: Vec<f64>,
     /// Reconstructions kept by the filter.
     pub kept: usize,
     /// Images written.
@@ -187,7 +192,9 @@ impl VideoStats {
     /// Whether reconstruction `i` (in the order of `scores`) was kept under τ and its relative
     /// cutoff, if the video had one.
     pub fn reconstruction_kept(&self, i: usize, tau: Option<f64>) -> bool {
-        passes_keep_rule(self.scores[i], tau, self.relative_cutoffs.get(i).copied())
+        let score = self.scores[i];
+        let key = self.relative_keys.get(i).copied().unwrap_or(score);
+        tau.is_none_or(|t| score >= t) && self.relative_cutoffs.get(i).is_none_or(|&c| key >= c)
     }
 }
 

@@ -30,10 +30,12 @@ pub struct Candidate {
     pub geometry: Option<Arc<PairGeometry>>,
 }
 
-/// The best candidate per frame.
+/// The best candidate per frame (and, when asked, the others).
 pub struct BestPerFrame {
     choice: FrameChoice,
     best: HashMap<usize, Candidate>,
+    /// The candidates that lost, per frame, in the order offered; `None`: not kept.
+    others: Option<HashMap<usize, Vec<Candidate>>>,
 }
 
 impl BestPerFrame {
@@ -42,7 +44,15 @@ impl BestPerFrame {
         Self {
             choice,
             best: HashMap::new(),
+            others: None,
         }
+    }
+
+    /// Also keeps every frame's other candidates ([`Self::take_others`]): a keep rule that is
+    /// not monotone in the score (`RankBy::ScoreAndAgreement`) may need one of them instead.
+    pub fn keeping_others(mut self) -> Self {
+        self.others = Some(HashMap::new());
+        self
     }
 
     /// Offers a kept reconstruction of `pair` to both its frames; each keeps it when it ranks
@@ -61,17 +71,23 @@ impl BestPerFrame {
         };
         let record = Arc::new(record);
         for (view, frame, other) in [(0, pair.first, pair.second), (1, pair.second, pair.first)] {
-            if self.best.get(&frame).is_none_or(|c| rank > c.rank) {
-                let candidate = Candidate {
-                    score,
-                    rank,
-                    record: Arc::clone(&record),
-                    view,
-                    paired_frame: other,
-                    timings,
-                    geometry: geometry.clone(),
-                };
-                self.best.insert(frame, candidate);
+            let candidate = Candidate {
+                score,
+                rank,
+                record: Arc::clone(&record),
+                view,
+                paired_frame: other,
+                timings,
+                geometry: geometry.clone(),
+            };
+            let wins = self.best.get(&frame).is_none_or(|c| rank > c.rank);
+            let loser = if wins {
+                self.best.insert(frame, candidate)
+            } else {
+                Some(candidate)
+            };
+            if let (Some(others), Some(loser)) = (&mut self.others, loser) {
+                others.entry(frame).or_default().push(loser);
             }
         }
     }
@@ -79,6 +95,15 @@ impl BestPerFrame {
     /// Takes the frame's candidate out (the frame is done).
     pub fn take(&mut self, frame: usize) -> Option<Candidate> {
         self.best.remove(&frame)
+    }
+
+    /// Takes the frame's other candidates out, best first (ties in the order offered); empty
+    /// unless [`Self::keeping_others`].
+    pub fn take_others(&mut self, frame: usize) -> Vec<Candidate> {
+        let mut others = self.others.as_mut().and_then(|o| o.remove(&frame)).unwrap_or_default();
+        // Stable: equal ranks stay in the order offered.
+        others.sort_by(|a, b| b.rank.total_cmp(&a.rank));
+        others
     }
 }
 
@@ -134,5 +159,16 @@ mod tests {
         by_points.offer(pair(0, 5), record(10), 9.0, PairTimings::default(), None);
         by_points.offer(pair(0, 9), record(90), 1.0, PairTimings::default(), None);
         assert_eq!(by_points.take(0).expect("frame 0").paired_frame, 9);
+        assert!(by_points.take_others(0).is_empty(), "not kept unless asked");
+        let mut all = BestPerFrame::new(FrameChoice::BestScore).keeping_others();
+        all.offer(pair(0, 5), record(10), 2.0, PairTimings::default(), None);
+        all.offer(pair(0, 9), record(90), 4.0, PairTimings::default(), None);
+        all.offer(pair(0, 7), record(30), 3.0, PairTimings::default(), None);
+        all.offer(pair(0, 8), record(30), 2.0, PairTimings::default(), None);
+        assert_eq!(all.take(0).expect("frame 0").paired_frame, 9);
+        let others: Vec<usize> = all.take_others(0).iter().map(|c| c.paired_frame).collect();
+        assert_eq!(others, vec![7, 5, 8], "best first, a tie in the order offered");
+        assert!(all.take_others(0).is_empty(), "taken");
+        assert!(all.take_others(5).is_empty(), "frame 5 had one candidate");
     }
 }

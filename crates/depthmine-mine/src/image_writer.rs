@@ -73,6 +73,83 @@ fn write_colmap_model(
     model.write_text(&dir).map_err(|e| format_error(e.to_string()))
 }
 
+/// The frame's annotation from `candidate`, or `None` when it gives too few relative-depth pairs.
+fn annotation_of(
+    out: &VideoOutput,
+    held: &HeldFrame,
+    candidate: &Candidate,
+    options: &MineOptions,
+) -> Option<(Vec<u8>, usize)> {
+    let frame = &held.frame;
+    let seed = seed::frame_seed(out.video_seed, frame.index);
+    let pairs = sample_relative_pairs(&candidate.record, candidate.view, &options.relative, seed);
+    if pairs.len() < options.relative.min_pairs_per_image.max(1) {
+        return None;
+    }
+    Some((annotation(&pairs, frame.size.width, frame.size.height), pairs.len()))
+}
+
+/// Writes the annotation the frame would have from `candidate`, one of its other kept
+/// reconstructions, to its alternative path (`Layout::annotation_alternative_rel`), and returns
+/// the image record it would have then (`None` with too few pairs). The image is the frame's.
+pub fn write_alternative(
+    out: &VideoOutput,
+    held: &HeldFrame,
+    candidate: &Candidate,
+    options: &MineOptions,
+) -> Result<Option<ImageRecord>, MineError> {
+    let Some((npy, num_pairs)) = annotation_of(out, held, candidate, options) else {
+        return Ok(None);
+    };
+    let index = held.frame.index;
+    let annotation_path = Layout::annotation_alternative_rel(out.video_id, index, candidate.paired_frame);
+    write_atomically(&out.layout.path(&annotation_path), &npy)?;
+    let image_path = Layout::image_rel(out.video_id, index);
+    Ok(Some(image_record(
+        out,
+        held,
+        candidate,
+        image_path,
+        annotation_path,
+        num_pairs,
+        &npy,
+    )))
+}
+
+/// The line of `records.jsonl` of the frame written from `candidate`.
+fn image_record(
+    out: &VideoOutput,
+    held: &HeldFrame,
+    candidate: &Candidate,
+    image_path: String,
+    annotation_path: String,
+    num_pairs: usize,
+    npy: &[u8],
+) -> ImageRecord {
+    let frame = &held.frame;
+    let record = &candidate.record;
+    ImageRecord {
+        image_path,
+        annotation_path,
+        video: out.input.to_string(),
+        video_id: out.video_id.to_string(),
+        frame: frame.index,
+        paired_frame: candidate.paired_frame,
+        score: candidate.score,
+        focal_px: record.focal_px,
+        focal_observable: record.focal_observable,
+        num_matches: record.num_matches,
+        num_inliers: record.points.len(),
+        num_pairs,
+        width: frame.size.width,
+        height: frame.size.height,
+        timings_ms: candidate.timings,
+        annotation_sha256: sha256_hex(npy),
+        depthmine_version: env!("CARGO_PKG_VERSION").to_string(),
+        model_sha256: out.model_sha256.to_string(),
+    }
+}
+
 /// Writes the frame's image and annotation, or nothing (`None`) when its reconstruction gives
 /// too few relative-depth pairs.
 pub fn write_image(
@@ -82,13 +159,10 @@ pub fn write_image(
     options: &MineOptions,
 ) -> Result<Option<ImageRecord>, MineError> {
     let frame = &held.frame;
-    let seed = seed::frame_seed(out.video_seed, frame.index);
-    let pairs = sample_relative_pairs(&chosen.record, chosen.view, &options.relative, seed);
-    if pairs.len() < options.relative.min_pairs_per_image.max(1) {
+    let Some((npy, num_pairs)) = annotation_of(out, held, chosen, options) else {
         return Ok(None);
-    }
+    };
     let (w, h) = (frame.size.width, frame.size.height);
-    let npy = annotation(&pairs, w, h);
     let image_path = Layout::image_rel(out.video_id, frame.index);
     let annotation_path = Layout::annotation_rel(out.video_id, frame.index);
     let jpeg = crate::jpeg::encode_rgb(&frame.rgb, w, h, options.jpeg_quality).map_err(|e| MineError::Format {
@@ -100,25 +174,13 @@ pub fn write_image(
     if let Some(geometry) = &chosen.geometry {
         write_colmap_model(out, held, chosen, geometry)?;
     }
-    let record = &chosen.record;
-    Ok(Some(ImageRecord {
+    Ok(Some(image_record(
+        out,
+        held,
+        chosen,
         image_path,
         annotation_path,
-        video: out.input.to_string(),
-        video_id: out.video_id.to_string(),
-        frame: frame.index,
-        paired_frame: chosen.paired_frame,
-        score: chosen.score,
-        focal_px: record.focal_px,
-        focal_observable: record.focal_observable,
-        num_matches: record.num_matches,
-        num_inliers: record.points.len(),
-        num_pairs: pairs.len(),
-        width: w,
-        height: h,
-        timings_ms: chosen.timings,
-        annotation_sha256: sha256_hex(&npy),
-        depthmine_version: env!("CARGO_PKG_VERSION").to_string(),
-        model_sha256: out.model_sha256.to_string(),
-    }))
+        num_pairs,
+        &npy,
+    )))
 }

@@ -52,7 +52,7 @@ pub use external::{ExternalRecords, InputRecords, Reconstructor};
 pub use frame_choice::{BestPerFrame, Candidate};
 pub use frame_window::{FrameWindow, HeldFrame, PairSchedule};
 pub use miner::Miner;
-pub use options::{FrameChoice, MineOptions, PairOptions, RankScope, RelativeDepthOptions, TopFraction};
+pub use options::{FrameChoice, MineOptions, PairOptions, RankBy, RankScope, RelativeDepthOptions, TopFraction};
 pub use pair_job::{pair_timings, rejection_of, PairGeometry};
 pub use plan::{plan_pairs, FramePair};
 pub use relative_depth::{sample_relative_pairs, RelativePair};

@@ -93,8 +93,22 @@ pub enum RankScope {
     Shot,
 }
 
-/// A relative keep rule: a reconstruction is kept only when its score is among the top
-/// `fraction` of its video's (or shot's) reconstructions, ties included. Real footage scores
+/// What a relative keep rule ranks reconstructions by.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RankBy {
+    /// QANet's score (the default).
+    #[default]
+    Score,
+    /// The mean of the score's and the cross-reconstruction agreement's normalised ranks within
+    /// the group ([`depthmine_qanet::fused_rank_keys`]; a reconstruction without a partner
+    /// ranks by its score alone). Needs no GT; on the real RGB-D sets it ranks better than the
+    /// score alone (docs/benchmarks.md).
+    ScoreAndAgreement,
+}
+
+/// A relative keep rule: a reconstruction is kept only when its score (or its fused rank,
+/// [`RankBy`]) is among the top `fraction` of its video's (or shot's) reconstructions, ties
+/// included. Real footage scores
 /// lower than the renders τ was chosen on (docs/benchmarks.md), so an absolute τ keeps few of
 /// its images; a relative rule keeps a known share of every video whatever its score scale.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -103,9 +117,32 @@ pub struct TopFraction {
     pub fraction: f64,
     /// Per video or per shot.
     pub scope: RankScope,
+    /// By the score alone or fused with the agreement.
+    pub by: RankBy,
 }
 
 impl TopFraction {
+    /// The value each reconstruction is ranked by: its score, or its fused rank key within its
+    /// group (`agreements[i]`: reconstruction i's agreement, `None` without a partner).
+    pub fn keys(&self, scores: &[f64], agreements: &[Option<f64>], groups: &[usize]) -> Vec<f64> {
+        match self.by {
+            RankBy::Score => scores.to_vec(),
+            RankBy::ScoreAndAgreement => {
+                let mut keys = vec![f64::NAN; scores.len()];
+                let n_groups = groups.iter().max().map_or(0, |g| g + 1);
+                for g in 0..n_groups {
+                    let members: Vec<usize> = (0..scores.len()).filter(|&i| groups[i] == g).collect();
+                    let s: Vec<f64> = members.iter().map(|&i| scores[i]).collect();
+                    let a: Vec<Option<f64>> = members.iter().map(|&i| agreements.get(i).copied().flatten()).collect();
+                    for (&i, k) in members.iter().zip(depthmine_qanet::fused_rank_keys(&s, &a)) {
+                        keys[i] = k;
+                    }
+                }
+                keys
+            }
+        }
+    }
+
     /// The lowest kept score of each group: `scores` with `groups[i]` the group of `scores[i]`
     /// (groups numbered from 0). A group without scores gets `+∞` (keeps nothing).
     pub fn cutoffs(&self, scores: &[f64], groups: &[usize]) -> Vec<f64> {
@@ -266,6 +303,7 @@ mod tests {
         let rule = |fraction| TopFraction {
             fraction,
             scope: RankScope::Shot,
+            by: RankBy::Score,
         };
         let scores = [0.1, 3.0, 2.0, 2.0, -1.0, 5.0, 4.0];
         let groups = [0, 0, 0, 0, 0, 1, 1];
@@ -291,12 +329,14 @@ mod tests {
             o.top_fraction = Some(TopFraction {
                 fraction,
                 scope: RankScope::Video,
+                by: RankBy::Score,
             });
             assert!(o.validate().is_err(), "{fraction}");
         }
         o.top_fraction = Some(TopFraction {
             fraction: 0.3,
             scope: RankScope::Video,
+            by: RankBy::Score,
         });
         assert!(o.validate().is_ok());
         o.frame_choice = FrameChoice::MostPoints;

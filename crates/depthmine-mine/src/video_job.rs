@@ -4,6 +4,7 @@
 //! ([`FrameWindow`]). Problems that do not stop the video (a stream that breaks part-way, SIFT
 //! failing on a frame) are reported in the manifest's `warnings`.
 
+use std::collections::HashMap;
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
@@ -19,8 +20,9 @@ use crate::error::MineError;
 use crate::external::Reconstructor;
 use crate::frame_choice::{BestPerFrame, Candidate};
 use crate::frame_window::{FrameWindow, HeldFrame, PairSchedule};
-use crate::image_writer::{write_image, VideoOutput};
+use crate::image_writer::{write_alternative, write_image, VideoOutput};
 use crate::miner::Miner;
+use crate::options::RankBy;
 use crate::pair_job::{reconstruct_pair, PairContext, PairGeometry, PairOutcome};
 use crate::plan::{plan_pairs, FramePair};
 use crate::record_sink::RecordSink;
@@ -145,13 +147,21 @@ impl Miner<'_> {
             miner: self,
             window: FrameWindow::new(&pairs),
             schedule: PairSchedule::new(pairs),
-            best: BestPerFrame::new(self.options.frame_choice),
+            best: {
+                let best = BestPerFrame::new(self.options.frame_choice);
+                // A fused rank is not monotone in the score: a frame may need another candidate.
+                match self.options.top_fraction {
+                    Some(t) if t.by != RankBy::Score => best.keeping_others(),
+                    _ => best,
+                }
+            },
+            alternatives: HashMap::new(),
             consistency: ConsistencyAccumulator::new(ConsistencyOptions::default()),
             records: self
                 .save_records
                 .then(|| RecordSink::create(&self.layout.path(&Layout::qanet_records_rel(&video_id))))
                 .transpose()?,
-            score_frames: Vec::new(),
+            score_pairs: Vec::new(),
             on_pair,
             suppressed: 0,
         };
@@ -169,7 +179,8 @@ impl Miner<'_> {
             apply_top_fraction(
                 rule,
                 self.options.threshold,
-                &pass.score_frames,
+                &pass.score_pairs,
+                &mut pass.alternatives,
                 &self.layout,
                 &mut manifest,
             )?;
@@ -267,8 +278,11 @@ struct VideoPass<'a> {
     consistency: ConsistencyAccumulator,
     /// Where every reconstruction goes with `--save-records`.
     records: Option<RecordSink>,
-    /// The first frame of the pair behind each score (in the order of `stats.scores`).
-    score_frames: Vec<usize>,
+    /// The pair behind each score (in the order of `stats.scores`).
+    score_pairs: Vec<FramePair>,
+    /// Per written frame, the records it would have from its other kept reconstructions, best
+    /// score first, their annotations at their alternative paths (only under a fused rank).
+    alternatives: HashMap<usize, Vec<ImageRecord>>,
     on_pair: &'a (dyn Fn(bool) + Sync),
     /// Warnings beyond [`MAX_WARNINGS`].
     suppressed: usize,
@@ -416,7 +430,7 @@ impl VideoPass<'_> {
         for ((record, (pair, mut timings, geometry)), score) in records.into_iter().zip(record_pairs).zip(scores) {
             stats.reconstructions += 1;
             stats.scores.push(score);
-            self.score_frames.push(pair.first);
+            self.score_pairs.push(pair);
             timings.scoring = per_record;
             let keep = self.miner.options.threshold.is_none_or(|tau| score >= tau);
             (self.on_pair)(keep);
@@ -431,7 +445,7 @@ impl VideoPass<'_> {
     /// Releases the frames no pair after `latest` needs; writes those with a kept
     /// reconstruction (in parallel).
     fn write_done(&mut self, latest: usize, manifest: &mut VideoManifest) -> Result<(), MineError> {
-        let finished: Vec<(HeldFrame, Candidate)> = self
+        let finished: Vec<(HeldFrame, Candidate, Vec<Candidate>)> = self
             .window
             .release_done(latest)
             .into_iter()
@@ -441,21 +455,36 @@ impl VideoPass<'_> {
                 // theirs wait for the video's end).
                 self.consistency
                     .finish_frame(self.context.video_id, h.frame.index as u32);
+                let others = self.best.take_others(h.frame.index);
                 let chosen = self.best.take(h.frame.index)?;
-                Some((h, chosen))
+                Some((h, chosen, others))
             })
             .collect();
         let t = Instant::now();
         let (output, options) = (&self.output, self.miner.options);
-        let written: Vec<Result<Option<ImageRecord>, MineError>> = finished
+        type Written = (Option<ImageRecord>, Vec<ImageRecord>);
+        let written: Vec<Result<Written, MineError>> = finished
             .par_iter()
-            .map(|(held, chosen)| write_image(output, held, chosen, options))
+            .map(|(held, chosen, others)| {
+                let Some(image) = write_image(output, held, chosen, options)? else {
+                    return Ok((None, Vec::new()));
+                };
+                let mut alternatives = Vec::new();
+                for other in others {
+                    alternatives.extend(write_alternative(output, held, other, options)?);
+                }
+                Ok((Some(image), alternatives))
+            })
             .collect();
         manifest.stats.timings_ms.writing += ms(t);
         for w in written {
-            if let Some(r) = w? {
+            let (image, alternatives) = w?;
+            if let Some(r) = image {
                 manifest.stats.images += 1;
                 manifest.stats.point_pairs += r.num_pairs;
+                if !alternatives.is_empty() {
+                    self.alternatives.insert(r.frame, alternatives);
+                }
                 manifest.images.push(r);
             }
         }

@@ -10,7 +10,7 @@ use depthmine_features::Backend;
 use depthmine_synth::{draw_scene, render_frame, Scenario};
 use depthmine_video::{Frame, FrameSize, FrameSource, VideoError};
 
-use crate::{MineOptions, Miner, RankScope, Reconstructor, Scorer, TopFraction};
+use crate::{MineOptions, Miner, RankBy, RankScope, Reconstructor, Scorer, TopFraction};
 
 /// Frames from a list, failing with a decode error at `break_at` (if any).
 struct ListSource {
@@ -223,6 +223,7 @@ fn a_top_fraction_keeps_exactly_the_images_of_the_best_reconstructions() {
     top.top_fraction = Some(TopFraction {
         fraction: 0.4,
         scope: RankScope::Video,
+        by: RankBy::Score,
     });
     let (m, out) = mine_with("top-40", "clip", &frames, [None, None], &top);
     assert_eq!(m.stats.scores, every.stats.scores, "the rule changes no score");
@@ -263,6 +264,85 @@ fn a_top_fraction_keeps_exactly_the_images_of_the_best_reconstructions() {
             image.display()
         );
     }
+    let _ = std::fs::remove_dir_all(out);
+    let _ = std::fs::remove_dir_all(every_out);
+}
+
+#[test]
+fn a_fused_top_fraction_ranks_by_score_and_agreement_and_keeps_those_images() {
+    let frames = rendered(48);
+    let backend = Backend::default_available().expect("a SIFT backend");
+    let mut all = MineOptions::new(backend);
+    all.threshold = None;
+    let (every, every_out) = mine_with("fused-all", "clip", &frames, [None, None], &all);
+    let mut top = all.clone();
+    top.top_fraction = Some(TopFraction {
+        fraction: 0.5,
+        scope: RankScope::Video,
+        by: RankBy::ScoreAndAgreement,
+    });
+    let (m, out) = mine_with("fused-50", "clip", &frames, [None, None], &top);
+    let n = m.stats.scores.len();
+    assert!(n >= 5, "enough reconstructions to rank: {n}");
+    assert_eq!(m.stats.scores, every.stats.scores, "the rule changes no score");
+    assert_eq!(m.stats.agreement, every.stats.agreement);
+    assert!(
+        m.stats.agreement.iter().filter(|a| a.is_some()).count() * 2 > n,
+        "the default plan shares frames: most reconstructions have a partner"
+    );
+    // The keys are the fused ranks of the whole video (one group).
+    let keys = depthmine_qanet::fused_rank_keys(&m.stats.scores, &m.stats.agreement);
+    assert_eq!(m.stats.relative_keys, keys);
+    let cutoff = m.stats.relative_cutoffs[0];
+    let kept: Vec<usize> = (0..n).filter(|&i| keys[i] >= cutoff).collect();
+    assert_eq!(m.stats.kept, kept.len());
+    assert!(kept.len() >= n.div_ceil(2) && kept.len() < n, "{} of {n}", kept.len());
+    // Every written image's reconstruction passes; a frame whose best-scoring reconstruction
+    // fails took a lower-scoring one that passes (or went). Scores are distinct floats here, so a
+    // score names its reconstruction.
+    let index_of = |score: f64| {
+        m.stats
+            .scores
+            .iter()
+            .position(|&s| s == score)
+            .expect("a scored reconstruction")
+    };
+    let mut switched = 0;
+    for r in &m.images {
+        assert!(keys[index_of(r.score)] >= cutoff, "frame {}", r.frame);
+        let e = every
+            .images
+            .iter()
+            .find(|e| e.frame == r.frame)
+            .expect("in the unfiltered run");
+        if e.paired_frame == r.paired_frame {
+            assert_eq!(r.annotation_sha256, e.annotation_sha256, "frame {}", r.frame);
+        } else {
+            switched += 1;
+            assert!(
+                keys[index_of(e.score)] < cutoff && r.score < e.score,
+                "frame {}",
+                r.frame
+            );
+        }
+        let npy = std::fs::read(out.join(&r.annotation_path)).expect("annotation");
+        assert_eq!(depthmine_dataset::sha256_hex(&npy), r.annotation_sha256);
+    }
+    for e in &every.images {
+        if keys[index_of(e.score)] >= cutoff {
+            assert!(m.images.iter().any(|r| r.frame == e.frame), "frame {} passes", e.frame);
+        }
+    }
+    let video_id = &m.images[0].video_id;
+    let left: Vec<_> = std::fs::read_dir(out.join("annotations").join(video_id))
+        .expect("annotations")
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.contains(".alt-"))
+        .collect();
+    assert!(left.is_empty(), "alternatives left behind: {left:?}");
+    assert_eq!(m.stats.point_pairs, m.images.iter().map(|r| r.num_pairs).sum::<usize>());
+    eprintln!("{switched} of {} images took another reconstruction", m.images.len());
+    assert!(!m.images.is_empty() && m.images.len() < every.images.len());
     let _ = std::fs::remove_dir_all(out);
     let _ = std::fs::remove_dir_all(every_out);
 }

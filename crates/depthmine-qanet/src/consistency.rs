@@ -219,6 +219,33 @@ pub fn cross_reconstruction_consistency(
     acc.finish()
 }
 
+/// QANet's score fused with the cross-reconstruction agreement, per reconstruction: the mean of
+/// the two normalised ranks (0 = lowest, 1 = highest, ties averaged), each rank taken among
+/// the given reconstructions (the agreement's among those that have one). A reconstruction
+/// without an agreement (no partner) keeps its score's rank in place of it. No weight is
+/// fitted: the two signals fail differently (QANet on real footage, consistency on SUN3D;
+/// docs/benchmarks.md), and their mean rank ranked better than either on most sets measured.
+pub fn fused_rank_keys(scores: &[f64], agreements: &[Option<f64>]) -> Vec<f64> {
+    assert_eq!(scores.len(), agreements.len(), "one agreement (or None) per score");
+    let score_ranks = normalised_ranks(scores);
+    let with: Vec<usize> = (0..scores.len()).filter(|&i| agreements[i].is_some()).collect();
+    let agreement_ranks = normalised_ranks(&with.iter().filter_map(|&i| agreements[i]).collect::<Vec<_>>());
+    let mut keys = score_ranks.clone();
+    for (&i, r) in with.iter().zip(agreement_ranks) {
+        keys[i] = 0.5 * (score_ranks[i] + r);
+    }
+    keys
+}
+
+/// Ranks scaled to 0–1 (ties averaged); a single value gets 0.5.
+fn normalised_ranks(v: &[f64]) -> Vec<f64> {
+    if v.len() < 2 {
+        return vec![0.5; v.len()];
+    }
+    let n = v.len() as f64 - 1.0;
+    mean_ranks(v).into_iter().map(|r| r / n).collect()
+}
+
 /// Spearman's rank correlation of two equally long series (ties get their mean rank); NaN
 /// when either is constant or they have fewer than two values.
 pub fn spearman(a: &[f64], b: &[f64]) -> f64 {
@@ -264,6 +291,19 @@ pub fn mean_ranks(v: &[f64]) -> Vec<f64> {
 mod tests {
     use super::*;
     use depthmine_dataset::{PointRecord, TimingsRecord};
+
+    #[test]
+    fn fused_keys_average_the_two_ranks_and_fall_back_to_the_score() {
+        // Scores rank c < a < b; agreements rank b < a (c has no partner).
+        let keys = fused_rank_keys(&[2.0, 5.0, 1.0], &[Some(0.9), Some(0.4), None]);
+        // a: score rank 0.5, agreement rank 1 → 0.75; b: 1 and 0 → 0.5; c: score rank 0 alone.
+        assert_eq!(keys, vec![0.75, 0.5, 0.0]);
+        // A high agreement lifts the lowest score above a higher one with the lowest agreement.
+        let keys = fused_rank_keys(&[1.0, 2.0, 3.0], &[Some(0.99), Some(0.5), Some(0.6)]);
+        assert_eq!(keys, vec![0.5, 0.25, 0.75]);
+        assert_eq!(fused_rank_keys(&[4.0], &[Some(0.3)]), vec![0.5]);
+        assert!(fused_rank_keys(&[], &[]).is_empty());
+    }
 
     /// A record of frames `frames` whose frame-1 keypoints (k, k) have depth `depth(k)`.
     fn record(frames: [u32; 2], n: usize, depth: impl Fn(usize) -> f64) -> ReconstructionRecord {

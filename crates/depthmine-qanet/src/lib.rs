@@ -27,7 +27,8 @@ pub use baselines::{baseline_scores, evaluate_baselines, Baseline};
 pub use burn::tensor::Device;
 pub use calibration::IsotonicCalibration;
 pub use consistency::{
-    cross_reconstruction_consistency, mean_ranks, spearman, Consistency, ConsistencyAccumulator, ConsistencyOptions,
+    cross_reconstruction_consistency, fused_rank_keys, mean_ranks, spearman, Consistency, ConsistencyAccumulator,
+    ConsistencyOptions,
 };
 pub use cpu_score::{CpuQaNet, DenseLayer};
 pub use cues::{Ablation, RecordCues, Standardization, MAX_POINTS};

@@ -9,7 +9,7 @@ use clap::Args;
 use depthmine_dataset::{DatasetError, Layout};
 use depthmine_mine::{
     select_shard, ExternalRecords, FrameChoice, MineError, MineEvent, MineOptions, MineSummary, Miner, PairOptions,
-    RankScope, Reconstructor, Scorer, Shard, TopFraction,
+    RankBy, RankScope, Reconstructor, Scorer, Shard, TopFraction,
 };
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -62,6 +62,10 @@ pub struct MineArgs {
     /// Where --keep-top-fraction ranks: per video or per shot.
     #[arg(long, value_enum, default_value = "video", requires = "keep_top_fraction")]
     pub rank_per: RankPer,
+    /// What --keep-top-fraction ranks by: QANet's score, or its rank fused with each
+    /// reconstruction's agreement with the other reconstructions of its frames (no GT).
+    #[arg(long, value_enum, default_value = "score", requires = "keep_top_fraction")]
+    pub rank_by: RankByArg,
     /// Use these reconstructions (JSON lines of depthmine records, e.g. from another SfM tool)
     /// instead of depthmine's own SIFT and two-view steps; a record's "sequence" is the input's
     /// path, file name or video id, its "frames" a planned pair. Unlisted pairs are rejected.
@@ -118,6 +122,15 @@ pub enum RankPer {
     Video,
     /// The reconstructions of each shot.
     Shot,
+}
+
+/// `--rank-by`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RankByArg {
+    /// QANet's score.
+    Score,
+    /// The mean of the score's and the agreement's normalised ranks in the group.
+    Fused,
 }
 
 fn has_glob(s: &str) -> bool {
@@ -222,6 +235,13 @@ pub fn mine_options(args: &MineArgs) -> Result<MineOptions> {
         );
     }
     o.threshold = (!args.no_filter).then_some(args.threshold.unwrap_or(MineOptions::DEFAULT_THRESHOLD));
+    if args.rank_by == RankByArg::Fused && args.keep_reconstructions {
+        // A frame may change reconstruction at the video's end, after its model was written.
+        return Err(CliError::bad_input(anyhow::anyhow!(
+            "--rank-by fused cannot be combined with --keep-reconstructions"
+        ))
+        .into());
+    }
     if let Some(fraction) = args.keep_top_fraction {
         o.threshold = args.threshold;
         o.top_fraction = Some(TopFraction {
@@ -229,6 +249,10 @@ pub fn mine_options(args: &MineArgs) -> Result<MineOptions> {
             scope: match args.rank_per {
                 RankPer::Video => RankScope::Video,
                 RankPer::Shot => RankScope::Shot,
+            },
+            by: match args.rank_by {
+                RankByArg::Score => RankBy::Score,
+                RankByArg::Fused => RankBy::ScoreAndAgreement,
             },
         });
     }

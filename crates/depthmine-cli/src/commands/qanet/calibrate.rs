@@ -55,12 +55,16 @@ fn tau_precision_yield(score: &[f64], quality: &[f64], tau: f64) -> (f64, f64) {
     precision_yield(quality, |i| score[i] >= tau)
 }
 
-/// (precision, yield) of keeping the top `fraction` of each sequence's scores (ties included).
+/// (precision, yield) of keeping the top `fraction` of each sequence's reconstructions (ties
+/// included), ranked as `mine --keep-top-fraction --rank-by` ranks them (`agreement`: each
+/// record's cross-reconstruction agreement, for the fused rank).
 fn top_fraction_precision_yield(
     records: &[depthmine_dataset::ReconstructionRecord],
     score: &[f64],
+    agreement: &[Option<f64>],
     quality: &[f64],
     fraction: f64,
+    by: depthmine_mine::RankBy,
 ) -> (f64, f64) {
     let mut names: Vec<&str> = records.iter().map(|r| r.sequence.as_str()).collect();
     names.sort_unstable();
@@ -72,9 +76,11 @@ fn top_fraction_precision_yield(
     let rule = depthmine_mine::TopFraction {
         fraction,
         scope: depthmine_mine::RankScope::Video,
+        by,
     };
-    let cutoffs = rule.cutoffs(score, &groups);
-    precision_yield(quality, |i| score[i] >= cutoffs[groups[i]])
+    let keys = rule.keys(score, agreement, &groups);
+    let cutoffs = rule.cutoffs(&keys, &groups);
+    precision_yield(quality, |i| keys[i] >= cutoffs[groups[i]])
 }
 
 pub fn run(args: &CalibrateArgs) -> Result<ExitStatus> {
@@ -114,7 +120,15 @@ pub fn run(args: &CalibrateArgs) -> Result<ExitStatus> {
     let default_tau = depthmine_mine::MineOptions::DEFAULT_THRESHOLD;
     let (p_default, y_default) = tau_precision_yield(&test_s, &test_q, default_tau);
     let calibrated = tau.map(|t| tau_precision_yield(&test_s, &test_q, t));
-    let (p_top, y_top) = top_fraction_precision_yield(&test, &test_s, &test_q, args.top_fraction);
+    // The agreement among the test records themselves (a sequence's reconstructions share frames).
+    let agreement: Vec<Option<f64>> =
+        depthmine_qanet::cross_reconstruction_consistency(&test, &depthmine_qanet::ConsistencyOptions::default())
+            .into_iter()
+            .map(|c| c.map(|c| c.agreement))
+            .collect();
+    let top = |by| top_fraction_precision_yield(&test, &test_s, &agreement, &test_q, args.top_fraction, by);
+    let (p_top, y_top) = top(depthmine_mine::RankBy::Score);
+    let (p_fused, y_fused) = top(depthmine_mine::RankBy::ScoreAndAgreement);
     if let Some(out) = &args.out {
         depthmine_dataset::write_atomically(out, serde_json::to_string_pretty(&calibration)?.as_bytes())?;
     }
@@ -125,6 +139,7 @@ pub fn run(args: &CalibrateArgs) -> Result<ExitStatus> {
         "test_precision": calibrated.map(|c| c.0), "test_yield": calibrated.map(|c| c.1),
         "default_tau": default_tau, "default_test_precision": p_default, "default_test_yield": y_default,
         "top_fraction": args.top_fraction, "top_fraction_test_precision": p_top, "top_fraction_test_yield": y_top,
+        "top_fraction_fused_test_precision": p_fused, "top_fraction_fused_test_yield": y_fused,
         "test_mean_quality": test_q.iter().sum::<f64>() / test_q.len() as f64,
     });
     if args.json {
@@ -145,13 +160,15 @@ pub fn run(args: &CalibrateArgs) -> Result<ExitStatus> {
     print_line(&format!(
         "calibrated on {} records, judged on {}: mean |expected − GT quality| {mae_calibrated:.3} (predicting the \
          training mean: {mae_constant:.3})\n{tau_text}\ndefault τ = {default_tau}: test precision {p_default:.3}, \
-         yield {:.0} %\ntop {:.0} % of each test sequence: precision {p_top:.3}, yield {:.0} % (test mean quality {:.3}: \
-         what a random choice keeps)",
+         yield {:.0} %\ntop {:.0} % of each test sequence: precision {p_top:.3}, yield {:.0} %; ranked by score and \
+         agreement (--rank-by fused): precision {p_fused:.3}, yield {:.0} % (test mean quality {:.3}: what a random \
+         choice keeps)",
         train.len(),
         test.len(),
         100.0 * y_default,
         100.0 * args.top_fraction,
         100.0 * y_top,
+        100.0 * y_fused,
         v["test_mean_quality"].as_f64().unwrap_or(f64::NAN)
     ))?;
     Ok(ExitStatus::Success)

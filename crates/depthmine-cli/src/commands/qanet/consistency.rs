@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 use depthmine_qanet::{
-    cross_reconstruction_consistency, default_device, evaluate_ranking, mean_ranks, spearman, Baseline,
+    cross_reconstruction_consistency, default_device, evaluate_ranking, fused_rank_keys, spearman, Baseline,
     ConsistencyOptions,
 };
 
@@ -31,12 +31,6 @@ pub struct ConsistencyArgs {
     /// One JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
-}
-
-/// Normalised ranks (0–1, ties averaged): the scale-free form in which two scores are fused.
-fn normalised_ranks(v: &[f64]) -> Vec<f64> {
-    let n = v.len().max(2) as f64 - 1.0;
-    mean_ranks(v).into_iter().map(|r| r / n).collect()
 }
 
 pub fn run(args: &ConsistencyArgs) -> Result<ExitStatus> {
@@ -71,11 +65,8 @@ pub fn run(args: &ConsistencyArgs) -> Result<ExitStatus> {
         .filter_map(|&i| consistency[i].map(|c| c.agreement))
         .collect();
     let qanet = model.score_records(&subset);
-    let fused: Vec<f64> = normalised_ranks(&qanet)
-        .iter()
-        .zip(normalised_ranks(&cons))
-        .map(|(a, b)| a + b)
-        .collect();
+    // The miner's `--rank-by fused` key (every judged record has an agreement here).
+    let fused = fused_rank_keys(&qanet, &cons.iter().map(|&c| Some(c)).collect::<Vec<_>>());
     let mut v = serde_json::json!({
         "records": records.len(),
         "with_partner": with.len(),
