@@ -3,8 +3,9 @@
 network when the training videos are real?
 
 1. Mines every real video in ../shared/data/video (driving, a street, a hotel walk, a room, an
-   object arc, handheld and in-car clips) five ways: YT (the default τ), YT-top30 (the relative
-   rule `--keep-top-fraction 0.3 --rank-per shot`, no τ), YT_UF (`--no-filter`), YT_UF-random
+   object arc, handheld and in-car clips) six ways: YT (the default τ), YT-top30 (the relative
+   rule `--keep-top-fraction 0.3 --rank-per shot`, no τ), YT-top30-fused (the same ranked by
+   score and agreement, `--rank-by fused`), YT_UF (`--no-filter`), YT_UF-random
    (random subsets of YT_UF with YT-top30's image count, one per training seed) and YT_Col (the
    pairs planned in YT_UF reconstructed by pycolmap, then `mine --reconstructions --no-filter`).
 2. Tests on every real RGB-D frame here (NYU, ICL-NUIM, TUM fr1/desk, TUM fr2, the TUM pairs,
@@ -101,6 +102,7 @@ def main():
     t0 = time.time()
     sets = {"YT": synthetic.mine(binary, videos, work / "YT", 0),
             "YT-top30": synthetic.mine(binary, videos, work / "YT-top30", 0, *TOP),
+            "YT-top30-fused": synthetic.mine(binary, videos, work / "YT-top30-fused", 0, *TOP, "--rank-by", "fused"),
             "YT_UF": synthetic.mine(binary, videos, work / "YT_UF", 0, "--no-filter")}
     col_records = work / "YT_Col_records.jsonl"
     col_counts = reconstruct_planned_pairs(work / "YT_UF", col_records)
@@ -117,7 +119,7 @@ def main():
     test_index, test_frames = synthetic.make_test_set("real", frames, test_dir, 2)
     print(f"test set: {test_frames} frames, up to 300 GT pairs each", flush=True)
     rows, rules = [], {}
-    for name in ["YT", "YT-top30", "YT_UF", "YT_UF-random", "YT_Col"]:
+    for name in ["YT", "YT-top30", "YT-top30-fused", "YT_UF", "YT_UF-random", "YT_Col"]:
         if counts[name] == 0:
             rows.append({"training_set": name, "images": 0, "whdr": [float("nan")], "runs": []})
             continue

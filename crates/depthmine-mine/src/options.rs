@@ -101,16 +101,16 @@ pub enum RankBy {
     Score,
     /// The mean of the score's and the cross-reconstruction agreement's normalised ranks within
     /// the group ([`depthmine_qanet::fused_rank_keys`]; a reconstruction without a partner
-    /// ranks by its score alone). Needs no GT; on the real RGB-D sets it ranks better than the
-    /// score alone (docs/benchmarks.md).
+    /// ranks by its score alone). Needs no GT; on the real RGB-D sets it orders GT quality
+    /// better than the score, but its top 30 % was no better there (docs/benchmarks.md).
     ScoreAndAgreement,
 }
 
 /// A relative keep rule: a reconstruction is kept only when its score (or its fused rank,
 /// [`RankBy`]) is among the top `fraction` of its video's (or shot's) reconstructions, ties
-/// included. Real footage scores
-/// lower than the renders τ was chosen on (docs/benchmarks.md), so an absolute τ keeps few of
-/// its images; a relative rule keeps a known share of every video whatever its score scale.
+/// included. Real footage scores lower than the renders τ was chosen on (docs/benchmarks.md),
+/// so an absolute τ keeps few of its images; a relative rule keeps a known share of every
+/// video whatever its score scale.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TopFraction {
     /// In (0, 1]: the share of reconstructions kept, rounded up (at least one per group).
