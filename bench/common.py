@@ -51,6 +51,12 @@ def median(v):
     return v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])
 
 
+def nanmean(v):
+    """Mean of the values that are not NaN (NaN when none is)."""
+    v = [x for x in v if x is not None and not math.isnan(x)]
+    return sum(v) / len(v) if v else float("nan")
+
+
 def timed(fn, reps):
     """Median wall time of `reps` calls of fn (ms) and the last result."""
     times, out = [], None

@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from common import OUT, build, ensure_venv, median, sh, timed  # noqa: E402
+from common import OUT, build, ensure_venv, median, nanmean, sh, timed  # noqa: E402
 
 
 def read_jsonl(path):
@@ -236,9 +236,8 @@ def main():
                 "n": len(ms),
                 "ok": sum(m["ok"] for m in ms),
                 "median_time_ms": median([m["time_ms"] for m in ms]),
-                "mean_recall": sum(m["recall"] for m in ms if not math.isnan(m["recall"])) / len(ms),
-                "mean_precision": median([m["precision"] for m in ms]) if False else
-                sum(m["precision"] for m in ms if not math.isnan(m["precision"])) / max(1, sum(not math.isnan(m["precision"]) for m in ms)),
+                "mean_recall": nanmean([m["recall"] for m in ms]),
+                "mean_precision": nanmean([m["precision"] for m in ms]),
                 "median_rot_deg": median([m["rot_deg"] for m in ms]),
                 "median_t_deg": median([m["t_deg"] for m in ms]),
                 "median_focal_rel_pct": 100 * median([m["focal_rel"] for m in ms]),
