@@ -77,11 +77,17 @@ pub fn write_report(layout: &Layout, manifests: &[VideoManifest], tau: Option<f6
     let t = totals(manifests);
     let mut html = String::from(HEAD);
     let relative = uses_relative_rule(manifests);
+    // `--rank-by fused` records the keys it ranked by.
+    let ranked = if manifests.iter().any(|m| !m.stats.relative_keys.is_empty()) {
+        "QANet score and cross-reconstruction agreement (fused rank)"
+    } else {
+        "QANet score"
+    };
     let filter = match (tau, relative) {
         (None, false) => "none (every reconstruction kept)".to_string(),
         (Some(t), false) => format!("QANet score ≥ τ = {t}"),
-        (None, true) => "a top fraction of each video's or shot's QANet scores".to_string(),
-        (Some(t), true) => format!("QANet score ≥ τ = {t} and in the top fraction of its video or shot"),
+        (None, true) => format!("the top fraction of each video or shot by {ranked}"),
+        (Some(t), true) => format!("QANet score ≥ τ = {t} and in the top fraction of its video or shot by {ranked}"),
     };
     let _ = write!(
         html,

@@ -920,6 +920,11 @@ fn a_relative_rule_keeps_a_share_of_every_shot_and_says_so() {
     assert!(keys.iter().all(|k| (0.0..=1.0).contains(k)), "{keys:?}");
     let kept = keys.iter().zip(&fused_cutoffs).filter(|(k, c)| k >= c).count();
     assert_eq!(manifest["stats"]["kept"].as_u64(), Some(kept as u64));
+    let report = std::fs::read_to_string(fused.join("report.html")).expect("report");
+    assert!(report.contains("fused rank"), "the report says what it ranked by");
+    assert!(!std::fs::read_to_string(out.join("report.html"))
+        .expect("report")
+        .contains("fused rank"));
     // A fraction outside (0, 1], --no-filter with it and --rank-by without it are refused.
     let bad_out = dir.join("bad");
     for bad in [
