@@ -66,6 +66,23 @@ fn records(out: &Path) -> Vec<serde_json::Value> {
         .collect()
 }
 
+/// Every manifest of a dataset folder.
+fn manifests_of(out: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_dir(out.join("manifests"))
+        .expect("manifests")
+        .map(|e| serde_json::from_str(&std::fs::read_to_string(e.expect("entry").path()).expect("read")).expect("json"))
+        .collect()
+}
+
+/// The numbers of a JSON array (`key` names it in the panic message).
+fn f64s(v: &serde_json::Value, key: &str) -> Vec<f64> {
+    v.as_array()
+        .unwrap_or_else(|| panic!("{key}"))
+        .iter()
+        .filter_map(|v| v.as_f64())
+        .collect()
+}
+
 /// (agreeing pairs, compared pairs) of a dataset against the synthetic GT depth of `seqs`
 /// (video file name → its sequence).
 fn gt_agreement(out: &Path, seqs: &[(&str, &Path)]) -> (usize, usize) {
@@ -171,10 +188,7 @@ fn real_clips_mine_into_a_valid_dataset() {
         "--no-progress",
     ]));
     println!("{text}");
-    let manifests: Vec<serde_json::Value> = std::fs::read_dir(out.join("manifests"))
-        .expect("manifests")
-        .map(|e| serde_json::from_str(&std::fs::read_to_string(e.expect("entry").path()).expect("read")).expect("json"))
-        .collect();
+    let manifests = manifests_of(&out);
     assert_eq!(manifests.len(), 3);
     for m in &manifests {
         assert_eq!(m["status"], "done", "{m}");
@@ -852,23 +866,12 @@ fn a_relative_rule_keeps_a_share_of_every_shot_and_says_so() {
     let run: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).expect("run.json")).expect("json");
     assert!(run["threshold"].is_null(), "no τ unless asked: {run}");
-    let manifests: Vec<serde_json::Value> = std::fs::read_dir(out.join("manifests"))
-        .expect("manifests")
-        .map(|e| serde_json::from_str(&std::fs::read_to_string(e.expect("entry").path()).expect("read")).expect("json"))
-        .collect();
+    let manifests = manifests_of(&out);
     let stats = &manifests[0]["stats"];
-    let scores: Vec<f64> = stats["scores"]
-        .as_array()
-        .expect("scores")
-        .iter()
-        .filter_map(|v| v.as_f64())
-        .collect();
-    let cutoffs: Vec<f64> = stats["relative_cutoffs"]
-        .as_array()
-        .expect("relative_cutoffs")
-        .iter()
-        .filter_map(|v| v.as_f64())
-        .collect();
+    let (scores, cutoffs) = (
+        f64s(&stats["scores"], "scores"),
+        f64s(&stats["relative_cutoffs"], "relative_cutoffs"),
+    );
     assert_eq!(cutoffs.len(), scores.len());
     let kept = scores.iter().zip(&cutoffs).filter(|(s, c)| s >= c).count();
     assert_eq!(stats["kept"].as_u64(), Some(kept as u64));
@@ -895,26 +898,8 @@ fn a_relative_rule_keeps_a_share_of_every_shot_and_says_so() {
         "fused",
         "--no-progress",
     ]));
-    let manifest: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(
-            std::fs::read_dir(fused.join("manifests"))
-                .expect("manifests")
-                .next()
-                .expect("one manifest")
-                .expect("entry")
-                .path(),
-        )
-        .expect("read"),
-    )
-    .expect("json");
-    let numbers = |key: &str| -> Vec<f64> {
-        manifest["stats"][key]
-            .as_array()
-            .unwrap_or_else(|| panic!("{key}"))
-            .iter()
-            .filter_map(|v| v.as_f64())
-            .collect()
-    };
+    let manifest = &manifests_of(&fused)[0];
+    let numbers = |key: &str| f64s(&manifest["stats"][key], key);
     let (keys, fused_cutoffs) = (numbers("relative_keys"), numbers("relative_cutoffs"));
     assert_eq!(keys.len(), numbers("scores").len());
     assert!(keys.iter().all(|k| (0.0..=1.0).contains(k)), "{keys:?}");
@@ -968,18 +953,7 @@ fn saved_records_replay_the_mining_and_pseudo_label_qanet() {
         .map(|e| e.expect("entry").path())
         .collect();
     assert_eq!(files.len(), 1, "one file per video, no temporary left: {files:?}");
-    let manifest: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(
-            std::fs::read_dir(first.join("manifests"))
-                .expect("manifests")
-                .next()
-                .expect("one")
-                .expect("entry")
-                .path(),
-        )
-        .expect("read"),
-    )
-    .expect("json");
+    let manifest = &manifests_of(&first)[0];
     let lines = std::fs::read_to_string(&files[0]).expect("records");
     let reconstructed = manifest["stats"]["reconstructions"].as_u64().expect("count");
     assert!(reconstructed > 3);

@@ -194,7 +194,7 @@ impl VideoStats {
     pub fn reconstruction_kept(&self, i: usize, tau: Option<f64>) -> bool {
         let score = self.scores[i];
         let key = self.relative_keys.get(i).copied().unwrap_or(score);
-        tau.is_none_or(|t| score >= t) && self.relative_cutoffs.get(i).is_none_or(|&c| key >= c)
+        passes_keep_rule(score, tau, None) && passes_keep_rule(key, None, self.relative_cutoffs.get(i).copied())
     }
 }
 

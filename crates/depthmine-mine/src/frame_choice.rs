@@ -71,6 +71,10 @@ impl BestPerFrame {
         };
         let record = Arc::new(record);
         for (view, frame, other) in [(0, pair.first, pair.second), (1, pair.second, pair.first)] {
+            let wins = self.best.get(&frame).is_none_or(|c| rank > c.rank);
+            if !wins && self.others.is_none() {
+                continue;
+            }
             let candidate = Candidate {
                 score,
                 rank,
@@ -80,7 +84,6 @@ impl BestPerFrame {
                 timings,
                 geometry: geometry.clone(),
             };
-            let wins = self.best.get(&frame).is_none_or(|c| rank > c.rank);
             let loser = if wins {
                 self.best.insert(frame, candidate)
             } else {

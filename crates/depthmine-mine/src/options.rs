@@ -130,8 +130,11 @@ impl TopFraction {
             RankBy::ScoreAndAgreement => {
                 let mut keys = vec![f64::NAN; scores.len()];
                 let n_groups = groups.iter().max().map_or(0, |g| g + 1);
-                for g in 0..n_groups {
-                    let members: Vec<usize> = (0..scores.len()).filter(|&i| groups[i] == g).collect();
+                let mut by_group: Vec<Vec<usize>> = vec![Vec::new(); n_groups];
+                for (i, &g) in groups.iter().enumerate() {
+                    by_group[g].push(i);
+                }
+                for members in by_group {
                     let s: Vec<f64> = members.iter().map(|&i| scores[i]).collect();
                     let a: Vec<Option<f64>> = members.iter().map(|&i| agreements.get(i).copied().flatten()).collect();
                     for (&i, k) in members.iter().zip(depthmine_qanet::fused_rank_keys(&s, &a)) {

@@ -70,14 +70,15 @@ pub(crate) fn apply_top_fraction(
     stats.kept = (0..stats.scores.len())
         .filter(|&i| stats.reconstruction_kept(i, tau))
         .count();
+    // A reconstruction by its two frames, in either order (an image knows its frame and partner).
+    let undirected = |a: usize, b: usize| (a.min(b), a.max(b));
     let index: HashMap<(usize, usize), usize> = score_pairs
         .iter()
         .enumerate()
-        .map(|(i, p)| ((p.first.min(p.second), p.first.max(p.second)), i))
+        .map(|(i, p)| (undirected(p.first, p.second), i))
         .collect();
     let passes = |stats: &depthmine_dataset::manifest::VideoStats, r: &ImageRecord| {
-        let pair = (r.frame.min(r.paired_frame), r.frame.max(r.paired_frame));
-        match index.get(&pair) {
+        match index.get(&undirected(r.frame, r.paired_frame)) {
             Some(&i) => stats.reconstruction_kept(i, tau),
             // Every written image has its reconstruction among the scores; keep it if not.
             None => passes_keep_rule(r.score, tau, None),

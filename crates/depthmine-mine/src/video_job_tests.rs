@@ -212,20 +212,33 @@ fn frames_sift_cannot_use_are_warned_about_and_a_broken_first_frame_fails_the_vi
     let _ = std::fs::remove_dir_all(out);
 }
 
-#[test]
-fn a_top_fraction_keeps_exactly_the_images_of_the_best_reconstructions() {
+/// The same rendered clip mined with every reconstruction kept and under a top-fraction rule:
+/// (unfiltered manifest, its folder), (the rule's manifest, its folder).
+fn mine_unfiltered_and_top(
+    name: &str,
+    fraction: f64,
+    by: RankBy,
+) -> ((VideoManifest, PathBuf), (VideoManifest, PathBuf)) {
     let frames = rendered(48);
     let backend = Backend::default_available().expect("a SIFT backend");
     let mut all = MineOptions::new(backend);
     all.threshold = None;
-    let (every, every_out) = mine_with("top-all", "clip", &frames, [None, None], &all);
+    let every = mine_with(&format!("{name}-all"), "clip", &frames, [None, None], &all);
     let mut top = all.clone();
     top.top_fraction = Some(TopFraction {
-        fraction: 0.4,
+        fraction,
         scope: RankScope::Video,
-        by: RankBy::Score,
+        by,
     });
-    let (m, out) = mine_with("top-40", "clip", &frames, [None, None], &top);
+    (
+        every,
+        mine_with(&format!("{name}-top"), "clip", &frames, [None, None], &top),
+    )
+}
+
+#[test]
+fn a_top_fraction_keeps_exactly_the_images_of_the_best_reconstructions() {
+    let ((every, every_out), (m, out)) = mine_unfiltered_and_top("top-40", 0.4, RankBy::Score);
     assert_eq!(m.stats.scores, every.stats.scores, "the rule changes no score");
     assert_eq!(m.stats.relative_cutoffs.len(), m.stats.scores.len());
     let n = m.stats.scores.len();
@@ -270,18 +283,7 @@ fn a_top_fraction_keeps_exactly_the_images_of_the_best_reconstructions() {
 
 #[test]
 fn a_fused_top_fraction_ranks_by_score_and_agreement_and_keeps_those_images() {
-    let frames = rendered(48);
-    let backend = Backend::default_available().expect("a SIFT backend");
-    let mut all = MineOptions::new(backend);
-    all.threshold = None;
-    let (every, every_out) = mine_with("fused-all", "clip", &frames, [None, None], &all);
-    let mut top = all.clone();
-    top.top_fraction = Some(TopFraction {
-        fraction: 0.5,
-        scope: RankScope::Video,
-        by: RankBy::ScoreAndAgreement,
-    });
-    let (m, out) = mine_with("fused-50", "clip", &frames, [None, None], &top);
+    let ((every, every_out), (m, out)) = mine_unfiltered_and_top("fused-50", 0.5, RankBy::ScoreAndAgreement);
     let n = m.stats.scores.len();
     assert!(n >= 5, "enough reconstructions to rank: {n}");
     assert_eq!(m.stats.scores, every.stats.scores, "the rule changes no score");
