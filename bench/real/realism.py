@@ -14,17 +14,26 @@ every real RGB-D set, beside the same run on the clean renders.
 per-sequence amount (scripts/offcentre-sequences.sh): the principal point is then not the image
 centre, as on real cameras, while SfM assumes it is.
 
+--synth "FLAGS" first renders the training sequences again (same seeds, same scenes) with those
+extra `depthmine synth` flags, e.g. "--distortion 0.1" (radial lens distortion) or
+"--rolling-shutter 0.8" (a rolling shutter), whose amounts each sequence draws from its seed.
+
+--build-seed N samples the training pairs with another seed (default 1000): the same renders and
+codec, other pairs — a control for how much resampling alone moves the real figures.
+
 --mix SET,... also trains on those record sets (folders under --data, e.g. train,train-h264-crf35),
 concatenated with the coded one; records of one sequence share its name in every set, so a
 sequence stays on one side of the train/validation split.
 
-Usage: python3 bench/real/realism.py [--crf 28] [--vf FILTER] [--offcentre DX,DY] [--mix SET,...]
+Usage: python3 bench/real/realism.py [--crf 28] [--vf FILTER] [--synth FLAGS] [--build-seed N] [--offcentre DX,DY] [--mix SET,...]
                                      [--seeds 0,1,2,3] [--coded-only] [--out bench/out/realism]
 """
 import argparse
 import json
+import shlex
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -33,10 +42,34 @@ from common import OUT, ROOT, build  # noqa: E402
 from pseudo import gap_share_rows, real_set_files, synthetic_sets, train_and_evaluate  # noqa: E402
 from run import run  # noqa: E402
 
+def render_again(cli, clean, out, flags):
+    """The clean training sequences rendered again with `flags` (seeds from their names, 40 frames
+    and the textures as scripts/build-synthetic-set.sh gives them); sequences already there are kept."""
+    textures = ROOT.parent / "shared" / "data" / "textures"
+    out.mkdir(parents=True, exist_ok=True)
+
+    def one(seq):
+        target = out / seq.name
+        if (target / "rgb.txt").exists():
+            return
+        cmd = [cli, "-q", "synth", "--out", target, "--seed", seq.name.removeprefix("seq"), "--frames", "40",
+               *(["--textures", textures] if textures.is_dir() else []), *flags]
+        r = run(cmd)
+        if r.returncode != 0:
+            sys.exit(f"synth {seq.name}: {r.stderr}")
+
+    with ThreadPoolExecutor(2) as pool:
+        list(pool.map(one, sorted(clean.glob("seq*"))))
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--crf", type=int, default=28)
     ap.add_argument("--vf", default="", help="an ffmpeg filter before encoding, e.g. noise=alls=6:allf=t (sensor noise)")
+    ap.add_argument("--build-seed", type=int, default=1000,
+                    help="seed of the pairs `qanet build-set` samples (another one: a control for resampling alone)")
+    ap.add_argument("--synth", default="", help="extra `depthmine synth` flags to render the training sequences with")
     ap.add_argument("--offcentre", default="", help="DX,DY: crop each sequence off-centre first")
     ap.add_argument("--mix", default="", help="SET,...: record sets under --data to train on with the coded one")
     ap.add_argument("--seeds", default="0,1,2,3")
@@ -50,6 +83,10 @@ def main():
     clean_train, test_set = synthetic_sets(cli, args.data)
     tag = "".join(c if c.isalnum() else "-" for c in args.vf)
     sequences = args.data / "train" / "sequences"
+    if args.synth:
+        name = "".join(c if c.isalnum() or c == "." else "-" for c in args.synth).strip("-")
+        tag = name + (f"-{tag}" if tag else "")
+        sequences = render_again(cli, sequences, args.data / f"train-{name}" / "sequences", shlex.split(args.synth))
     if args.offcentre:
         dx, dy = (int(v) for v in args.offcentre.split(","))
         tag = f"offcentre{dx}x{dy}" + (f"-{tag}" if tag else "")
@@ -60,10 +97,12 @@ def main():
     coded = args.data / (f"train-h264-crf{args.crf}" + (f"-{tag}" if tag else ""))
     subprocess.check_call(["bash", "scripts/h264-sequences.sh", str(sequences), str(coded / "sequences"),
                            str(args.crf), args.vf], cwd=ROOT)
-    coded_train = coded / "set.jsonl"
+    coded_train = coded / ("set.jsonl" if args.build_seed == 1000 else f"set-pairs{args.build_seed}.jsonl")
+    if args.build_seed != 1000:
+        tag += f"-pairs{args.build_seed}"
     if not coded_train.exists():
         r = run([cli, "-q", "qanet", "build-set", "--rgbd", *sorted((coded / "sequences").glob("seq*")),
-                 "--pairs-per-sequence", "30", "--gap", "1:20", "--seed", "1000", "--out", coded_train,
+                 "--pairs-per-sequence", "30", "--gap", "1:20", "--seed", str(args.build_seed), "--out", coded_train,
                  "--no-progress"])
         if r.returncode != 0:
             sys.exit(f"build-set: {r.stderr}")
@@ -75,9 +114,11 @@ def main():
         coded_train, tag = mixed, tag + "-mix-" + args.mix.replace(",", "-")
     sets, real = real_set_files(cli, args.out / "real_sets")
     results = {}
-    coded_name = (f"H.264 CRF {args.crf}" + (f" after {args.vf}" if args.vf else "")
+    coded_name = ((f"rendered with {args.synth}, " if args.synth else "")
+                  + f"H.264 CRF {args.crf}" + (f" after {args.vf}" if args.vf else "")
                   + (f", cropped off-centre by {args.offcentre}" if args.offcentre else "")
-                  + (f", mixed with {args.mix}" if args.mix else ""))
+                  + (f", mixed with {args.mix}" if args.mix else "")
+                  + (f", pairs sampled with seed {args.build_seed}" if args.build_seed != 1000 else ""))
     variants = [("clean renders", clean_train), (coded_name, coded_train)]
     for name, train_set in variants[1:] if args.coded_only else variants:
         for seed in args.seeds.split(","):

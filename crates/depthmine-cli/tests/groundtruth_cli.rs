@@ -324,3 +324,56 @@ fn build_set_reports_unreadable_inputs() {
     assert!(!dir.join("x.jsonl").exists());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn synth_draws_a_lens_per_sequence_and_refuses_impossible_ones() {
+    let dir = tmp_dir("lens");
+    let render = |name: &str, extra: &[&str]| {
+        let out = dir.join(name);
+        let mut args = vec![
+            "synth",
+            "--out",
+            s(&out),
+            "--seed",
+            "21",
+            "--frames",
+            "3",
+            "--scenario",
+            "general",
+        ];
+        args.extend_from_slice(extra);
+        let stdout = ok(&depthmine(&args));
+        let meta: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("scenario.json")).expect("scenario.json"))
+                .expect("json");
+        (out, stdout, meta)
+    };
+    let (pinhole, _, meta) = render("pinhole", &[]);
+    assert_eq!(meta["lens"]["k1"].as_f64(), Some(0.0));
+    assert_eq!(meta["lens"]["readout_frames"].as_f64(), Some(0.0));
+    let (lens, stdout, meta) = render("lens", &["--distortion", "0.1", "--rolling-shutter", "1"]);
+    let k1 = meta["lens"]["k1"].as_f64().expect("k1");
+    let readout = meta["lens"]["readout_frames"].as_f64().expect("readout");
+    assert!(
+        k1 != 0.0 && k1.abs() <= 0.1 && readout > 0.0 && readout <= 1.0,
+        "{meta}"
+    );
+    assert!(
+        stdout.contains("distortion k1") && stdout.contains("rolling shutter"),
+        "{stdout}"
+    );
+    let bytes = |p: &Path| std::fs::read(p).expect("frame");
+    assert_ne!(bytes(&pinhole.join("rgb/0001.png")), bytes(&lens.join("rgb/0001.png")));
+    // The same scene: poses and intrinsics do not depend on the lens.
+    for file in ["groundtruth.txt", "intrinsics.txt"] {
+        assert_eq!(bytes(&pinhole.join(file)), bytes(&lens.join(file)), "{file}");
+    }
+    for bad in ["--distortion=0.5", "--rolling-shutter=2", "--distortion=-0.1"] {
+        let out = dir.join("bad");
+        let r = depthmine(&["synth", "--out", s(&out), "--frames", "3", bad]);
+        assert_eq!(r.status.code(), Some(2), "{bad:?}");
+        assert!(String::from_utf8_lossy(&r.stderr).contains("bound"), "{bad:?}");
+        assert!(!out.exists(), "nothing is written for {bad:?}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

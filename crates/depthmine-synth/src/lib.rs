@@ -14,6 +14,7 @@
 
 #![warn(missing_docs)]
 
+mod lens;
 mod render;
 mod scenario;
 mod scene;
@@ -23,6 +24,7 @@ mod writer;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+pub use lens::Lens;
 pub use render::{render_frame, RenderedFrame};
 pub use scenario::{draw_scene, CameraPath, Photometry, Scenario, SceneSpec};
 pub use scene::{Object, Shape};
@@ -44,6 +46,12 @@ pub struct SynthOptions {
     pub scenario: Option<Scenario>,
     /// Range of the horizontal field of view, degrees. Default 30–100.
     pub hfov_range_deg: (f64, f64),
+    /// Bound of the radial distortion [`Lens::k1`], drawn per sequence in ±this. Default 0
+    /// (pinhole); at most 0.3.
+    pub distortion_k1_max: f64,
+    /// Bound of the rolling-shutter readout [`Lens::readout_frames`], frame intervals, drawn
+    /// per sequence in [0, this]. Default 0 (global shutter); at most 1.
+    pub readout_max_frames: f64,
 }
 
 impl Default for SynthOptions {
@@ -55,6 +63,8 @@ impl Default for SynthOptions {
             height: 240,
             scenario: None,
             hfov_range_deg: (30.0, 100.0),
+            distortion_k1_max: 0.0,
+            readout_max_frames: 0.0,
         }
     }
 }
@@ -102,6 +112,14 @@ impl SynthOptions {
         if !(a > 1.0 && a <= b && b < 170.0) {
             return Err(SynthError::InvalidOptions(
                 "hfov range must satisfy 1 < min ≤ max < 170".into(),
+            ));
+        }
+        if !(0.0..=0.3).contains(&self.distortion_k1_max) {
+            return Err(SynthError::InvalidOptions("distortion bound must be in 0..=0.3".into()));
+        }
+        if !(0.0..=1.0).contains(&self.readout_max_frames) {
+            return Err(SynthError::InvalidOptions(
+                "rolling-shutter readout bound must be in 0..=1 frame intervals".into(),
             ));
         }
         Ok(())
@@ -157,4 +175,6 @@ pub struct SynthSummary {
     pub frames: usize,
     /// Objects that move.
     pub moving_objects: usize,
+    /// The lens drawn.
+    pub lens: Lens,
 }

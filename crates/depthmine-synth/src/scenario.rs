@@ -8,6 +8,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::lens::Lens;
 use crate::scene::{Object, Shape};
 use crate::texture::{Photo, Texture};
 
@@ -116,7 +117,11 @@ pub struct CameraPath {
 impl CameraPath {
     /// `world_from_cam` rotation and camera centre at frame k.
     pub fn pose(&self, k: usize) -> (Rotation3<f64>, Vector3<f64>) {
-        let t = k as f64;
+        self.pose_at(k as f64)
+    }
+
+    /// The same at time `t`, in frames (between frames: a rolling shutter's rows).
+    pub fn pose_at(&self, t: f64) -> (Rotation3<f64>, Vector3<f64>) {
         let w = |a: f64, b: f64| (0.37 * t + a).sin() * 0.6 + (0.23 * t + b).sin() * 0.4;
         let centre =
             Vector3::from(self.velocity_m) * t + Vector3::new(w(0.0, 1.0), w(2.0, 0.5), w(4.0, 3.0)) * self.wobble_m;
@@ -143,6 +148,8 @@ pub struct SceneSpec {
     pub path: CameraPath,
     /// Exposure, noise and blur.
     pub photometry: Photometry,
+    /// Lens distortion and rolling shutter ([`Lens::PINHOLE`] from [`draw_scene`]).
+    pub lens: Lens,
 }
 
 fn colour(rng: &mut ChaCha8Rng, lo: f32, hi: f32) -> [f32; 3] {
@@ -386,5 +393,6 @@ pub fn draw_scene(
         objects,
         path,
         photometry,
+        lens: Lens::PINHOLE,
     }
 }

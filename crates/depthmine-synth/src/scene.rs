@@ -53,9 +53,9 @@ impl Object {
         self.velocity.norm() > 0.0
     }
 
-    /// The shape moved to frame `k`.
-    fn at_frame(&self, k: usize) -> Shape {
-        let d = self.velocity * k as f64;
+    /// The shape moved to time `t`, in frames.
+    fn at_time(&self, t: f64) -> Shape {
+        let d = self.velocity * t;
         match &self.shape {
             Shape::Quad { origin, axis_u, axis_v } => Shape::Quad {
                 origin: origin + d,
@@ -183,11 +183,11 @@ pub struct FrameScene<'a> {
 }
 
 impl<'a> FrameScene<'a> {
-    /// The scene at frame `frame` (moving objects moved).
-    pub fn new(objects: &'a [Object], frame: usize) -> Self {
+    /// The scene at time `t_frames` (moving objects moved; fractional under a rolling shutter).
+    pub fn new(objects: &'a [Object], t_frames: f64) -> Self {
         Self {
             objects,
-            shapes: objects.iter().map(|o| o.at_frame(frame)).collect(),
+            shapes: objects.iter().map(|o| o.at_time(t_frames)).collect(),
         }
     }
 
@@ -245,7 +245,7 @@ mod tests {
                 yaw_rad: 0.3,
             }),
         ];
-        let scene = FrameScene::new(&objects, 0);
+        let scene = FrameScene::new(&objects, 0.0);
         let o = Vector3::zeros();
         let h = scene.cast(&o, &Vector3::new(0.0, 0.0, 1.0)).expect("sphere");
         assert_eq!(h.object, 1);

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use image::{ImageBuffer, Luma, Rgb};
 use nalgebra::UnitQuaternion;
 
+use crate::lens::Lens;
 use crate::render::render_frame;
 use crate::scenario::draw_scene;
 use crate::texture::Photo;
@@ -50,13 +51,22 @@ pub fn write_sequence(
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "synth".into());
+    let mut spec = draw_scene(options.seed, options.scenario, options.hfov_range_deg, photos);
+    spec.lens = Lens::draw(options.seed, options.distortion_k1_max, options.readout_max_frames);
+    let focal_px = (f64::from(options.width) / 2.0) / (spec.hfov_deg.to_radians() / 2.0).tan();
+    let corner_r2 =
+        (f64::from(options.width).powi(2) + f64::from(options.height).powi(2)) / (4.0 * focal_px * focal_px);
+    if !spec.lens.is_monotone_to(corner_r2) {
+        return Err(SynthError::InvalidOptions(format!(
+            "distortion k1 = {:.3} folds the image corners at HFOV {:.1}° (seed {}); lower the distortion bound or the field of view",
+            spec.lens.k1, spec.hfov_deg, options.seed
+        )));
+    }
     let tmp: PathBuf = out.with_file_name(format!(".{name}.partial-{}", std::process::id()));
     std::fs::remove_dir_all(&tmp).ok();
     for sub in ["rgb", "depth", "mask"] {
         std::fs::create_dir_all(tmp.join(sub)).map_err(io(&tmp))?;
     }
-    let spec = draw_scene(options.seed, options.scenario, options.hfov_range_deg, photos);
-    let focal_px = (f64::from(options.width) / 2.0) / (spec.hfov_deg.to_radians() / 2.0).tan();
     let moving_objects = spec.objects.iter().filter(|o| o.is_moving()).count();
     let (mut rgb_txt, mut depth_txt, mut mask_txt, mut gt_txt) =
         (String::new(), String::new(), String::new(), String::new());
@@ -126,6 +136,7 @@ pub fn write_sequence(
         focal_px,
         frames: options.frames,
         moving_objects,
+        lens: spec.lens,
     };
     let meta = serde_json::json!({
         "generator": concat!("depthmine-synth ", env!("CARGO_PKG_VERSION")),
@@ -139,6 +150,7 @@ pub fn write_sequence(
         "moving_objects": moving_objects,
         "photometry": spec.photometry,
         "camera_path": spec.path,
+        "lens": spec.lens,
     });
     write(
         "scenario.json",

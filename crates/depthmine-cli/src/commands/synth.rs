@@ -29,6 +29,14 @@ pub struct SynthArgs {
     /// Folder of photographs used as textures (besides procedural ones); none if omitted.
     #[arg(long)]
     pub textures: Option<PathBuf>,
+    /// Radial lens distortion: each sequence draws k1 in ±this (ray = m·(1 + k1·|m|²) for the
+    /// normalised pixel m; positive is barrel). 0 = pinhole; at most 0.3, and folding corners are refused.
+    #[arg(long, default_value_t = 0.0, value_name = "K1_MAX")]
+    pub distortion: f64,
+    /// Rolling shutter: each sequence draws a top-to-bottom readout time in [0, this] frame
+    /// intervals (the middle row at the frame's time and pose). 0 = global shutter; at most 1.
+    #[arg(long, default_value_t = 0.0, value_name = "FRAMES")]
+    pub rolling_shutter: f64,
 }
 
 pub fn parse_size(s: &str) -> Result<(u32, u32)> {
@@ -39,6 +47,17 @@ pub fn parse_size(s: &str) -> Result<(u32, u32)> {
         w.trim().parse().with_context(|| format!("bad width in {s:?}"))?,
         h.trim().parse().with_context(|| format!("bad height in {s:?}"))?,
     ))
+}
+
+fn lens_note(lens: &depthmine_synth::Lens) -> String {
+    let mut note = String::new();
+    if lens.k1 != 0.0 {
+        note.push_str(&format!(", distortion k1 {:+.3}", lens.k1));
+    }
+    if lens.is_rolling() {
+        note.push_str(&format!(", rolling shutter {:.2} frames", lens.readout_frames));
+    }
+    note
 }
 
 pub fn run(args: &SynthArgs) -> Result<ExitStatus> {
@@ -63,6 +82,8 @@ pub fn run(args: &SynthArgs) -> Result<ExitStatus> {
         width,
         height,
         scenario,
+        distortion_k1_max: args.distortion,
+        readout_max_frames: args.rolling_shutter,
         ..Default::default()
     };
     let t = Instant::now();
@@ -74,13 +95,14 @@ pub fn run(args: &SynthArgs) -> Result<ExitStatus> {
     })?;
     let secs = t.elapsed().as_secs_f64();
     print_line(&format!(
-        "wrote {} frames ({}×{}, {}, HFOV {:.1}°, {} moving objects) to {} in {:.2} s ({:.1} frames/s)",
+        "wrote {} frames ({}×{}, {}, HFOV {:.1}°, {} moving objects{}) to {} in {:.2} s ({:.1} frames/s)",
         summary.frames,
         width,
         height,
         summary.scenario.name(),
         summary.hfov_deg,
         summary.moving_objects,
+        lens_note(&summary.lens),
         args.out.display(),
         secs,
         summary.frames as f64 / secs
