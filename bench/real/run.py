@@ -97,7 +97,7 @@ def calibrations(cli, out, sets):
 
 def evaluate(cli, jsonl):
     """QANet's eval, plus the cross-reconstruction consistency (no GT) and how it ranks."""
-    row = json.loads(run([cli, "qanet", "eval", "--data", jsonl, "--json"]).stdout)
+    row = json.loads(run([cli, "qanet", "eval", "--data", jsonl, "--json", "--bootstrap", "1000"]).stdout)
     row["consistency"] = json.loads(run([cli, "qanet", "consistency", "--data", jsonl, "--json"]).stdout)
     return row
 
@@ -175,23 +175,29 @@ def num(v, digits=3):
 
 def markdown(sets, calib, videos):
     md = ["### QANet on real RGB-D sets (the shipped model)", "",
-          "| set | reconstructions | AUC | upper | random | gap share | reproj. error | inlier count | tri. angle | focal obs. |",
-          "|---|---|---|---|---|---|---|---|---|---|"]
+          "95 %: the gap share's percentile interval over 1000 resamples of the set's reconstructions (with "
+          "replacement); above every hand-made: the share of those resamples in which QANet's gap share beats "
+          "every hand-made ranking's (`qanet eval --bootstrap`).", "",
+          "| set | reconstructions | AUC | upper | random | gap share | 95 % (resampled) | above every hand-made | reproj. error | inlier count | tri. angle | focal obs. |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in sets:
         if "skipped" in r:
-            md.append(f"| {r['set']} | skipped: {r['skipped']} | | | | | | | | |")
+            md.append(f"| {r['set']} | skipped: {r['skipped']} | | | | | | | | | | |")
             continue
         b = r["baselines"]
+        boot = r.get("bootstrap", {}).get("qanet")
 
         def f(v, digits=2):
             # One record has no ranking: eval reports null.
             return "—" if v is None else f"{v:.{digits}f}"
 
         md.append(f"| {r['set']} | {r['records']} | {f(r['auc'])} | {f(r['auc_upper'])} | {f(r['auc_random'])} | "
-                  f"{f(r['gap_share'], 3)} | {f(b['reprojection_error'])} | {f(b['inlier_count'])} | "
+                  f"{f(r['gap_share'], 3)} | "
+                  + (f"{boot['low']:.2f}–{boot['high']:.2f} | {100 * boot['best_share']:.0f} % | " if boot else "— | — | ")
+                  + f"{f(b['reprojection_error'])} | {f(b['inlier_count'])} | "
                   f"{f(b['median_triangulation_angle'])} | {f(b['focal_observability'])} |")
     for name, why in NOT_READ.items():
-        md.append(f"| {name} | not read: {why} | | | | | | | | |")
+        md.append(f"| {name} | not read: {why} | | | | | | | | | | |")
     md += ["", "### Cross-reconstruction consistency (no GT) on the same sets", "",
            "Reconstructions that share a frame with another; Spearman with GT quality, and the AUC gap share "
            "of each ranking on that subset.", "",

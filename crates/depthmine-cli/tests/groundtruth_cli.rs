@@ -199,8 +199,27 @@ fn synth_then_build_set_gives_scored_records() {
         "--data",
         s(&set),
         "--json",
+        "--bootstrap",
+        "200",
     ])))
     .expect("json");
+    // The bootstrap interval holds the point figure's neighbourhood and every hand-made ranking.
+    let b = &e["bootstrap"];
+    let (low, high) = (
+        b["qanet"]["low"].as_f64().expect("low"),
+        b["qanet"]["high"].as_f64().expect("high"),
+    );
+    assert!(
+        low <= b["qanet"]["median"].as_f64().expect("median") && low < high,
+        "{b}"
+    );
+    assert_eq!(b["resamples"].as_u64(), Some(200));
+    assert_eq!(
+        b["baselines"].as_object().map(|m| m.len()),
+        e["baselines"].as_object().map(|m| m.len())
+    );
+    let best = b["qanet"]["best_share"].as_f64().expect("best_share");
+    assert!((0.0..=1.0).contains(&best));
     for key in [
         "auc",
         "auc_upper",

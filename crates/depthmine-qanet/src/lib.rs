@@ -13,6 +13,7 @@
 #![warn(missing_docs)]
 
 mod baselines;
+mod bootstrap;
 mod calibration;
 mod consistency;
 mod cpu_score;
@@ -24,6 +25,7 @@ mod shipped;
 mod train;
 
 pub use baselines::{baseline_scores, evaluate_baselines, Baseline};
+pub use bootstrap::{bootstrap_gap_shares, BootstrapOptions, GapShareInterval};
 pub use burn::tensor::Device;
 pub use calibration::IsotonicCalibration;
 pub use consistency::{

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 use depthmine_dataset::ReconstructionRecord;
-use depthmine_qanet::{default_device, evaluate_ranking, Baseline};
+use depthmine_qanet::{bootstrap_gap_shares, default_device, evaluate_ranking, Baseline, BootstrapOptions};
 
 use crate::commands::qanet::baselines::read_set;
 use crate::exit::{CliError, ExitStatus};
@@ -25,6 +25,14 @@ pub struct EvalArgs {
     /// Write the curves (SVG) and the table (Markdown and JSON) into this folder.
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// Also resample the set's reconstructions this many times (with replacement) and give the
+    /// 95 % interval of each ranking's gap share, and how often QANet's beats every hand-made
+    /// one: on small sets the point figure alone says little. 0 = off.
+    #[arg(long, default_value_t = 0)]
+    pub bootstrap: usize,
+    /// Seed of the resampling.
+    #[arg(long, default_value_t = 0)]
+    pub bootstrap_seed: u64,
 }
 
 /// The model of `--model`, or the shipped one.
@@ -50,14 +58,37 @@ pub fn run(args: &EvalArgs) -> Result<ExitStatus> {
     let device = default_device(false);
     let model = load_model(args.model.as_ref(), &device)?;
     let (records, quality) = read_set_with_quality(&args.data)?;
-    let r = evaluate_ranking(&model.score_records(&records), &quality);
+    let scores = model.score_records(&records);
+    let r = evaluate_ranking(&scores, &quality);
     let baseline_reports = depthmine_qanet::evaluate_baselines(&records, &quality);
     let baselines: Vec<(Baseline, f64)> = baseline_reports.iter().map(|(b, r)| (*b, r.auc)).collect();
-    let table = serde_json::json!({
+    let mut table = serde_json::json!({
         "records": records.len(), "auc": r.auc, "auc_upper": r.auc_upper, "auc_random": r.auc_random,
         "gap_share": r.gap_share, "top10": r.top10, "top20": r.top20,
         "baselines": baselines.iter().map(|(b, a)| (b.name().to_string(), serde_json::json!(a))).collect::<serde_json::Map<_, _>>(),
     });
+    let bootstrap = (args.bootstrap > 0)
+        .then(|| {
+            let mut rankings = vec![scores.clone()];
+            rankings.extend(
+                Baseline::ALL
+                    .iter()
+                    .map(|&b| depthmine_qanet::baseline_scores(&records, b)),
+            );
+            let options = BootstrapOptions {
+                resamples: args.bootstrap,
+                seed: args.bootstrap_seed,
+                ..Default::default()
+            };
+            bootstrap_gap_shares(&rankings, &quality, &options)
+        })
+        .flatten();
+    if let Some(b) = &bootstrap {
+        table["bootstrap"] = serde_json::json!({
+            "resamples": args.bootstrap, "level": 0.95, "qanet": b[0],
+            "baselines": Baseline::ALL.iter().zip(&b[1..]).map(|(n, i)| (n.name().to_string(), serde_json::json!(i))).collect::<serde_json::Map<_, _>>(),
+        });
+    }
     if let Some(dir) = &args.report {
         write_report(dir, &r, &baseline_reports, &table)?;
     }
@@ -76,6 +107,27 @@ pub fn run(args: &EvalArgs) -> Result<ExitStatus> {
         );
         for (b, a) in &baselines {
             out.push_str(&format!("  {:<28} {a:.2} %\n", b.name()));
+        }
+        if let Some(b) = &bootstrap {
+            out.push_str(&format!(
+                "gap share over {} resamples of the reconstructions: QANet {:.3} (95 % {:.3} – {:.3}), above every hand-made ranking in {:.0} % of them\n",
+                args.bootstrap,
+                b[0].median,
+                b[0].low,
+                b[0].high,
+                100.0 * b[0].best_share
+            ));
+            for (n, i) in Baseline::ALL.iter().zip(&b[1..]) {
+                out.push_str(&format!(
+                    "  {:<28} {:.3} (95 % {:.3} – {:.3})\n",
+                    n.name(),
+                    i.median,
+                    i.low,
+                    i.high
+                ));
+            }
+        } else if args.bootstrap > 0 {
+            out.push_str("no resample has a quality gap: no bootstrap interval\n");
         }
         print_line(out.trim_end())?;
     }
