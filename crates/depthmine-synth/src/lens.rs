@@ -36,7 +36,8 @@ impl Lens {
         let mut rng = ChaCha8Rng::seed_from_u64(depthmine_dataset::seed::indexed(seed, LENS_STREAM));
         let (u, v): (f64, f64) = (rng.random_range(0.0..1.0), rng.random_range(0.0..1.0));
         Lens {
-            k1: k1_max * (2.0 * u - 1.0),
+            // Off means +0, not 0 × a negative draw (−0, which scenario.json would print).
+            k1: if k1_max > 0.0 { k1_max * (2.0 * u - 1.0) } else { 0.0 },
             readout_frames: readout_max_frames * v,
         }
     }
@@ -84,7 +85,13 @@ mod tests {
     fn a_pinhole_is_bit_exact_and_draws_are_independent() {
         assert_eq!(Lens::PINHOLE.ray(0.3, -0.7), (0.3, -0.7));
         assert_eq!(Lens::PINHOLE.row_time(5, 0, 240), 5.0);
-        assert_eq!(Lens::draw(7, 0.0, 0.0), Lens::PINHOLE);
+        for seed in 0..20 {
+            let off = Lens::draw(seed, 0.0, 0.0);
+            assert!(
+                off == Lens::PINHOLE && off.k1.is_sign_positive(),
+                "seed {seed}: {off:?}"
+            );
+        }
         let both = Lens::draw(7, 0.1, 0.8);
         assert_eq!(
             Lens::draw(7, 0.1, 0.0).k1,
