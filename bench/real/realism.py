@@ -42,6 +42,14 @@ from common import OUT, ROOT, build  # noqa: E402
 from pseudo import gap_share_rows, real_set_files, synthetic_sets, train_and_evaluate  # noqa: E402
 from run import run  # noqa: E402
 
+DEFAULT_BUILD_SEED = 1000  # the seed scripts/build-synthetic-set.sh samples the shipped recipe's pairs with
+
+
+def slug(text, keep=""):
+    """`text` as part of a folder or file name: characters other than alphanumerics and `keep` become '-'."""
+    return "".join(c if c.isalnum() or c in keep else "-" for c in text)
+
+
 def render_again(cli, clean, out, flags):
     """The clean training sequences rendered again with `flags` (seeds from their names, 40 frames
     and the textures as scripts/build-synthetic-set.sh gives them); sequences already there are kept."""
@@ -67,7 +75,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--crf", type=int, default=28)
     ap.add_argument("--vf", default="", help="an ffmpeg filter before encoding, e.g. noise=alls=6:allf=t (sensor noise)")
-    ap.add_argument("--build-seed", type=int, default=1000,
+    ap.add_argument("--build-seed", type=int, default=DEFAULT_BUILD_SEED,
                     help="seed of the pairs `qanet build-set` samples (another one: a control for resampling alone)")
     ap.add_argument("--synth", default="", help="extra `depthmine synth` flags to render the training sequences with")
     ap.add_argument("--offcentre", default="", help="DX,DY: crop each sequence off-centre first")
@@ -81,10 +89,11 @@ def main():
     cli = build() / "depthmine"
     args.out.mkdir(parents=True, exist_ok=True)
     clean_train, test_set = synthetic_sets(cli, args.data)
-    tag = "".join(c if c.isalnum() else "-" for c in args.vf)
+    tag = slug(args.vf)
+    resampled = args.build_seed != DEFAULT_BUILD_SEED
     sequences = args.data / "train" / "sequences"
     if args.synth:
-        name = "".join(c if c.isalnum() or c == "." else "-" for c in args.synth).strip("-")
+        name = slug(args.synth, keep=".").strip("-")
         tag = name + (f"-{tag}" if tag else "")
         sequences = render_again(cli, sequences, args.data / f"train-{name}" / "sequences", shlex.split(args.synth))
     if args.offcentre:
@@ -97,8 +106,8 @@ def main():
     coded = args.data / (f"train-h264-crf{args.crf}" + (f"-{tag}" if tag else ""))
     subprocess.check_call(["bash", "scripts/h264-sequences.sh", str(sequences), str(coded / "sequences"),
                            str(args.crf), args.vf], cwd=ROOT)
-    coded_train = coded / ("set.jsonl" if args.build_seed == 1000 else f"set-pairs{args.build_seed}.jsonl")
-    if args.build_seed != 1000:
+    coded_train = coded / (f"set-pairs{args.build_seed}.jsonl" if resampled else "set.jsonl")
+    if resampled:
         tag += f"-pairs{args.build_seed}"
     if not coded_train.exists():
         r = run([cli, "-q", "qanet", "build-set", "--rgbd", *sorted((coded / "sequences").glob("seq*")),
@@ -118,7 +127,7 @@ def main():
                   + f"H.264 CRF {args.crf}" + (f" after {args.vf}" if args.vf else "")
                   + (f", cropped off-centre by {args.offcentre}" if args.offcentre else "")
                   + (f", mixed with {args.mix}" if args.mix else "")
-                  + (f", pairs sampled with seed {args.build_seed}" if args.build_seed != 1000 else ""))
+                  + (f", pairs sampled with seed {args.build_seed}" if resampled else ""))
     variants = [("clean renders", clean_train), (coded_name, coded_train)]
     for name, train_set in variants[1:] if args.coded_only else variants:
         for seed in args.seeds.split(","):

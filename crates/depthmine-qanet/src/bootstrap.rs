@@ -67,15 +67,12 @@ pub fn bootstrap_gap_shares(
             *p = rng.random_range(0..n);
         }
         let q: Vec<f64> = pick.iter().map(|&i| quality[i]).collect();
-        if q.iter().all(|&v| v == q[0]) {
-            continue; // no gap to share (and rounding would make one up)
-        }
         let resampled: Vec<f64> = scores
             .iter()
             .map(|s| evaluate_ranking(&pick.iter().map(|&i| s[i]).collect::<Vec<_>>(), &q).gap_share)
             .collect();
         if resampled.iter().any(|g| g.is_nan()) {
-            continue;
+            continue; // all qualities equal: no gap to share
         }
         used += 1;
         for (k, &g) in resampled.iter().enumerate() {

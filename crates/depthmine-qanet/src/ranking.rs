@@ -59,11 +59,17 @@ pub fn evaluate_ranking(score: &[f64], quality: &[f64]) -> RankingReport {
     let auc_upper = auc_percent(&curve_upper);
     let auc_random = 100.0 * quality.iter().sum::<f64>() / quality.len().max(1) as f64;
     let gap = auc_upper - auc_random;
+    // Equal qualities leave no gap, though summing them in two orders can make one up (~1e-13).
+    let flat = quality.iter().all(|&q| q == quality[0]);
     RankingReport {
         auc,
         auc_upper,
         auc_random,
-        gap_share: if gap > 0.0 { (auc - auc_random) / gap } else { f64::NAN },
+        gap_share: if gap > 0.0 && !flat {
+            (auc - auc_random) / gap
+        } else {
+            f64::NAN
+        },
         top10: curve[9],
         top20: curve[19],
         curve,
@@ -142,6 +148,8 @@ mod tests {
         assert!(evaluate_ranking(&reversed, &quality).gap_share < 0.0);
         // A curve is non-increasing for the perfect ranking.
         assert!(r.curve_upper.windows(2).all(|w| w[0] >= w[1] - 1e-12));
+        // Equal qualities have no gap to share, whatever rounding makes of the two AUCs.
+        assert!(evaluate_ranking(&[1.0, 2.0, 3.0], &[0.7, 0.7, 0.7]).gap_share.is_nan());
     }
 
     #[test]
