@@ -16,7 +16,11 @@ network when the training videos are real?
    closer", a coin flip) as rows. Real videos have no GT depth, so there is no label-agreement
    column. Nothing else should run meanwhile: the budget is wall-clock time.
 
-Usage: python3 bench/table1/real.py [--minutes 3] [--seeds 0,1]
+With --ablate-row-channel every model is also trained without the network's row-coordinate input
+(`depth train --no-row-channel`, the published hourglass), interleaved with the default one so both
+meet the same machine, and the table gets a column for it.
+
+Usage: python3 bench/table1/real.py [--minutes 3] [--seeds 0,1] [--ablate-row-channel] [--sets YT,YT_UF]
 Results: bench/out/table1_real.{md,json}.
 """
 import argparse
@@ -42,6 +46,7 @@ _spec.loader.exec_module(synthetic)
 VIDEOS = ["bikes.mp4", "kitti07.mp4", "solidWhiteRight.mp4", "cut3r_hotel.mp4", "cut3r_room_13", "apple.mp4",
           "tree.avi", "carphone_pristine.mp4"]
 TOP = ["--keep-top-fraction", "0.3", "--rank-per", "shot"]
+SETS = ["YT", "YT-top30", "YT-top30-fused", "YT_UF", "YT_UF-random", "YT_Col"]
 
 
 def nearest(stamp, files):
@@ -70,14 +75,19 @@ def real_test_frames(data):
     return [(r, d) for r, d in frames if d is not None and r.exists()]
 
 
+def cell(v):
+    return f"{statistics.mean(v):.2f} % ({min(v):.2f}–{max(v):.2f})" if len(v) > 1 else f"{v[0]:.2f} %"
+
+
 def table(rows, test_name, rules, args, seconds):
-    md = [f"| Training set (real videos) | images | WHDR {test_name} |", "|---|---|---|"]
+    ablate = args.ablate_row_channel
+    md = [f"| Training set (real videos) | images | WHDR {test_name} |"
+          + (" without the row channel |" if ablate else ""), "|---|---|---|" + ("---|" if ablate else "")]
     for r in rows:
-        v = r["whdr"]
-        cell = f"{statistics.mean(v):.2f} % ({min(v):.2f}–{max(v):.2f})" if len(v) > 1 else f"{v[0]:.2f} %"
-        md.append(f"| {r['training_set']} | {r['images']} | {cell} |")
+        md.append(f"| {r['training_set']} | {r['images']} | {cell(r['whdr'])} |"
+                  + (f" {cell(r['whdr_no_row'])} |" if ablate else ""))
     for rule, v in rules.items():
-        md.append(f"| rule: {rule.replace('_', ' ')} | — | {v:.2f} % |")
+        md.append(f"| rule: {rule.replace('_', ' ')} | — | {v:.2f} % |" + (" — |" if ablate else ""))
     md += ["", f"Mean (min–max) over training seeds {args.seeds}; {args.minutes} min of training per model on this "
                f"machine; run of {seconds:.0f} s."]
     return "\n".join(md)
@@ -87,7 +97,14 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--minutes", type=float, default=3.0)
     ap.add_argument("--seeds", default="0,1")
+    ap.add_argument("--ablate-row-channel", action="store_true",
+                    help="also train every model without the row-coordinate input, interleaved")
+    ap.add_argument("--sets", default=",".join(SETS), help="training sets to train and test (all are mined)")
     args = ap.parse_args()
+    names = args.sets.split(",")
+    unknown = sorted(set(names) - set(SETS))
+    if unknown:
+        sys.exit(f"unknown training sets {unknown}; known: {SETS}")
     seeds = [int(x) for x in args.seeds.split(",")]
     ensure_venv()
     from colmap_pairs import reconstruct_planned_pairs
@@ -119,23 +136,27 @@ def main():
     test_index, test_frames = synthetic.make_test_set("real", frames, test_dir, 2)
     print(f"test set: {test_frames} frames, up to 300 GT pairs each", flush=True)
     rows, rules = [], {}
-    for name in ["YT", "YT-top30", "YT-top30-fused", "YT_UF", "YT_UF-random", "YT_Col"]:
+    variants = [("", [])] + ([("_no_row", ["--no-row-channel"])] if args.ablate_row_channel else [])
+    for name in names:
         if counts[name] == 0:
-            rows.append({"training_set": name, "images": 0, "whdr": [float("nan")], "runs": []})
+            rows.append({"training_set": name, "images": 0, "runs": [],
+                         **{f"whdr{tag}": [float("nan")] for tag, _ in variants}})
             continue
-        row = {"training_set": name, "images": counts[name], "whdr": [], "runs": []}
+        row = {"training_set": name, "images": counts[name], "runs": [], **{f"whdr{tag}": [] for tag, _ in variants}}
         for seed in seeds:
             index = (synthetic.random_subset(work / "YT_UF", counts["YT_UF-random"], seed) if name == "YT_UF-random"
                      else sets[name])
-            model = work / f"model_{name}_seed{seed}.dmd"
-            subprocess.check_call([str(binary), "depth", "train", "--train", str(index), "--out", str(model),
-                                   "--minutes", str(args.minutes), "--seed", str(seed), "--no-progress"])
-            r = json.loads(subprocess.check_output([str(binary), "depth", "eval", "--model", str(model), "--test",
-                                                    str(test_index), "--json"]))
-            row["whdr"].append(r["whdr"])
-            row["runs"].append({"seed": seed, **r})
-            rules = r.get("rules", rules)
-            print(json.dumps({"training_set": name, "seed": seed, "whdr": r["whdr"]}), flush=True)
+            for tag, flags in variants:
+                model = work / f"model_{name}_seed{seed}{tag}.dmd"
+                subprocess.check_call([str(binary), "depth", "train", "--train", str(index), "--out", str(model),
+                                       "--minutes", str(args.minutes), "--seed", str(seed), "--no-progress", *flags])
+                r = json.loads(subprocess.check_output([str(binary), "depth", "eval", "--model", str(model), "--test",
+                                                        str(test_index), "--json"]))
+                row[f"whdr{tag}"].append(r["whdr"])
+                row["runs"].append({"seed": seed, "variant": tag or "default", **r})
+                rules = r.get("rules", rules)
+                print(json.dumps({"training_set": name, "seed": seed, "variant": tag or "default", "whdr": r["whdr"]}),
+                      flush=True)
         rows.append(row)
     seconds = time.time() - t0
     text = table(rows, test_name, rules, args, seconds)

@@ -19,6 +19,9 @@
 Usage: python3 bench/table1/run.py [--clips 40] [--test-clips 8] [--frames 60] [--minutes 5] [--seeds 0,1]
        python3 bench/table1/run.py --seeds 2 --append   # more seeds into the last table (same options)
        python3 bench/table1/run.py --retable            # the table again from bench/out/table1.json
+       python3 bench/table1/run.py --sets YT,YT_UF-random --seeds 0 --ablate-row-channel
+           # each model also trained without the row-coordinate input (`depth train --no-row-channel`,
+           # the published hourglass), interleaved; results in bench/out/table1-row-ablation.{md,json}
 """
 import argparse
 import csv
@@ -172,18 +175,23 @@ def mine(binary, inputs, out, seed, *extra):
 
 
 # The paper's Table 1 (WHDR on DIW, %), for the layout.
+SETS = ["YT", "YT_UF", "YT_UF-random", "YT_Col"]
 PAPER = {"YT": ("YouTube3D", 19.01), "YT_UF": ("YT_UF", 25.11), "YT_Col": ("YT_Col", 34.47), "YT_UF-random": (None, None)}
 
 
 def table(rows, names, args, sessions):
+    ablate = getattr(args, "ablate_row_channel", False)
+    columns = [(n, "whdr", f"WHDR {n}") for n in names]
+    if ablate:
+        columns += [(n, "whdr_no_row", f"WHDR {n} without the row channel") for n in names]
     md = ["| Training set | paper: WHDR on DIW | images | pairs agreeing with GT | "
-          + " | ".join(f"WHDR {n}" for n in names) + " |",
-          "|---|---|---|---|" + "---|" * len(names)]
+          + " | ".join(c[2] for c in columns) + " |",
+          "|---|---|---|---|" + "---|" * len(columns)]
     for r in rows:
         label, paper = PAPER[r["training_set"]]
         cells = []
-        for n in names:
-            v = r["whdr"][n]
+        for n, key, _ in columns:
+            v = r[key][n]
             cells.append(f"{statistics.mean(v):.2f} % ({min(v):.2f}–{max(v):.2f})" if len(v) > 1 else f"{v[0]:.2f} %")
         agreement = r.get("gt_agreement")
         agreement = f"{agreement[0]:.2f} % of {agreement[1]}" if agreement else "—"
@@ -193,7 +201,7 @@ def table(rows, names, args, sessions):
     first = next((run for r in rows for run in r["runs"] if all("rules" in run.get(n, {}) for n in names)), None)
     if first:
         for rule in first[names[0]]["rules"]:
-            cells = [f"{first[n]['rules'][rule]:.2f} %" for n in names]
+            cells = [f"{first[n]['rules'][rule]:.2f} %" for n in names] + ["—"] * (len(columns) - len(names))
             md.append(f"| rule: {rule.replace('_', ' ')} | — | — | — | " + " | ".join(cells) + " |")
     md.append("")
     done = "; ".join(f"seeds {r['seeds']} in a run of {r['seconds']:.0f} s" for r in sessions)
@@ -252,8 +260,20 @@ def main():
     ap.add_argument("--retable", action="store_true", help="only recompute the GT agreement and the table of the last run")
     ap.add_argument("--append", action="store_true",
                     help="add these seeds' models to the last run's table (same clips and options; mining is redone and must give the same sets)")
+    ap.add_argument("--sets", default=",".join(SETS), help="training sets to train and test (YT and YT_UF are always mined)")
+    ap.add_argument("--ablate-row-channel", action="store_true",
+                    help="also train every model without the row-coordinate input, interleaved "
+                         "(results in bench/out/table1-row-ablation.{md,json})")
     args = ap.parse_args()
     seeds = [int(x) for x in args.seeds.split(",")]
+    names_to_train = args.sets.split(",")
+    if sorted(set(names_to_train) - set(SETS)):
+        sys.exit(f"unknown training sets in --sets {args.sets}; known: {SETS}")
+    if args.append and names_to_train != SETS:
+        sys.exit("--append adds seeds to every row of the last table: not with --sets")
+    if args.ablate_row_channel and (args.append or args.retable):
+        sys.exit("--ablate-row-channel writes a table of its own: not with --append or --retable")
+    stem = "table1-row-ablation" if args.ablate_row_channel else "table1"
     ensure_venv()
     from colmap_pairs import reconstruct_planned_pairs
 
@@ -283,10 +303,12 @@ def main():
             "YT_UF": mine(binary, train_seqs, work / "YT_UF", args.mine_seed, "--no-filter")}
     timings["mine_s"] = time.time() - t
     t = time.time()
-    col_records = work / "YT_Col_records.jsonl"
-    col_counts = reconstruct_planned_pairs(work / "YT_UF", col_records)
-    sets["YT_Col"] = mine(binary, train_seqs, work / "YT_Col", args.mine_seed, "--no-filter", "--reconstructions",
-                          col_records)
+    col_counts = {}
+    if "YT_Col" in names_to_train:  # pycolmap takes minutes: only when its row is trained
+        col_records = work / "YT_Col_records.jsonl"
+        col_counts = reconstruct_planned_pairs(work / "YT_UF", col_records)
+        sets["YT_Col"] = mine(binary, train_seqs, work / "YT_Col", args.mine_seed, "--no-filter", "--reconstructions",
+                              col_records)
     timings["colmap_s"] = time.time() - t
     yt_images = count_lines(sets["YT"])
     counts = {k: count_lines(v) for k, v in sets.items()}
@@ -299,20 +321,23 @@ def main():
     names = list(tests)
     rows = []
     t = time.time()
-    for name in ["YT", "YT_UF", "YT_UF-random", "YT_Col"]:
-        row = {"training_set": name, "images": counts[name], "whdr": {n: [] for n in names}, "runs": []}
+    variants = [("", [])] + ([("_no_row", ["--no-row-channel"])] if args.ablate_row_channel else [])
+    for name in names_to_train:
+        row = {"training_set": name, "images": counts[name], "runs": [],
+               **{f"whdr{tag}": {n: [] for n in names} for tag, _ in variants}}
         for seed in seeds:
             index = random_subset(work / "YT_UF", yt_images, seed) if name == "YT_UF-random" else sets[name]
-            model = work / f"model_{name}_seed{seed}.dmd"
-            subprocess.check_call([str(binary), "depth", "train", "--train", str(index), "--out", str(model), "--minutes",
-                                   str(args.minutes), "--seed", str(seed), "--no-progress"])
-            run = {"seed": seed}
-            for tname, (tindex, n) in tests.items():
-                r = json.loads(subprocess.check_output([str(binary), "depth", "eval", "--model", str(model), "--test", str(tindex), "--json"]))
-                row["whdr"][tname].append(r["whdr"])
-                run[tname] = r
-            row["runs"].append(run)
-            print(json.dumps({"training_set": name, **run}), flush=True)
+            for tag, flags in variants:
+                model = work / f"model_{name}_seed{seed}{tag}.dmd"
+                subprocess.check_call([str(binary), "depth", "train", "--train", str(index), "--out", str(model),
+                                       "--minutes", str(args.minutes), "--seed", str(seed), "--no-progress", *flags])
+                run = {"seed": seed, "variant": tag or "default"}
+                for tname, (tindex, n) in tests.items():
+                    r = json.loads(subprocess.check_output([str(binary), "depth", "eval", "--model", str(model), "--test", str(tindex), "--json"]))
+                    row[f"whdr{tag}"][tname].append(r["whdr"])
+                    run[tname] = r
+                row["runs"].append(run)
+                print(json.dumps({"training_set": name, **run}), flush=True)
         rows.append(row)
     timings["train_eval_s"] = time.time() - t
     add_agreement(rows, work, seeds)
@@ -322,8 +347,8 @@ def main():
         result = appended(json.loads((OUT / "table1.json").read_text()), result)
     text = table(result["rows"], names, argparse.Namespace(**result["args"]), result["sessions"])
     print(text)
-    (OUT / "table1.md").write_text(text + "\n")
-    (OUT / "table1.json").write_text(json.dumps(result, indent=1))
+    (OUT / f"{stem}.md").write_text(text + "\n")
+    (OUT / f"{stem}.json").write_text(json.dumps(result, indent=1))
 
 
 if __name__ == "__main__":

@@ -8,9 +8,23 @@ use std::fmt::Write as _;
 use anyhow::{Context, Result};
 use depthmine_dataset::manifest::{ImageRecord, StageTimings, VideoManifest, VideoStatus};
 use depthmine_dataset::{read_npy_f32, write_atomically, Layout, PairRejection};
-use depthmine_mine::draw_pairs;
+use depthmine_mine::{draw_pairs, encode_jpeg_rgb};
 
 const GALLERY: usize = 24;
+/// Widest gallery image, pixels: over twice the 280 CSS px it is shown at (sharp on high-DPI
+/// screens), and the width most mined frames have, so those are not resampled (a 640→560
+/// resize cost as much as the encoding it saved). A 1296×720 frame is shrunk 2× each way.
+const GALLERY_MAX_WIDTH: u32 = 640;
+
+/// `image` shrunk to at most [`GALLERY_MAX_WIDTH`] columns (aspect kept; image-rs's fast
+/// area-averaging `thumbnail`); narrower ones as they are.
+fn thumbnail(image: image::RgbImage) -> image::RgbImage {
+    if image.width() <= GALLERY_MAX_WIDTH {
+        return image;
+    }
+    let height = (u64::from(image.height()) * u64::from(GALLERY_MAX_WIDTH) / u64::from(image.width())).max(1) as u32;
+    image::imageops::thumbnail(&image, GALLERY_MAX_WIDTH, height)
+}
 
 fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
@@ -320,12 +334,11 @@ fn gallery_section(html: &mut String, layout: &Layout, manifests: &[VideoManifes
         ) else {
             continue;
         };
-        let Ok(drawn) = draw_pairs(&img.to_rgb8(), &ann, 80) else {
+        // Pair coordinates are fractions of the image, so they are drawn on the thumbnail.
+        let Ok(drawn) = draw_pairs(&thumbnail(img.to_rgb8()), &ann, 80) else {
             continue;
         };
-        let mut bytes = Vec::new();
-        let enc = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, 85);
-        if drawn.write_with_encoder(enc).is_ok() {
+        if let Ok(bytes) = encode_jpeg_rgb(drawn.as_raw(), drawn.width(), drawn.height(), 85) {
             write_atomically(&layout.path(&rel), &bytes)?;
             let _ = write!(
                 html,
@@ -341,4 +354,24 @@ fn gallery_section(html: &mut String, layout: &Layout, manifests: &[VideoManifes
     }
     html.push_str("</div>");
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thumbnails_shrink_wide_frames_only_and_keep_the_aspect() {
+        let wide = thumbnail(image::RgbImage::from_pixel(1296, 720, image::Rgb([10, 200, 30])));
+        assert_eq!((wide.width(), wide.height()), (640, 355));
+        assert_eq!(
+            wide.get_pixel(320, 177).0,
+            [10, 200, 30],
+            "colours survive the averaging"
+        );
+        let usual = thumbnail(image::RgbImage::new(640, 360));
+        assert_eq!((usual.width(), usual.height()), (640, 360));
+        let strip = thumbnail(image::RgbImage::new(5000, 1));
+        assert_eq!((strip.width(), strip.height()), (640, 1), "never zero rows");
+    }
 }

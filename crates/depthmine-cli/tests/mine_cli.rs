@@ -217,6 +217,22 @@ fn real_clips_mine_into_a_valid_dataset() {
         report.contains("τ = 5.610") && report.contains("<img src=\"report/"),
         "histogram with τ and a gallery"
     );
+    // Gallery images are thumbnails that decode (shown at 280 CSS px, written at most 640 wide).
+    let mut gallery = 0;
+    for entry in std::fs::read_dir(out.join("report")).expect("report/") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_some_and(|e| e == "jpg") {
+            let thumb = image::open(&path).expect("a gallery image decodes");
+            assert!(
+                thumb.width() <= 640 && thumb.width() > 0,
+                "{}: {} wide",
+                path.display(),
+                thumb.width()
+            );
+            gallery += 1;
+        }
+    }
+    assert!(gallery > 0, "a gallery image is written");
     // bikes.mp4 has reconstructions sharing a frame: their agreement is in the report and the
     // summary, split at τ.
     assert!(report.contains("Cross-reconstruction agreement (no GT)") && report.contains("score &lt; τ"));

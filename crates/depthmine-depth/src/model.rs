@@ -3,6 +3,12 @@
 //! next level, nearest ↑), the two added. Blocks are residual 3×3 conv + GroupNorm + ReLU
 //! (GroupNorm, unlike BatchNorm, behaves the same in training and inference and with batch 1).
 //! Width and depth are configurable so a small network trains on a CPU.
+//!
+//! Beyond Chen et al.: the stem may also see each pixel's row (`row_channel`, CoordConv, Liu et
+//! al. 2018). A convolution is translation-invariant, so without it the network can learn "lower
+//! in the image is closer" only from the zero padding at the borders, yet that one cue alone
+//! beats every network trained here on the real RGB-D frames (docs/benchmarks.md, Table 1 on
+//! real footage). Only the row: the training flips are horizontal, so a column carries nothing.
 
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
@@ -11,7 +17,7 @@ use burn::nn::{GroupNorm, GroupNormConfig, PaddingConfig2d};
 use burn::tensor::activation::relu;
 use burn::tensor::module::interpolate;
 use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
-use burn::tensor::{Device, Tensor};
+use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 /// Size of the network. Input sides must be multiples of 2^depth.
@@ -21,11 +27,19 @@ pub struct HourglassConfig {
     pub width: usize,
     /// Levels of nesting. Default 4.
     pub depth: usize,
+    /// The stem also sees each pixel's row, −0.5 (top) to 0.5 (bottom). Default true; model
+    /// files written before it existed say nothing and load as false.
+    #[serde(default)]
+    pub row_channel: bool,
 }
 
 impl Default for HourglassConfig {
     fn default() -> Self {
-        Self { width: 16, depth: 4 }
+        Self {
+            width: 16,
+            depth: 4,
+            row_channel: true,
+        }
     }
 }
 
@@ -114,6 +128,16 @@ pub struct Hourglass {
     up: Vec<Block>,
     head: Conv2d,
     pool: MaxPool2d,
+    /// Whether [`Hourglass::forward`] appends the row channel (a constant, not a parameter).
+    row_channel: bool,
+}
+
+/// `[batch, 1, height, width]`: each pixel centre's row, (y + 0.5) / height − 0.5.
+fn row_coordinates(batch: usize, height: usize, width: usize, device: &Device) -> Tensor<4> {
+    let rows: Vec<f32> = (0..height)
+        .flat_map(|y| std::iter::repeat_n((y as f32 + 0.5) / height as f32 - 0.5, width))
+        .collect();
+    Tensor::<4>::from_data(TensorData::new(rows, [1, 1, height, width]), device).repeat_dim(0, batch)
 }
 
 impl Hourglass {
@@ -121,7 +145,7 @@ impl Hourglass {
     pub fn new(config: &HourglassConfig, device: &Device) -> Self {
         let c = |l| config.channels(l);
         Self {
-            stem: Block::new(3, c(0), device),
+            stem: Block::new(3 + usize::from(config.row_channel), c(0), device),
             skip: (0..config.depth).map(|l| Block::new(c(l), c(l), device)).collect(),
             down: (0..config.depth).map(|l| Block::new(c(l), c(l + 1), device)).collect(),
             bottom: Block::new(c(config.depth), c(config.depth), device),
@@ -130,13 +154,20 @@ impl Hourglass {
                 .with_padding(PaddingConfig2d::Same)
                 .init(device),
             pool: MaxPool2dConfig::new([2, 2]).init(),
+            row_channel: config.row_channel,
         }
     }
 
     /// `[B, 3, H, W]` images in [0, 1] → `[B, 1, H, W]` depth-like values (larger = farther).
     pub fn forward(&self, images: Tensor<4>) -> Tensor<4> {
         // Centre the input: the network sees roughly zero-mean pixels.
-        let mut x = self.stem.forward(images - 0.5);
+        let mut x = images - 0.5;
+        if self.row_channel {
+            let [b, _, h, w] = x.dims();
+            let rows = row_coordinates(b, h, w, &x.device());
+            x = Tensor::cat(vec![x, rows], 1);
+        }
+        let mut x = self.stem.forward(x);
         let mut skips = Vec::with_capacity(self.skip.len());
         for (skip, down) in self.skip.iter().zip(&self.down) {
             skips.push(skip.forward(x.clone()));
@@ -152,5 +183,47 @@ impl Hourglass {
             x = up.forward(upsampled) + skip;
         }
         self.head.forward(x)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn values(t: Tensor<4>) -> Vec<f32> {
+        t.into_data().try_to_vec::<f32>().expect("f32")
+    }
+
+    #[test]
+    fn row_coordinates_run_from_top_to_bottom_and_are_constant_along_a_row() {
+        let device = crate::cpu_device(false);
+        let v = values(row_coordinates(2, 4, 3, &device));
+        let expected: Vec<f32> = [-0.375f32, -0.125, 0.125, 0.375].iter().flat_map(|&r| [r; 3]).collect();
+        assert_eq!(v[..12], expected[..]);
+        assert_eq!(v[12..], expected[..], "every image of the batch gets the same rows");
+    }
+
+    /// Output at column 16 of rows 48 and 80 of a uniform 128×32 image: both rows lie farther
+    /// from the top and bottom borders than the network sees, so without the row channel the two
+    /// are computed from identical inputs.
+    fn interior_rows(row_channel: bool) -> (f32, f32) {
+        let device = crate::cpu_device(false);
+        let config = HourglassConfig {
+            width: 8,
+            depth: 2,
+            row_channel,
+        };
+        let net = Hourglass::new(&config, &device);
+        let grey = Tensor::<4>::from_data(TensorData::new(vec![0.3f32; 3 * 128 * 32], [1, 3, 128, 32]), &device);
+        let out = values(net.forward(grey));
+        (out[48 * 32 + 16], out[80 * 32 + 16])
+    }
+
+    #[test]
+    fn only_the_row_channel_lets_a_uniform_image_vary_with_the_row() {
+        let (a, b) = interior_rows(false);
+        assert_eq!(a, b, "a convolution alone cannot tell these rows apart");
+        let (a, b) = interior_rows(true);
+        assert!((a - b).abs() > 1e-6, "rows 48 and 80 gave {a} and {b}");
     }
 }

@@ -240,8 +240,16 @@ mod tests {
     use super::*;
 
     fn saved_model(dir: &Path) -> (std::path::PathBuf, Vec<u8>) {
+        saved_model_with(dir, true)
+    }
+
+    fn saved_model_with(dir: &Path, row_channel: bool) -> (std::path::PathBuf, Vec<u8>) {
         let device = crate::cpu_device(false);
-        let config = HourglassConfig { width: 4, depth: 1 };
+        let config = HourglassConfig {
+            width: 4,
+            depth: 1,
+            row_channel,
+        };
         let model = DepthModel {
             net: Hourglass::new(&config, &device),
             config,
@@ -290,6 +298,30 @@ mod tests {
             let e = load_model(&bad, &device).expect_err(what).to_string();
             assert!(e.contains("bad.dmd"), "{what}: {e}");
         }
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// Model files written before the row channel existed have no `row_channel` in their
+    /// header: they are the published network, and load as one.
+    #[test]
+    fn a_header_without_the_row_channel_is_the_published_network() {
+        let dir = std::env::temp_dir().join(format!("depthmine-model-file-row-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let device = crate::cpu_device(false);
+        let strip = |h: &mut serde_json::Value| {
+            h["config"].as_object_mut().unwrap().remove("row_channel");
+        };
+        let (_, old) = saved_model_with(&dir, false);
+        let path = dir.join("old.dmd");
+        std::fs::write(&path, with_header(&old, strip)).unwrap();
+        let m = load_model(&path, &device).expect("an old file loads");
+        assert!(!m.config.row_channel);
+        // A row-channel model's stem has one input channel more: without the flag its
+        // parameters do not fit, and the error says so instead of loading garbage.
+        let (_, new) = saved_model_with(&dir, true);
+        std::fs::write(&path, with_header(&new, strip)).unwrap();
+        let e = load_model(&path, &device).expect_err("shapes differ").to_string();
+        assert!(e.contains("old.dmd"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
     }
 }

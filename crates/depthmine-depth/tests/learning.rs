@@ -77,7 +77,11 @@ fn train_rule(dir: &Path, red_far: bool) -> (depthmine_depth::TrainedDepth, Vec<
     let val: Vec<Sample> = (100..116).map(|k| toy_sample(dir, k, red_far, &mut rng)).collect();
     let options = DepthTrainOptions {
         size: InputSize { width: 32, height: 32 },
-        network: HourglassConfig { width: 8, depth: 2 },
+        network: HourglassConfig {
+            width: 8,
+            depth: 2,
+            ..Default::default()
+        },
         epochs: 40,
         batch_size: 8,
         learning_rate: 3e-3,

@@ -51,6 +51,7 @@ pub use error::MineError;
 pub use external::{ExternalRecords, InputRecords, Reconstructor};
 pub use frame_choice::{BestPerFrame, Candidate};
 pub use frame_window::{FrameWindow, HeldFrame, PairSchedule};
+pub use jpeg::encode_rgb as encode_jpeg_rgb;
 pub use miner::Miner;
 pub use options::{FrameChoice, MineOptions, PairOptions, RankBy, RankScope, RelativeDepthOptions, TopFraction};
 pub use pair_job::{pair_timings, rejection_of, PairGeometry};

@@ -35,6 +35,9 @@ pub struct DepthTrainArgs {
     /// Levels of nesting.
     #[arg(long, default_value_t = 4)]
     pub depth: usize,
+    /// Leave out the row-coordinate input channel (the network of Chen et al. 2016 as published).
+    #[arg(long)]
+    pub no_row_channel: bool,
     #[arg(long, default_value_t = 10, conflicts_with = "minutes")]
     pub epochs: usize,
     /// Train for this long instead of a number of epochs.
@@ -87,6 +90,7 @@ pub fn run(args: &DepthTrainArgs) -> Result<ExitStatus> {
         network: HourglassConfig {
             width: args.width,
             depth: args.depth,
+            row_channel: !args.no_row_channel,
         },
         epochs: if args.minutes.is_some() {
             usize::MAX
