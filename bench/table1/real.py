@@ -27,7 +27,6 @@ import argparse
 import importlib.util
 import json
 import os
-import statistics
 import subprocess
 import sys
 import time
@@ -75,17 +74,13 @@ def real_test_frames(data):
     return [(r, d) for r, d in frames if d is not None and r.exists()]
 
 
-def cell(v):
-    return f"{statistics.mean(v):.2f} % ({min(v):.2f}–{max(v):.2f})" if len(v) > 1 else f"{v[0]:.2f} %"
-
-
 def table(rows, test_name, rules, args, seconds):
     ablate = args.ablate_row_channel
     md = [f"| Training set (real videos) | images | WHDR {test_name} |"
           + (" without the row channel |" if ablate else ""), "|---|---|---|" + ("---|" if ablate else "")]
     for r in rows:
-        md.append(f"| {r['training_set']} | {r['images']} | {cell(r['whdr'])} |"
-                  + (f" {cell(r['whdr_no_row'])} |" if ablate else ""))
+        md.append(f"| {r['training_set']} | {r['images']} | {synthetic.cell(r['whdr'])} |"
+                  + (f" {synthetic.cell(r['whdr_no_row'])} |" if ablate else ""))
     for rule, v in rules.items():
         md.append(f"| rule: {rule.replace('_', ' ')} | — | {v:.2f} % |" + (" — |" if ablate else ""))
     md += ["", f"Mean (min–max) over training seeds {args.seeds}; {args.minutes} min of training per model on this "
@@ -136,7 +131,7 @@ def main():
     test_index, test_frames = synthetic.make_test_set("real", frames, test_dir, 2)
     print(f"test set: {test_frames} frames, up to 300 GT pairs each", flush=True)
     rows, rules = [], {}
-    variants = [("", [])] + ([("_no_row", ["--no-row-channel"])] if args.ablate_row_channel else [])
+    variants = synthetic.training_variants(args.ablate_row_channel)
     for name in names:
         if counts[name] == 0:
             rows.append({"training_set": name, "images": 0, "runs": [],

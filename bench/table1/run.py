@@ -179,6 +179,17 @@ SETS = ["YT", "YT_UF", "YT_UF-random", "YT_Col"]
 PAPER = {"YT": ("YouTube3D", 19.01), "YT_UF": ("YT_UF", 25.11), "YT_Col": ("YT_Col", 34.47), "YT_UF-random": (None, None)}
 
 
+def cell(v):
+    """WHDR values of one row and test set: mean (min–max) over the seeds, or the one value."""
+    return f"{statistics.mean(v):.2f} % ({min(v):.2f}–{max(v):.2f})" if len(v) > 1 else f"{v[0]:.2f} %"
+
+
+def training_variants(ablate_row_channel):
+    """(tag of the model file and of its row's `whdr{tag}` key, extra `depth train` flags) per model
+    trained for one set and seed: the default network, and without the row channel if asked."""
+    return [("", [])] + ([("_no_row", ["--no-row-channel"])] if ablate_row_channel else [])
+
+
 def table(rows, names, args, sessions):
     ablate = getattr(args, "ablate_row_channel", False)
     columns = [(n, "whdr", f"WHDR {n}") for n in names]
@@ -191,8 +202,7 @@ def table(rows, names, args, sessions):
         label, paper = PAPER[r["training_set"]]
         cells = []
         for n, key, _ in columns:
-            v = r[key][n]
-            cells.append(f"{statistics.mean(v):.2f} % ({min(v):.2f}–{max(v):.2f})" if len(v) > 1 else f"{v[0]:.2f} %")
+            cells.append(cell(r[key][n]))
         agreement = r.get("gt_agreement")
         agreement = f"{agreement[0]:.2f} % of {agreement[1]}" if agreement else "—"
         md.append(f"| {r['training_set']} | {f'{paper:.2f} % ({label})' if paper else '—'} | {r['images']} | "
@@ -321,7 +331,7 @@ def main():
     names = list(tests)
     rows = []
     t = time.time()
-    variants = [("", [])] + ([("_no_row", ["--no-row-channel"])] if args.ablate_row_channel else [])
+    variants = training_variants(args.ablate_row_channel)
     for name in names_to_train:
         row = {"training_set": name, "images": counts[name], "runs": [],
                **{f"whdr{tag}": {n: [] for n in names} for tag, _ in variants}}
