@@ -11,7 +11,10 @@ cross-reconstruction agreement of what each rule keeps and drops).
 
 No Python package is needed beyond the standard library (the binary does the work).
 
-Usage: python3 bench/real/run.py [--out bench/out/real]
+Usage: python3 bench/real/run.py [--out bench/out/real] [--pose-refinement] [--model M.json --threshold T]
+--pose-refinement: build-set and mine refine (f, R, t) after the focal search (the two-view
+default since 0.4.0; mining's default stays the search alone). --model/--threshold: another QANet
+and its τ for eval, consistency, calibrate and mine (e.g. one trained on refined reconstructions).
 """
 import argparse
 import json
@@ -53,6 +56,11 @@ def run(cmd, **kw):
     return subprocess.run([str(c) for c in cmd], capture_output=True, text=True, **kw)
 
 
+# Set by main from the command line: flags for build-set and mine (two-view), and for every
+# command that scores (model).
+TWO_VIEW_FLAGS, MODEL_FLAGS, TAU_FLAGS = [], [], []
+
+
 def qanet_sets(cli, out):
     rows, parts = [], []
     for name, folders, flags in RGBD_SETS:
@@ -61,7 +69,7 @@ def qanet_sets(cli, out):
             rows.append({"set": name, "skipped": "not in ../shared/data"})
             continue
         jsonl = out / f"{name}.jsonl"
-        r = run([cli, "-q", "qanet", "build-set", "--rgbd", *paths, *flags, "--out", jsonl])
+        r = run([cli, "-q", "qanet", "build-set", "--rgbd", *paths, *flags, *TWO_VIEW_FLAGS, "--out", jsonl])
         if r.returncode != 0 or not jsonl.exists() or not jsonl.read_text().strip():
             rows.append({"set": name, "skipped": (r.stderr.strip().splitlines() or ["no reconstruction"])[-1]})
             continue
@@ -87,7 +95,7 @@ def calibrations(cli, out, sets):
         if not train.read_text().strip():
             continue
         r = run([cli, "qanet", "calibrate", "--train", train, "--test", out / f"{test}.jsonl",
-                 "--top-fraction", TOP_FRACTION, "--json"])
+                 "--top-fraction", TOP_FRACTION, "--json", *MODEL_FLAGS])
         if r.returncode != 0:
             rows.append({"set": test, "skipped": (r.stderr.strip().splitlines() or ["failed"])[-1]})
             continue
@@ -97,8 +105,8 @@ def calibrations(cli, out, sets):
 
 def evaluate(cli, jsonl):
     """QANet's eval, plus the cross-reconstruction consistency (no GT) and how it ranks."""
-    row = json.loads(run([cli, "qanet", "eval", "--data", jsonl, "--json", "--bootstrap", "1000"]).stdout)
-    row["consistency"] = json.loads(run([cli, "qanet", "consistency", "--data", jsonl, "--json"]).stdout)
+    row = json.loads(run([cli, "qanet", "eval", "--data", jsonl, "--json", "--bootstrap", "1000", *MODEL_FLAGS]).stdout)
+    row["consistency"] = json.loads(run([cli, "qanet", "consistency", "--data", jsonl, "--json", *MODEL_FLAGS]).stdout)
     return row
 
 
@@ -122,7 +130,9 @@ def mine_videos(cli, out):
         for kind, folder in folders.items():
             shutil.rmtree(folder, ignore_errors=True)
             flags = flags_of[kind]
-            r = run([cli, "-q", "mine", path, "--out", folder, "--no-progress", *flags])
+            tau = TAU_FLAGS if kind == "filtered" else []
+            r = run([cli, "-q", "mine", path, "--out", folder, "--no-progress", *flags, *TWO_VIEW_FLAGS,
+                     *MODEL_FLAGS, *tau])
             if r.returncode not in (0, 3):
                 sys.exit(f"mine {video}: {r.stderr}")
         f, u = manifests(folders["filtered"])[0], manifests(folders["unfiltered"])[0]
@@ -262,7 +272,17 @@ def markdown(sets, calib, videos):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", type=Path, default=OUT / "real")
+    ap.add_argument("--pose-refinement", action="store_true", help="build-set and mine refine (f, R, t)")
+    ap.add_argument("--model", type=Path, help="another QANet model (default: the shipped one)")
+    ap.add_argument("--threshold", type=float, help="τ for mining with --model")
     args = ap.parse_args()
+    if args.pose_refinement:
+        TWO_VIEW_FLAGS.append("--pose-refinement")
+    if args.model:
+        if args.threshold is None:
+            sys.exit("--model needs --threshold (its τ for mining)")
+        MODEL_FLAGS.extend(["--model", args.model.resolve()])
+        TAU_FLAGS.extend(["--threshold", args.threshold])
     if not DATA.exists():
         sys.exit(f"{DATA} not found: the real data is needed")
     cli = build() / "depthmine"

@@ -203,17 +203,24 @@ def main():
     # Ablation: the fixed point's F without the graded final fit (depthmine ≤ 0.2).
     sh(bench, "run-depthmine", scenes_path, OUT / "two_view_depthmine_truncated.jsonl", args.reps, "truncated-fit")
     results["depthmine_truncated_fit"] = {r["id"]: r for r in read_jsonl(OUT / "two_view_depthmine_truncated.jsonl")}
+    # Ablation: the paper's pipeline after F (focal search alone, no (f, R, t) refinement; depthmine ≤ 0.3).
+    sh(bench, "run-depthmine", scenes_path, OUT / "two_view_depthmine_no_refine.jsonl", args.reps, "no-refine")
+    results["depthmine_no_refine"] = {r["id"]: r for r in read_jsonl(OUT / "two_view_depthmine_no_refine.jsonl")}
     cv_rows, cv_times = run_opencv(scenes, args.reps)
     write_jsonl(OUT / "two_view_opencv_f.jsonl", cv_rows)
-    sh(bench, "run-focal", scenes_path, OUT / "two_view_opencv_f.jsonl", OUT / "two_view_opencv_focal.jsonl", args.reps)
-    cv = {}
-    for r in read_jsonl(OUT / "two_view_opencv_focal.jsonl"):
-        r["time_ms"] = cv_times[r["id"]] + r["time_ms"]
-        # Inlier quality is OpenCV's own, whatever the focal search made of it.
-        r["inliers"] = next(c["inliers"] for c in cv_rows if c["id"] == r["id"])
-        r["ok"] = r["ok"] and bool(r["inliers"])
-        cv[r["id"]] = r
-    results["opencv_magsac+focal"] = cv
+    # OpenCV's F through our focal search (the comparator the throughput issue names), and
+    # through our focal search + refinement (so F's own quality shows with the same tail).
+    for name, extra in (("opencv_magsac+focal", []), ("opencv_magsac+focal+refine", ["refine"])):
+        path = OUT / f"two_view_{name.replace('+', '_')}.jsonl"
+        sh(bench, "run-focal", scenes_path, OUT / "two_view_opencv_f.jsonl", path, args.reps, *extra)
+        cv = {}
+        for r in read_jsonl(path):
+            r["time_ms"] = cv_times[r["id"]] + r["time_ms"]
+            # Inlier quality is OpenCV's own, whatever the focal search made of it.
+            r["inliers"] = next(c["inliers"] for c in cv_rows if c["id"] == r["id"])
+            r["ok"] = r["ok"] and bool(r["inliers"])
+            cv[r["id"]] = r
+        results[name] = cv
     results["opencv_magsac_F_only"] = {
         c["id"]: {"id": c["id"], "ok": bool(c["inliers"]), "time_ms": cv_times[c["id"]], "inliers": c["inliers"],
                   "rotation": None, "translation": None, "focal_px": None}
@@ -265,7 +272,8 @@ def main():
                 f"{r['median_t_deg']:.3f} | {r['median_focal_rel_pct']:.2f} |"
             )
     if args.noise_rows:
-        lines += ["", noise_row_wins(scenes, results)]
+        for other in ("opencv_magsac+focal", "opencv_magsac+focal+refine", "depthmine_no_refine"):
+            lines += ["", noise_row_wins(scenes, results, other)]
     md = "\n".join(lines)
     (OUT / f"{name}.md").write_text(md + "\n")
     print(md)

@@ -82,11 +82,15 @@ def two_view(
     threshold_px: float = 1.0,
     policy: str = "subset",
     min_points_in_front: int = 8,
+    pose_refinement: bool = True,
 ) -> TwoViewResult:
     """Reconstructs matches of a ``width × height`` pair: an N×4 array of ``x1, y1, x2, y2``
     in pixels (centre of the top-left pixel at 0). ``policy`` is ``"subset"`` (keep the
     outlier-free inlier set) or ``"strict"`` (reject unless every match is an inlier);
     ``threshold_px`` is the fundamental matrix's Sampson threshold; ``seed`` RANSAC's seed.
+    ``pose_refinement`` refines focal and pose on the matches near F after the focal search
+    (``depthmine two-view``'s default); ``False`` is the paper's pipeline, which ``mine`` uses
+    and the shipped QANet was trained on.
     Raises :class:`DepthmineError` for a malformed array or invalid options."""
     m = np.asarray(matches, dtype=np.float64)
     if m.ndim != 2 or m.shape[1] != 4:
@@ -94,7 +98,7 @@ def two_view(
     if not np.all(np.isfinite(m)):
         raise _native.DepthmineError("matches hold NaN or infinite coordinates")
     data = np.ascontiguousarray(m, dtype="<f8").tobytes()
-    report, record = _native.two_view(data, m.shape[0], int(width), int(height), int(seed), float(threshold_px), str(policy), int(min_points_in_front))
+    report, record = _native.two_view(data, m.shape[0], int(width), int(height), int(seed), float(threshold_px), str(policy), int(min_points_in_front), bool(pose_refinement))
     return TwoViewResult(report, record)
 
 

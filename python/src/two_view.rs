@@ -16,7 +16,7 @@ use crate::error;
 /// `(report_json, record_json_or_None)`: the report is `depthmine two-view --json`'s document,
 /// the record (when reconstructed) what `QaNetModel.score` takes.
 #[pyfunction]
-#[pyo3(signature = (matches, num_matches, width, height, seed=0, threshold_px=1.0, policy="subset", min_points_in_front=8))]
+#[pyo3(signature = (matches, num_matches, width, height, seed=0, threshold_px=1.0, policy="subset", min_points_in_front=8, pose_refinement=true))]
 #[allow(clippy::too_many_arguments)] // mirrors the Python keyword arguments one to one
 pub fn two_view(
     py: Python<'_>,
@@ -28,6 +28,7 @@ pub fn two_view(
     threshold_px: f64,
     policy: &str,
     min_points_in_front: usize,
+    pose_refinement: bool,
 ) -> PyResult<(String, Option<String>)> {
     if num_matches.checked_mul(32) != Some(matches.len()) {
         return Err(error(format!(
@@ -52,6 +53,7 @@ pub fn two_view(
     }
     options.fundamental.ransac.threshold = threshold_px;
     options.min_points_in_front = min_points_in_front;
+    options.refinement.enabled = pose_refinement;
     let file = MatchesFile {
         width,
         height,

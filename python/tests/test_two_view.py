@@ -30,6 +30,16 @@ def test_reproduces_the_cli_two_view_json(depthmine_bin):
     assert np.abs(r.fundamental - np.array(cli["fundamental"])).max() <= 1e-9
 
 
+def test_pose_refinement_option_matches_the_cli_flag(depthmine_bin):
+    m, w, h = depthmine.read_matches(EXAMPLE)
+    cli = json.loads(run(depthmine_bin, "two-view", "--matches", EXAMPLE, "--json", "--no-pose-refinement"))
+    r = depthmine.two_view(m, w, h, pose_refinement=False)
+    assert abs(r.focal_px - cli["focal_px"]) <= 1e-9 * cli["focal_px"]
+    refined = depthmine.two_view(m, w, h)
+    # The example's true focal length is 554.26 px; the refinement moves the estimate.
+    assert refined.focal_px != r.focal_px
+
+
 def test_options_reach_the_reconstruction(depthmine_bin):
     m, w, h = depthmine.read_matches(EXAMPLE)
     cli = json.loads(run(depthmine_bin, "two-view", "--matches", EXAMPLE, "--json", "--policy", "strict"))

@@ -14,7 +14,7 @@ use anyhow::{bail, Context, Result};
 fn usage() -> ! {
     eprintln!(
         "usage:\n  depthmine-bench make-example OUT.json\n  depthmine-bench make-scenes OUT.jsonl SEEDS_PER_CONFIG\n  \
-         depthmine-bench run-depthmine SCENES.jsonl OUT.jsonl REPS [truncated-fit]\n  depthmine-bench run-focal SCENES.jsonl FUNDAMENTALS.jsonl OUT.jsonl REPS\n  \
+         depthmine-bench run-depthmine SCENES.jsonl OUT.jsonl REPS [truncated-fit|no-refine]\n  depthmine-bench run-focal SCENES.jsonl FUNDAMENTALS.jsonl OUT.jsonl REPS [refine]\n  \
          depthmine-bench features BACKEND THREADS REPS IMAGE...\n  depthmine-bench matching THREADS REPS IMAGE1 IMAGE2\n  \
          depthmine-bench feature-hashes BACKEND THREADS IMAGE...\n  \
          depthmine-bench qanet-score SET.jsonl REPS CAP..."
@@ -34,13 +34,14 @@ fn main() -> Result<()> {
     match args.first().map(String::as_str) {
         Some("make-example") => scenes::make_example(&path(1)),
         Some("make-scenes") => scenes::make_scenes(&path(1), number(2)?),
-        Some("run-depthmine") => scenes::run_depthmine(
+        Some("run-depthmine") => scenes::run_depthmine(&path(1), &path(2), number(3)?, args.get(4).map(String::as_str)),
+        Some("run-focal") => scenes::run_focal(
             &path(1),
             &path(2),
-            number(3)?,
-            args.get(4).is_some_and(|a| a == "truncated-fit"),
+            &path(3),
+            number(4)?,
+            args.get(5).is_some_and(|a| a == "refine"),
         ),
-        Some("run-focal") => scenes::run_focal(&path(1), &path(2), &path(3), number(4)?),
         Some("features") => features::time_extraction(
             args.get(1).map(String::as_str).unwrap_or_else(|| usage()),
             number(2)?,

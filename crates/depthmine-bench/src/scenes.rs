@@ -199,14 +199,17 @@ fn write_results(out: &Path, results: &[ResultRecord]) -> Result<()> {
     Ok(())
 }
 
-/// The whole two-view step (F + focal search + triangulation), `reps` times per scene, one thread.
-/// depthmine's whole two-view step on every scene; `truncated_fit` turns the graded final F
-/// fit off (the fixed point's F, as before it existed), for the ablation row.
-pub fn run_depthmine(scenes: &Path, out: &Path, reps: usize, truncated_fit: bool) -> Result<()> {
+/// depthmine's whole two-view step (F + focal search + refinement + triangulation) on every
+/// scene, `reps` times, one thread. Ablation rows: `truncated-fit` turns the graded final F
+/// fit off (the fixed point's F, as before it existed), `no-refine` the (f, R, t) refinement.
+pub fn run_depthmine(scenes: &Path, out: &Path, reps: usize, variant: Option<&str>) -> Result<()> {
     let scenes: Vec<SceneRecord> = read_jsonl(scenes)?;
     let mut opts = TwoViewOptions::default();
-    if truncated_fit {
-        opts.fundamental.final_band = 0.0;
+    match variant {
+        None => {}
+        Some("truncated-fit") => opts.fundamental.final_band = 0.0,
+        Some("no-refine") => opts.refinement.enabled = false,
+        Some(other) => anyhow::bail!("unknown variant {other} (truncated-fit, no-refine)"),
     }
     // Sweeps of the graded fit's band without rebuilding (bench only).
     let env = |name: &str| std::env::var(name).ok().and_then(|v| v.parse::<f64>().ok());
@@ -232,11 +235,13 @@ pub fn run_depthmine(scenes: &Path, out: &Path, reps: usize, truncated_fit: bool
     write_results(out, &results)
 }
 
-/// depthmine's focal search and triangulation on another estimator's F and inliers.
-pub fn run_focal(scenes: &Path, fundamentals: &Path, out: &Path, reps: usize) -> Result<()> {
+/// depthmine's focal search and triangulation on another estimator's F and inliers: the
+/// paper's search alone, or with `refine` also the (f, R, t) refinement of depthmine's default.
+pub fn run_focal(scenes: &Path, fundamentals: &Path, out: &Path, reps: usize, refine: bool) -> Result<()> {
     let scenes: Vec<SceneRecord> = read_jsonl(scenes)?;
     let fs: Vec<FundamentalRecord> = read_jsonl(fundamentals)?;
-    let opts = TwoViewOptions::default();
+    let mut opts = TwoViewOptions::default();
+    opts.refinement.enabled = refine;
     let mut results = Vec::with_capacity(scenes.len());
     for (s, f) in scenes.iter().zip(&fs) {
         anyhow::ensure!(s.id == f.id, "scene {} paired with fundamental {}", s.id, f.id);

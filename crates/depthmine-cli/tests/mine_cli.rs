@@ -154,6 +154,18 @@ fn synthetic_videos_give_pairs_that_agree_with_gt_depth() {
     let (a, n) = gt_agreement(&filtered, &seqs);
     let (ua, un) = gt_agreement(&unfiltered, &seqs);
     let (share, ushare) = (a as f64 / n.max(1) as f64, ua as f64 / un.max(1) as f64);
+    // Per clip, so a change's figures show which failure mode moved.
+    for one in &seqs {
+        let (a, n) = gt_agreement(&filtered, std::slice::from_ref(one));
+        let (ua, un) = gt_agreement(&unfiltered, std::slice::from_ref(one));
+        let pct = |a: usize, n: usize| 100.0 * a as f64 / n.max(1) as f64;
+        println!(
+            "  {:<24} filtered {a:>5}/{n:<5} = {:6.2} %   unfiltered {ua:>5}/{un:<5} = {:6.2} %",
+            one.0,
+            pct(a, n),
+            pct(ua, un)
+        );
+    }
     println!(
         "QANet-filtered: {a}/{n} = {:.2} % agree with GT; unfiltered: {ua}/{un} = {:.2} %",
         100.0 * share,

@@ -46,6 +46,28 @@ fn bundled_example_reconstructs_with_the_documented_fields() {
 }
 
 #[test]
+fn pose_refinement_is_the_default_and_the_flag_gives_the_search_alone() {
+    let refined = json(&depthmine(&["two-view", "--json"]));
+    let search = json(&depthmine(&["two-view", "--json", "--no-pose-refinement"]));
+    assert_eq!(refined["focal_refined"], true);
+    assert_eq!(search["focal_refined"], false);
+    // Same F and inliers (the refinement runs after them), a different focal length.
+    assert_eq!(refined["fundamental"], search["fundamental"]);
+    assert_eq!(refined["inliers"], search["inliers"]);
+    let (a, b) = (
+        refined["focal_px"].as_f64().expect("focal"),
+        search["focal_px"].as_f64().expect("focal"),
+    );
+    assert!(a != b, "refinement left the focal length at {a}");
+    // The example was made with a true focal length of 554.26 px (and noisy matches): the
+    // refined estimate is no farther from it than the search's (0.05 % vs 0.24 % today).
+    assert!(
+        (a / 554.26 - 1.0).abs() <= (b / 554.26 - 1.0).abs() + 1e-3,
+        "refined {a}, search {b}"
+    );
+}
+
+#[test]
 fn same_seed_same_answer_and_strict_policy_rejects_outliers() {
     let a = json(&depthmine(&["two-view", "--json", "--seed", "3"]));
     let b = json(&depthmine(&["two-view", "--json", "--seed", "3"]));

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 pub struct TwoViewTimings {
     /// Fundamental matrix with its outlier-free inlier set.
     pub fundamental_ms: f64,
-    /// Focal-length grid search and pose.
+    /// Focal-length grid search, pose and the (f, R, t) refinement.
     pub focal_search_ms: f64,
     /// Triangulation and point errors.
     pub triangulation_ms: f64,

@@ -246,7 +246,7 @@ fn score_pose(
 
 /// Whether point `i` triangulates in front of both cameras (signs of the midpoint ray
 /// parameters, no correction: only used to choose among the four poses).
-fn in_front_uncorrected(pts: &CentredMatches, i: usize, inv_f: f64, pose: &RigidTransform) -> bool {
+pub(crate) fn in_front_uncorrected(pts: &CentredMatches, i: usize, inv_f: f64, pose: &RigidTransform) -> bool {
     let d1 = nalgebra::Vector3::new(pts.x1[i] * inv_f, pts.y1[i] * inv_f, 1.0);
     let rt = pose.rotation.transpose();
     let d2 = rt * nalgebra::Vector3::new(pts.x2[i] * inv_f, pts.y2[i] * inv_f, 1.0);
@@ -255,6 +255,14 @@ fn in_front_uncorrected(pts: &CentredMatches, i: usize, inv_f: f64, pose: &Rigid
     let (b1, b2) = (d1.dot(&c), d2.dot(&c));
     let det = a11 * a22 - a12 * a12;
     det > 1e-14 * a11 * a22 && b1 * a22 - b2 * a12 > 0.0 && b1 * a12 - b2 * a11 > 0.0
+}
+
+/// How many of `pts` triangulate in front of both cameras at `focal_px` (uncorrected rays).
+pub(crate) fn count_in_front(pts: &CentredMatches, focal_px: f64, pose: &RigidTransform) -> usize {
+    let inv_f = 1.0 / focal_px;
+    (0..pts.len())
+        .filter(|&i| in_front_uncorrected(pts, i, inv_f, pose))
+        .count()
 }
 
 /// Scores one focal length on `pts`.

@@ -8,7 +8,8 @@
 //! matches ─► fundamental (LO-RANSAC: 7-pt minimal, 8-pt LO, Sampson px)
 //!         ─► zero outliers (subset: fixed-point inlier set │ strict: all or nothing)
 //!         ─► focal search (64-value grid over 20°–120° HFOV + golden section; E = KᵀFK)
-//!         ─► cam2_from_cam1 (cheirality) ─► triangulation ─► Reconstruction
+//!         ─► cam2_from_cam1 (cheirality) ─► (f, R, t) refined on the inliers' Sampson distances
+//!         ─► triangulation ─► Reconstruction
 //! ```
 //!
 //! ```
@@ -25,6 +26,7 @@ mod essential;
 mod focal_search;
 pub mod fundamental;
 mod matches_file;
+mod pose_refinement;
 mod ransac;
 mod record;
 mod report;
@@ -36,6 +38,7 @@ mod types;
 pub use focal_search::{FocalObservability, FocalSample, FocalSearchOptions};
 pub use fundamental::{estimate_fundamental, FundamentalEstimate, FundamentalOptions, MinimalSolver, OutlierPolicy};
 pub use matches_file::{MatchesFile, MatchesFileError, IMAGE_MARGIN_PX, MIN_MATCHES};
+pub use pose_refinement::PoseRefinementOptions;
 pub use ransac::{RansacError, RansacOptions};
 pub use report::{ObservabilityReport, PointReport, PoseReport, TwoViewReport};
 pub use two_view::{

@@ -59,6 +59,8 @@ pub enum TwoViewReport {
         height: u32,
         num_matches: usize,
         focal_px: f64,
+        /// Whether focal and pose were refined (on the matches near F) after the search.
+        focal_refined: bool,
         hfov_deg: f64,
         focal_observable: bool,
         focal_observability: ObservabilityReport,
@@ -96,6 +98,7 @@ impl TwoViewReport {
             height: r.image_size.height,
             num_matches,
             focal_px: r.focal_px,
+            focal_refined: r.refined,
             hfov_deg: r.image_size.hfov_rad_for_focal(r.focal_px).to_degrees(),
             focal_observable: r.focal_observability.observable,
             focal_observability: ObservabilityReport {
@@ -152,6 +155,7 @@ impl TwoViewReport {
                 height,
                 num_matches,
                 focal_px,
+                focal_refined,
                 hfov_deg,
                 focal_observable,
                 focal_observability,
@@ -171,12 +175,13 @@ impl TwoViewReport {
                 format!(
                     "two-view reconstruction of a {width}×{height} pair: ok\n  \
                      inliers      {} of {num_matches} matches ({num_in_front} points in front of both cameras)\n  \
-                     focal        {focal_px:.1} px (horizontal FOV {hfov_deg:.1}°), {} (contrast {:.2}, parallax {:.2}°)\n  \
+                     focal        {focal_px:.1} px (horizontal FOV {hfov_deg:.1}°{}), {} (contrast {:.2}, parallax {:.2}°)\n  \
                      rotation     {angle:.3}°\n  \
                      translation  ({:+.3}, {:+.3}, {:+.3})\n  \
                      reprojection {mean_reproj_error_px:.3} px mean\n  \
-                     time         {:.2} ms (F {:.2}, focal search {:.2}, triangulation {:.2})",
+                     time         {:.2} ms (F {:.2}, focal search and refinement {:.2}, triangulation {:.2})",
                     inliers.len(),
+                    if *focal_refined { ", refined" } else { "" },
                     if *focal_observable { "observable" } else { "NOT observable" },
                     focal_observability.contrast,
                     focal_observability.parallax_deg,

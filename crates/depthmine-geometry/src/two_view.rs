@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! matches ─► F (LO-RANSAC, zero-outlier policy) ─► focal search (grid + golden section)
-//!         ─► pose (cheirality) ─► triangulation ─► Reconstruction
+//!         ─► pose (cheirality) ─► (f, R, t) refined on the inliers ─► triangulation ─► Reconstruction
 //! ```
 
 use std::time::Instant;
@@ -13,9 +13,11 @@ use serde::{Deserialize, Serialize};
 
 pub use crate::error::{InputError, Rejection, TwoViewError};
 use crate::focal_search::{
-    observability_of, point_error_px, search_focal, CentredMatches, FocalObservability, FocalSample, FocalSearchOptions,
+    count_in_front, observability_of, point_error_px, search_focal, CentredMatches, FocalObservability, FocalSample,
+    FocalSearchOptions,
 };
 use crate::fundamental::{estimate_fundamental, sampson_distance, FundamentalOptions};
+use crate::pose_refinement::{refine_pose, PoseRefinementOptions};
 use crate::triangulation::triangulate_normalized;
 use crate::types::{ImageSize, Match, RigidTransform};
 
@@ -28,6 +30,9 @@ pub struct TwoViewOptions {
     pub focal: FocalSearchOptions,
     /// Fewest points in front of both cameras for a reconstruction to be returned. Default 8.
     pub min_points_in_front: usize,
+    /// The (f, R, t) refinement after the focal search (default on; absent in old files = default).
+    #[serde(default)]
+    pub refinement: PoseRefinementOptions,
 }
 
 impl Default for TwoViewOptions {
@@ -36,11 +41,20 @@ impl Default for TwoViewOptions {
             fundamental: FundamentalOptions::default(),
             focal: FocalSearchOptions::default(),
             min_points_in_front: 8,
+            refinement: PoseRefinementOptions::default(),
         }
     }
 }
 
 impl TwoViewOptions {
+    /// The defaults without the (f, R, t) refinement: focal and pose from the focal search
+    /// alone, as the paper does (mining's and QANet training sets' default).
+    pub fn search_only() -> Self {
+        let mut o = Self::default();
+        o.refinement.enabled = false;
+        o
+    }
+
     /// Sets every seed of the pipeline (only RANSAC samples at random).
     pub fn with_seed(mut self, seed: u64) -> Self {
         self.fundamental.ransac.seed = seed;
@@ -78,6 +92,8 @@ pub struct Reconstruction {
     pub image_size: ImageSize,
     /// The estimated focal length, pixels.
     pub focal_px: f64,
+    /// Whether `focal_px` and `cam2_from_cam1` come from the refinement (else from the search alone).
+    pub refined: bool,
     /// The score curve of the grid search, `(f, error)` per grid value.
     pub focal_curve: Vec<FocalSample>,
     /// Whether the curve pins the focal length, and the measures behind it.
@@ -125,6 +141,7 @@ pub fn validate_input(matches: &[Match], size: ImageSize, options: &TwoViewOptio
         });
     }
     options.focal.validate().map_err(InputError::InvalidOptions)?;
+    options.refinement.validate().map_err(InputError::InvalidOptions)?;
     options.fundamental.ransac.validate().map_err(|e| match e {
         crate::ransac::RansacError::InvalidOptions(w) => InputError::InvalidOptions(w),
         _ => InputError::InvalidOptions("RANSAC options"),
@@ -235,18 +252,53 @@ pub fn reconstruct_from_fundamental(
     let t_focal = Instant::now();
     let pts = CentredMatches::new(matches, &inliers, size);
     let search = search_focal(fundamental, size, &pts, &options.focal).ok_or(Rejection::FocalSearchFailed)?;
+    let grid = options.focal.grid(size);
+    let refinement = if options.refinement.enabled {
+        // The refinement's matches: every match within the band of F (0: the inliers only).
+        let band_px = options.refinement.band_px;
+        let band_indices: Vec<usize> = if band_px > 0.0 {
+            (0..matches.len())
+                .filter(|&i| {
+                    sampson_distance(fundamental, &matches[i].point_in_image1, &matches[i].point_in_image2) <= band_px
+                })
+                .collect()
+        } else {
+            inliers.clone()
+        };
+        let band = CentredMatches::new(matches, &band_indices, size);
+        refine_pose(
+            &band,
+            search.best.focal_px,
+            &search.best.cam2_from_cam1,
+            grid[0],
+            grid[grid.len() - 1],
+            &options.refinement,
+        )
+        // Where t is barely constrained (pure rotation, tiny baselines) the Sampson cost can
+        // carry t anywhere, even through the cameras: a refinement that puts fewer points in
+        // front than the search's pose is not taken.
+        .filter(|r| {
+            count_in_front(&pts, r.focal_px, &r.cam2_from_cam1)
+                >= count_in_front(&pts, search.best.focal_px, &search.best.cam2_from_cam1)
+        })
+    } else {
+        None
+    };
+    let refined = refinement.is_some();
+    let (focal_px, pose, essential) = match refinement {
+        Some(r) => (r.focal_px, r.cam2_from_cam1, r.essential),
+        None => (search.best.focal_px, search.best.cam2_from_cam1, search.best.essential),
+    };
     let focal_search_ms = ms_since(t_focal);
 
     let t_tri = Instant::now();
-    let focal_px = search.best.focal_px;
-    let pose = search.best.cam2_from_cam1;
     let inv_f = 1.0 / focal_px;
     let mut points = Vec::with_capacity(inliers.len());
     let mut error_sum = 0.0;
     for (k, &index) in inliers.iter().enumerate() {
         let m = &matches[index];
         let (n1, n2) = pts.normalized(k, inv_f);
-        let tri = triangulate_normalized(&n1, &n2, &pose, &search.best.essential, options.focal.corrections, true);
+        let tri = triangulate_normalized(&n1, &n2, &pose, &essential, options.focal.corrections, true);
         let reproj_error_px = point_error_px(&tri, focal_px, &options.focal);
         error_sum += reproj_error_px;
         let sampson_px = sampson_distance(fundamental, &m.point_in_image1, &m.point_in_image2);
@@ -275,6 +327,7 @@ pub fn reconstruct_from_fundamental(
     Ok(Reconstruction {
         image_size: size,
         focal_px,
+        refined,
         focal_curve: search.curve,
         focal_observability,
         cam2_from_cam1: pose,

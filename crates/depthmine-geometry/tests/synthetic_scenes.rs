@@ -70,9 +70,14 @@ fn noisy_general_motion_with_outliers_meets_accuracy_targets() {
 
 /// Median rotation and focal errors at 1 px noise (as large as the threshold) and 30 % outliers.
 fn errors_at_one_pixel(options: &TwoViewOptions) -> (f64, f64) {
+    errors_at(options, 1.0)
+}
+
+/// Median rotation (degrees) and relative focal errors at `noise_px` and 30 % outliers, 24 scenes.
+fn errors_at(options: &TwoViewOptions, noise_px: f64) -> (f64, f64) {
     let (mut rot, mut focal) = (Vec::new(), Vec::new());
     for seed in 0..24u64 {
-        let s = scene(Motion::General, 1.0, 0.3, 40.0 + 2.0 * seed as f64, 2000 + seed);
+        let s = scene(Motion::General, noise_px, 0.3, 40.0 + 2.0 * seed as f64, 2000 + seed);
         let r = reconstruct_two_view(&s.matches, s.options.size, &options.with_seed(seed)).expect("ok");
         rot.push(rotation_angle_between_rad(&r.cam2_from_cam1.rotation, &s.cam2_from_cam1.rotation).to_degrees());
         focal.push((r.focal_px / s.focal_px - 1.0).abs());
@@ -89,6 +94,25 @@ fn the_graded_final_fit_beats_the_truncated_one_when_noise_reaches_the_threshold
     let (rot_t, focal_t) = errors_at_one_pixel(&truncated);
     assert!(rot_g < rot_t, "rotation: graded {rot_g}° vs truncated {rot_t}°");
     assert!(focal_g < focal_t, "focal: graded {focal_g} vs truncated {focal_t}");
+}
+
+#[test]
+fn refining_focal_and_pose_on_the_inliers_beats_the_search_alone_under_noise() {
+    let refined = TwoViewOptions::default();
+    let mut search_only = refined;
+    search_only.refinement.enabled = false;
+    for noise_px in [0.5, 1.0] {
+        let (rot_r, focal_r) = errors_at(&refined, noise_px);
+        let (rot_s, focal_s) = errors_at(&search_only, noise_px);
+        assert!(
+            rot_r < rot_s,
+            "{noise_px} px: rotation refined {rot_r}° vs search {rot_s}°"
+        );
+        assert!(
+            focal_r < focal_s,
+            "{noise_px} px: focal refined {focal_r} vs search {focal_s}"
+        );
+    }
 }
 
 #[test]

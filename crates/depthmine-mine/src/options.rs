@@ -182,7 +182,10 @@ pub struct MineOptions {
     pub sift: SiftOptions,
     /// Descriptor matching.
     pub matching: MatchOptions,
-    /// The two-view engine (its seed is replaced per pair).
+    /// The two-view engine (its seed is replaced per pair). Default
+    /// [`TwoViewOptions::search_only`]: the shipped QANet and τ were trained on the focal
+    /// search's cues, and with the (f, R, t) refinement the mining GT clips' unfiltered pairs
+    /// agree less with GT (93.0 vs 94.3 %; low-texture clip 79 vs 87 %, docs/benchmarks.md).
     pub two_view: TwoViewOptions,
     /// The SIFT implementation.
     pub backend: Backend,
@@ -226,7 +229,7 @@ impl MineOptions {
                 ..SiftOptions::default()
             },
             matching: MatchOptions::default(),
-            two_view: TwoViewOptions::default(),
+            two_view: TwoViewOptions::search_only(),
             backend,
             threshold: Some(Self::DEFAULT_THRESHOLD),
             top_fraction: None,

@@ -48,7 +48,8 @@ impl BuildSetOptions {
             seed: 0,
             sift: SiftOptions::default(),
             matching: MatchOptions::default(),
-            two_view: TwoViewOptions::default(),
+            // As mining's (`MineOptions`): a QANet learns the cues of the pipeline that mines.
+            two_view: TwoViewOptions::search_only(),
             backend,
         }
     }

@@ -54,6 +54,10 @@ pub struct MineArgs {
     /// reconstruction with the most points, QANet plays no part (scores are still recorded).
     #[arg(long)]
     pub no_filter: bool,
+    /// Refine focal and pose on the matches near F after the focal search (the default of
+    /// `two-view` and `reconstruct`; off here: the shipped QANet learned the search's cues).
+    #[arg(long)]
+    pub pose_refinement: bool,
     /// A relative keep rule: keep a reconstruction only when its score is among the top F
     /// (0 < F ≤ 1, rounded up) of its video's or shot's (--rank-per) reconstructions. Without
     /// --threshold it replaces τ; with it, a reconstruction must pass both.
@@ -228,6 +232,7 @@ pub fn mine_options(args: &MineArgs) -> Result<MineOptions> {
         .unwrap_or(MineOptions::new(o.backend).sift.first_octave);
     o.matching = args.features.match_options();
     o.seed = args.seed;
+    o.two_view.refinement.enabled = args.pose_refinement;
     if args.model.is_some() && args.threshold.is_none() && !args.no_filter {
         tracing::warn!(
             "--model without --threshold: τ = {} is calibrated for the shipped model; `depthmine qanet threshold` gives yours",

@@ -33,6 +33,10 @@ pub struct ReconstructArgs {
     /// Also write the points, coloured from the first image, as a binary PLY.
     #[arg(long, value_name = "FILE.ply")]
     pub ply: Option<PathBuf>,
+    /// The paper's pipeline after F: focal and pose from the focal search alone, without the
+    /// (f, R, t) refinement on the matches near F (as `mine` does by default).
+    #[arg(long)]
+    pub no_pose_refinement: bool,
     #[command(flatten)]
     pub features: FeatureArgs,
 }
@@ -75,7 +79,8 @@ fn write_exports(args: &ReconstructArgs, r: &Reconstruction, matches: &[Match]) 
 
 pub fn run(args: &ReconstructArgs) -> Result<ExitStatus> {
     let pair = args.features.match_images(&args.image1, &args.image2)?;
-    let options = TwoViewOptions::default().with_seed(args.seed);
+    let mut options = TwoViewOptions::default().with_seed(args.seed);
+    options.refinement.enabled = !args.no_pose_refinement;
     let (two_view, inliers) = match reconstruct_two_view(&pair.matches, pair.size, &options) {
         Ok(r) => {
             write_exports(args, &r, &pair.matches)?;

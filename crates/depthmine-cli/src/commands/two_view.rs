@@ -39,6 +39,10 @@ pub struct TwoViewArgs {
     /// Print one JSON object instead of a summary.
     #[arg(long)]
     pub json: bool,
+    /// The paper's pipeline after F: focal and pose from the focal search alone, without the
+    /// (f, R, t) refinement on the matches near F (as `mine` does by default).
+    #[arg(long)]
+    pub no_pose_refinement: bool,
 }
 
 pub fn run(args: &TwoViewArgs) -> Result<ExitStatus> {
@@ -55,6 +59,7 @@ pub fn run(args: &TwoViewArgs) -> Result<ExitStatus> {
         PolicyArg::Strict => OutlierPolicy::Strict,
     };
     options.fundamental.ransac.threshold = args.threshold_px;
+    options.refinement.enabled = !args.no_pose_refinement;
     let matches = file.to_matches();
     let report = match reconstruct_two_view(&matches, file.size(), &options) {
         Ok(recon) => TwoViewReport::from_reconstruction(&recon, matches.len()),

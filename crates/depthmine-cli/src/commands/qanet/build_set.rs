@@ -59,6 +59,10 @@ pub struct BuildSetArgs {
     /// Hide the progress bar.
     #[arg(long)]
     pub no_progress: bool,
+    /// Refine focal and pose on the matches near F after the focal search (the default of
+    /// `two-view` and `reconstruct`; off here: the shipped QANet learned the search's cues).
+    #[arg(long)]
+    pub pose_refinement: bool,
     #[command(flatten)]
     pub features: FeatureArgs,
 }
@@ -130,6 +134,7 @@ pub fn run(args: &BuildSetArgs) -> Result<ExitStatus> {
     options.seed = args.seed;
     options.sift = args.features.sift_options();
     options.matching = args.features.match_options();
+    options.two_view.refinement.enabled = args.pose_refinement;
     // Parallelism is across sequences; one SIFT thread each keeps the cores busy without oversubscription.
     depthmine_features::set_backend_threads(1);
     let total = (sequences.len() * args.pairs_per_sequence) as u64;
