@@ -20,13 +20,19 @@ With --ablate-row-channel every model is also trained without the network's row-
 (`depth train --no-row-channel`, the published hourglass), interleaved with the default one so both
 meet the same machine, and the table gets a column for it.
 
+With --mine-flags=FLAGS every mining run gets FLAGS too (e.g. --mine-flags=--pose-refinement; the "="
+keeps argparse from reading a flag as an option), and --tag T
+writes to bench/out/table1_real_T.* so that two variants can be run back to back.
+
 Usage: python3 bench/table1/real.py [--minutes 3] [--seeds 0,1] [--ablate-row-channel] [--sets YT,YT_UF]
-Results: bench/out/table1_real.{md,json}.
+       [--mine-flags FLAGS] [--tag T]
+Results: bench/out/table1_real[_T].{md,json}.
 """
 import argparse
 import importlib.util
 import json
 import os
+import shlex
 import subprocess
 import sys
 import time
@@ -84,7 +90,8 @@ def table(rows, test_name, rules, args, seconds):
     for rule, v in rules.items():
         md.append(f"| rule: {rule.replace('_', ' ')} | — | {v:.2f} % |" + (" — |" if ablate else ""))
     md += ["", f"Mean (min–max) over training seeds {args.seeds}; {args.minutes} min of training per model on this "
-               f"machine; run of {seconds:.0f} s."]
+               f"machine; run of {seconds:.0f} s."
+           + (f" Every mining run with `{args.mine_flags}`." if args.mine_flags else "")]
     return "\n".join(md)
 
 
@@ -95,7 +102,11 @@ def main():
     ap.add_argument("--ablate-row-channel", action="store_true",
                     help="also train every model without the row-coordinate input, interleaved")
     ap.add_argument("--sets", default=",".join(SETS), help="training sets to train and test (all are mined)")
+    ap.add_argument("--mine-flags", default="", help="more flags for every mining run, e.g. --pose-refinement")
+    ap.add_argument("--tag", default="", help="suffix of the output names")
     args = ap.parse_args()
+    extra = shlex.split(args.mine_flags)
+    suffix = f"_{args.tag}" if args.tag else ""
     names = args.sets.split(",")
     unknown = sorted(set(names) - set(SETS))
     if unknown:
@@ -109,16 +120,18 @@ def main():
     if not videos:
         sys.exit(f"no real video in {data / 'video'}")
     binary = build() / "depthmine"
-    work = OUT / "table1_real"
+    work = OUT / f"table1_real{suffix}"
     work.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
-    sets = {"YT": synthetic.mine(binary, videos, work / "YT", 0),
-            "YT-top30": synthetic.mine(binary, videos, work / "YT-top30", 0, *TOP),
-            "YT-top30-fused": synthetic.mine(binary, videos, work / "YT-top30-fused", 0, *TOP, "--rank-by", "fused"),
-            "YT_UF": synthetic.mine(binary, videos, work / "YT_UF", 0, "--no-filter")}
+    sets = {"YT": synthetic.mine(binary, videos, work / "YT", 0, *extra),
+            "YT-top30": synthetic.mine(binary, videos, work / "YT-top30", 0, *TOP, *extra),
+            "YT-top30-fused": synthetic.mine(binary, videos, work / "YT-top30-fused", 0, *TOP, "--rank-by", "fused",
+                                             *extra),
+            "YT_UF": synthetic.mine(binary, videos, work / "YT_UF", 0, "--no-filter", *extra)}
     col_records = work / "YT_Col_records.jsonl"
     col_counts = reconstruct_planned_pairs(work / "YT_UF", col_records)
-    sets["YT_Col"] = synthetic.mine(binary, videos, work / "YT_Col", 0, "--no-filter", "--reconstructions", col_records)
+    sets["YT_Col"] = synthetic.mine(binary, videos, work / "YT_Col", 0, "--no-filter", "--reconstructions", col_records,
+                                    *extra)
     counts = {k: synthetic.count_lines(v) for k, v in sets.items()}
     counts["YT_UF-random"] = min(counts["YT-top30"], counts["YT_UF"])
     print(f"mined ({time.time() - t0:.0f} s): {counts}; pycolmap: {col_counts}", flush=True)
@@ -156,8 +169,8 @@ def main():
     seconds = time.time() - t0
     text = table(rows, test_name, rules, args, seconds)
     print(text)
-    (OUT / "table1_real.md").write_text(text + "\n")
-    (OUT / "table1_real.json").write_text(json.dumps(
+    (OUT / f"table1_real{suffix}.md").write_text(text + "\n")
+    (OUT / f"table1_real{suffix}.json").write_text(json.dumps(
         {"args": vars(args), "seconds": seconds, "counts": counts, "pycolmap": col_counts,
          "test": {"frames": test_frames}, "rows": rows, "rules": rules}, indent=1))
 
