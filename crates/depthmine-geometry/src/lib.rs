@@ -8,7 +8,7 @@
 //! matches ─► fundamental (LO-RANSAC: 7-pt minimal, 8-pt LO, Sampson px)
 //!         ─► zero outliers (subset: fixed-point inlier set │ strict: all or nothing)
 //!         ─► focal search (64-value grid over 20°–120° HFOV + golden section; E = KᵀFK)
-//!         ─► cam2_from_cam1 (cheirality) ─► (f, R, t) refined on the inliers' Sampson distances
+//!         ─► cam2_from_cam1 (cheirality) ─► (f, R, t) refined on the Sampson distances near F
 //!         ─► triangulation ─► Reconstruction
 //! ```
 //!

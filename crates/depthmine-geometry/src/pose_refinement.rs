@@ -10,10 +10,11 @@
 //! reconstruction's points are still exactly F's inliers, and the focal grid curve (the
 //! observability cue) is the search's.
 
-use nalgebra::{Matrix3, Matrix6, Rotation3, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix6, Point2, Rotation3, Vector3, Vector6};
 use serde::{Deserialize, Serialize};
 
 use crate::focal_search::CentredMatches;
+use crate::fundamental::epipolar_residual;
 use crate::types::RigidTransform;
 
 /// Options of the (f, R, t) refinement after the focal search.
@@ -105,22 +106,12 @@ fn residuals(model: &Model, pts: &CentredMatches, out: &mut [f64]) {
     let f = model.focal_px;
     let inv_f = 1.0 / f;
     for (i, r) in out.iter_mut().enumerate() {
-        let (n1x, n1y, n2x, n2y) = (
-            pts.x1[i] * inv_f,
-            pts.y1[i] * inv_f,
-            pts.x2[i] * inv_f,
-            pts.y2[i] * inv_f,
-        );
-        let l2x = e[(0, 0)] * n1x + e[(0, 1)] * n1y + e[(0, 2)];
-        let l2y = e[(1, 0)] * n1x + e[(1, 1)] * n1y + e[(1, 2)];
-        let l2z = e[(2, 0)] * n1x + e[(2, 1)] * n1y + e[(2, 2)];
-        let l1x = e[(0, 0)] * n2x + e[(1, 0)] * n2y + e[(2, 0)];
-        let l1y = e[(0, 1)] * n2x + e[(1, 1)] * n2y + e[(2, 1)];
-        let algebraic = n2x * l2x + n2y * l2y + l2z;
-        let gradient_sq = l2x * l2x + l2y * l2y + l1x * l1x + l1y * l1y;
+        let n1 = Point2::new(pts.x1[i] * inv_f, pts.y1[i] * inv_f);
+        let n2 = Point2::new(pts.x2[i] * inv_f, pts.y2[i] * inv_f);
+        let e_i = epipolar_residual(&e, &n1, &n2);
         // In pixels: the normalised residual's gradient w.r.t. pixel coordinates carries 1/f.
-        *r = if gradient_sq > 0.0 {
-            f * algebraic / gradient_sq.sqrt()
+        *r = if e_i.gradient_sq > 0.0 {
+            f * e_i.residual / e_i.gradient_sq.sqrt()
         } else {
             0.0
         };
@@ -242,6 +233,17 @@ mod tests {
     use crate::synthetic::{SceneOptions, SyntheticScene};
     use crate::types::rotation_angle_between_rad;
 
+    /// A scene without outliers (the refinement only ever sees matches near F).
+    fn scene(num_matches: usize, noise_px: f64, seed: u64) -> SyntheticScene {
+        SyntheticScene::generate(SceneOptions {
+            num_matches,
+            outlier_ratio: 0.0,
+            noise_px,
+            seed,
+            ..Default::default()
+        })
+    }
+
     fn centred(scene: &SyntheticScene) -> CentredMatches {
         let inliers: Vec<usize> = (0..scene.matches.len()).filter(|&i| !scene.is_outlier[i]).collect();
         CentredMatches::new(&scene.matches, &inliers, scene.options.size)
@@ -257,13 +259,7 @@ mod tests {
 
     #[test]
     fn exact_matches_recover_the_true_model_from_a_perturbed_start() {
-        let scene = SyntheticScene::generate(SceneOptions {
-            num_matches: 300,
-            outlier_ratio: 0.0,
-            noise_px: 0.0,
-            seed: 4,
-            ..Default::default()
-        });
+        let scene = scene(300, 0.0, 4);
         let pts = centred(&scene);
         let truth = scene.cam2_from_cam1;
         let start = perturbed(&truth, 2e-3);
@@ -289,13 +285,7 @@ mod tests {
         let mut before = Vec::new();
         let mut after = Vec::new();
         for seed in 0..8 {
-            let scene = SyntheticScene::generate(SceneOptions {
-                num_matches: 600,
-                outlier_ratio: 0.0,
-                noise_px: 0.5,
-                seed,
-                ..Default::default()
-            });
+            let scene = scene(600, 0.5, seed);
             let pts = centred(&scene);
             let start = perturbed(&scene.cam2_from_cam1, 3e-3);
             let f0 = scene.focal_px * 1.05;
@@ -327,13 +317,7 @@ mod tests {
 
     #[test]
     fn a_focal_range_it_would_leave_returns_none() {
-        let scene = SyntheticScene::generate(SceneOptions {
-            num_matches: 200,
-            outlier_ratio: 0.0,
-            noise_px: 0.0,
-            seed: 2,
-            ..Default::default()
-        });
+        let scene = scene(200, 0.0, 2);
         let pts = centred(&scene);
         let f = scene.focal_px;
         // The true focal lies above the allowed range: the refinement heads there and is refused.

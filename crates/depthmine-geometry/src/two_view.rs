@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! matches ─► F (LO-RANSAC, zero-outlier policy) ─► focal search (grid + golden section)
-//!         ─► pose (cheirality) ─► (f, R, t) refined on the inliers ─► triangulation ─► Reconstruction
+//!         ─► pose (cheirality) ─► (f, R, t) refined on the matches near F ─► triangulation ─► Reconstruction
 //! ```
 
 use std::time::Instant;
@@ -254,20 +254,22 @@ pub fn reconstruct_from_fundamental(
     let search = search_focal(fundamental, size, &pts, &options.focal).ok_or(Rejection::FocalSearchFailed)?;
     let grid = options.focal.grid(size);
     let refinement = if options.refinement.enabled {
-        // The refinement's matches: every match within the band of F (0: the inliers only).
+        // The refinement's matches: every match within the band of F (0: the inliers, `pts`).
         let band_px = options.refinement.band_px;
-        let band_indices: Vec<usize> = if band_px > 0.0 {
-            (0..matches.len())
+        let band_storage;
+        let band = if band_px > 0.0 {
+            let indices: Vec<usize> = (0..matches.len())
                 .filter(|&i| {
                     sampson_distance(fundamental, &matches[i].point_in_image1, &matches[i].point_in_image2) <= band_px
                 })
-                .collect()
+                .collect();
+            band_storage = CentredMatches::new(matches, &indices, size);
+            &band_storage
         } else {
-            inliers.clone()
+            &pts
         };
-        let band = CentredMatches::new(matches, &band_indices, size);
         refine_pose(
-            &band,
+            band,
             search.best.focal_px,
             &search.best.cam2_from_cam1,
             grid[0],

@@ -68,11 +68,6 @@ fn noisy_general_motion_with_outliers_meets_accuracy_targets() {
     assert!(focal_med < 0.05, "median focal error {focal_med}");
 }
 
-/// Median rotation and focal errors at 1 px noise (as large as the threshold) and 30 % outliers.
-fn errors_at_one_pixel(options: &TwoViewOptions) -> (f64, f64) {
-    errors_at(options, 1.0)
-}
-
 /// Median rotation (degrees) and relative focal errors at `noise_px` and 30 % outliers, 24 scenes.
 fn errors_at(options: &TwoViewOptions, noise_px: f64) -> (f64, f64) {
     let (mut rot, mut focal) = (Vec::new(), Vec::new());
@@ -87,20 +82,21 @@ fn errors_at(options: &TwoViewOptions, noise_px: f64) -> (f64, f64) {
 
 #[test]
 fn the_graded_final_fit_beats_the_truncated_one_when_noise_reaches_the_threshold() {
-    let graded = TwoViewOptions::default();
+    // F's fit alone: the search reads pose and focal off it (the refinement would hide it).
+    let graded = TwoViewOptions::search_only();
     let mut truncated = graded;
     truncated.fundamental.final_band = 0.0;
-    let (rot_g, focal_g) = errors_at_one_pixel(&graded);
-    let (rot_t, focal_t) = errors_at_one_pixel(&truncated);
+    // 1 px: noise as large as the threshold.
+    let (rot_g, focal_g) = errors_at(&graded, 1.0);
+    let (rot_t, focal_t) = errors_at(&truncated, 1.0);
     assert!(rot_g < rot_t, "rotation: graded {rot_g}° vs truncated {rot_t}°");
     assert!(focal_g < focal_t, "focal: graded {focal_g} vs truncated {focal_t}");
 }
 
 #[test]
-fn refining_focal_and_pose_on_the_inliers_beats_the_search_alone_under_noise() {
+fn refining_focal_and_pose_beats_the_search_alone_under_noise() {
     let refined = TwoViewOptions::default();
-    let mut search_only = refined;
-    search_only.refinement.enabled = false;
+    let search_only = TwoViewOptions::search_only();
     for noise_px in [0.5, 1.0] {
         let (rot_r, focal_r) = errors_at(&refined, noise_px);
         let (rot_s, focal_s) = errors_at(&search_only, noise_px);

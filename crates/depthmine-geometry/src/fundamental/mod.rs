@@ -27,7 +27,7 @@ mod seven_point;
 
 pub use eight_point::{eight_point, eight_point_weighted, enforce_rank2};
 pub use normalization::{scale_to_unit_frobenius, Normalization};
-use sampson::epipolar_residual;
+pub(crate) use sampson::epipolar_residual;
 pub use sampson::{sampson_correct, sampson_distance, sampson_distance_sq};
 pub use seven_point::{real_cubic_roots, seven_point};
 
