@@ -100,13 +100,14 @@ def train_and_evaluate(cli, model, train_set, seed, test_set, real, label, pseud
 
 
 def gap_share_rows(results, names):
-    """Markdown rows: per model, the mean (min–max) gap share over its seeds on each set."""
+    """Markdown rows: per model, the mean (min–max) gap share over its seeds on each set (one run: its value)."""
     md = []
     for name, rows in results.items():
         cells = []
         for n in names:
             v = [r[n]["gap_share"] for r in rows if n in r and r[n].get("gap_share") is not None]
-            cells.append(f"{statistics.fmean(v):.3f} ({min(v):.3f}–{max(v):.3f})" if v else "—")
+            cells.append("—" if not v else f"{v[0]:.3f}" if len(v) == 1
+                         else f"{statistics.fmean(v):.3f} ({min(v):.3f}–{max(v):.3f})")
         md.append(f"| {name} | " + " | ".join(cells) + " |")
     return md
 
