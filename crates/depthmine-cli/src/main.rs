@@ -23,7 +23,7 @@ use exit::{CliError, ExitStatus};
     about = "Turn videos into single-image depth training data."
 )]
 struct Cli {
-    /// Only print errors.
+    /// Log only errors (no warnings); results and summaries still go to stdout (`> /dev/null` silences them).
     #[arg(short, long, global = true, conflicts_with = "verbose")]
     quiet: bool,
     /// More log output (-v info, -vv debug).
