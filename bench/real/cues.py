@@ -15,6 +15,7 @@ Usage: python3 bench/real/cues.py [--data target/qanet-data] [--seeds 0,1,2] [--
 """
 import argparse
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -28,6 +29,7 @@ from pseudo import EPOCHS, evaluate, gap_share_rows, real_set_files  # noqa: E40
 from run import run  # noqa: E402
 
 CUES = ["2d", "sampson", "angle", "focal", "reproj"]
+SHIPPED = "shipped model (one seed of this recipe, an earlier build)"
 
 
 def recipe_sets(cli, data, out):
@@ -41,14 +43,14 @@ def recipe_sets(cli, data, out):
 
 
 def train(cli, model, train_set, seed, variant):
+    """Trains `model` unless a file of that name is there (a rerun keeps the models it has)."""
     if model.exists():
-        return "kept"
+        return
     ablate = [] if variant == "full" else ["--ablate", variant]
     r = run([cli, "-q", "qanet", "train", "--train", train_set, "--out", model, "--epochs", EPOCHS, "--seed", seed,
              "--no-progress", *ablate])
     if r.returncode != 0:
         sys.exit(f"train {variant} seed {seed}: {r.stderr}")
-    return r.stdout.strip()
 
 
 def scores(cli, model, data, out):
@@ -63,14 +65,16 @@ def scores(cli, model, data, out):
 
 def gap_share(score, quality):
     """As depthmine_qanet::ranking::evaluate_ranking: the mean GT quality of the top n % (ties in
-    input order), n = 1..100, its mean against the upper bound's and random's."""
+    input order), n = 1..100, its mean against the upper bound's and random's. The top n % holds
+    round(n % of the records) rounded half away from zero, as Rust's `f64::round` (not Python's
+    `round`, which rounds half to even: 5 % of 10 records would then be none instead of one)."""
     def auc(key):
         order = sorted(range(len(quality)), key=lambda i: (-key[i], i))
         prefix = [0.0]
         for i in order:
             prefix.append(prefix[-1] + quality[i])
         n = len(quality)
-        return sum(prefix[k] / k for k in (min(max(round(p / 100 * n), 1), n) for p in range(1, 101)))
+        return sum(prefix[k] / k for k in (min(max(math.floor(p / 100 * n + 0.5), 1), n) for p in range(1, 101)))
     upper, rand = auc(quality), 100 * statistics.fmean(quality)
     return (auc(score) - rand) / (upper - rand) if upper > rand and len(set(quality)) > 1 else None
 
@@ -108,8 +112,7 @@ def main():
     _, real = real_set_files(cli, args.out / "real_sets")
     sets = {"synthetic": recipe["test"], **real}
     shipped = ROOT / "models" / "qanet-default.json"
-    results = {"shipped model (one seed of this recipe, an earlier build)": [
-        {name: evaluate(cli, shipped, data) for name, data in sets.items()}]}
+    results = {SHIPPED: [{name: evaluate(cli, shipped, data) for name, data in sets.items()}]}
     for variant in variants:
         label = "full" if variant == "full" else f"-{variant}"
         for seed in seeds:
@@ -122,7 +125,8 @@ def main():
     if "full" in variants and len(seeds) > 1:
         models = [args.out / f"full_seed{s}.json" for s in seeds]
         results[f"ensemble of the {len(seeds)} full models"] = [ensemble(cli, models, recipe["val"], sets, args.out)]
-    names = [n for n in sets if n not in ("icl_nuim_5", "tum_pairs_2", "tum_fr2_pair")]  # 1–2 records: no gap share
+    # Sets of one or two records have no meaningful gap share (ICL, the TUM pairs and the fr2 pair).
+    names = [n for n, e in results[SHIPPED][0].items() if e["records"] > 2]
     md = [f"QANet gap share, mean (min–max) over training seeds {args.seeds}; the shipped recipe's records "
           f"({EPOCHS} epochs).", "",
           "| model | " + " | ".join(names) + " |", "|---|" + "---|" * len(names), *gap_share_rows(results, names)]
