@@ -79,6 +79,10 @@ fn synth_then_build_set_gives_scored_records() {
         }
         let q = r["gt_quality"]["mean"].as_f64().expect("quality");
         assert!((0.0..=1.0).contains(&q));
+        let op = r["gt_quality"]["ordered_pairs"]
+            .as_f64()
+            .expect("ordered-pair agreement");
+        assert!((0.0..=1.0).contains(&op));
         let p = &r["points"][0];
         for key in [
             "x1",
@@ -93,6 +97,21 @@ fn synth_then_build_set_gives_scored_records() {
             assert!(p.get(key).is_some(), "point misses {key}");
         }
     }
+    // The pairs the miner could write leave out the nearly equal depths, where a wrong
+    // reconstruction's order is most often wrong: on renders they agree more than all pairs.
+    let mean_of = |key: &str| {
+        records
+            .iter()
+            .map(|r| r["gt_quality"][key].as_f64().expect(key))
+            .sum::<f64>()
+            / records.len() as f64
+    };
+    assert!(
+        mean_of("ordered_pairs") > mean_of("mean"),
+        "ordered pairs {} vs all pairs {}",
+        mean_of("ordered_pairs"),
+        mean_of("mean")
+    );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("set.summary.json")).expect("summary")).expect("json");
     assert_eq!(summary["records"].as_u64(), Some(records.len() as u64));
@@ -136,6 +155,31 @@ fn synth_then_build_set_gives_scored_records() {
     let agreement = c["mean_agreement"].as_f64().expect("agreement");
     assert!((0.5..=1.0).contains(&agreement), "{c}");
     assert!(c["rankings"]["qanet+consistency"]["auc"].as_f64().is_some(), "{c}");
+    // Per record (--out): one line per record in input order, an agreement exactly where there
+    // is a partner, the record's own GT quality.
+    let per = dir.join("consistency.jsonl");
+    json(&depthmine(&[
+        "qanet",
+        "consistency",
+        "--data",
+        s(&set),
+        "--out",
+        s(&per),
+        "--json",
+    ]));
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(&per)
+        .expect("per-record file")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("json line"))
+        .collect();
+    assert_eq!(lines.len(), records.len());
+    for (i, (l, r)) in lines.iter().zip(&records).enumerate() {
+        assert_eq!(l["record"].as_u64(), Some(i as u64));
+        assert_eq!(l["gt_quality"], r["gt_quality"]["mean"]);
+        assert!(l["qanet_score"].as_f64().is_some_and(f64::is_finite));
+        assert_eq!(l["agreement"].is_null(), l["partners"].as_u64() == Some(0), "{l}");
+    }
+    assert_eq!(lines.iter().filter(|l| !l["agreement"].is_null()).count() as u64, with);
     // Calibration on the set itself: a target of 0 keeps everything; an unreachable one none.
     let cal = |target: &str| {
         json(&depthmine(&[

@@ -48,6 +48,12 @@ pub struct GtQualityRecord {
     pub q2: f64,
     /// The mean of the two.
     pub mean: f64,
+    /// The same share among the pairs the miner could write (reconstructed depths ordered by
+    /// its relative-depth rule: the 2 % margin and the triangulation-uncertainty test), mean of
+    /// the two views: what the mining GT test measures on written pairs. Absent in records
+    /// made before it existed, and when a view has no such pair with distinct GT depths.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ordered_pairs: Option<f64>,
 }
 
 /// One two-view reconstruction of a frame pair: every QANet cue, and the GT quality when known.

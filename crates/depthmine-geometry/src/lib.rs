@@ -21,6 +21,7 @@
 
 #![warn(missing_docs)]
 
+mod depth_order;
 mod error;
 mod essential;
 mod focal_search;
@@ -35,6 +36,7 @@ mod triangulation;
 mod two_view;
 mod types;
 
+pub use depth_order::DepthOrderRule;
 pub use focal_search::{FocalObservability, FocalSample, FocalSearchOptions};
 pub use fundamental::{estimate_fundamental, FundamentalEstimate, FundamentalOptions, MinimalSolver, OutlierPolicy};
 pub use matches_file::{MatchesFile, MatchesFileError, IMAGE_MARGIN_PX, MIN_MATCHES};

@@ -1,7 +1,7 @@
 //! Options of the miner, every field with its documented default.
 
 use depthmine_features::{Backend, MatchOptions, SiftOptions};
-use depthmine_geometry::TwoViewOptions;
+use depthmine_geometry::{DepthOrderRule, TwoViewOptions};
 use depthmine_video::{ShotOptions, VideoOptions};
 
 use crate::error::MineError;
@@ -62,12 +62,24 @@ pub struct RelativeDepthOptions {
 
 impl Default for RelativeDepthOptions {
     fn default() -> Self {
+        let rule = DepthOrderRule::default();
         Self {
             max_pairs_per_image: 300,
-            min_depth_ratio: 1.02,
+            min_depth_ratio: rule.min_depth_ratio,
             min_pairs_per_image: 10,
-            uncertainty_sigmas: 2.0,
-            point_noise_px: 0.5,
+            uncertainty_sigmas: rule.uncertainty_sigmas,
+            point_noise_px: rule.point_noise_px,
+        }
+    }
+}
+
+impl RelativeDepthOptions {
+    /// Which point pairs have a depth order (the margin and the uncertainty test).
+    pub fn order_rule(&self) -> DepthOrderRule {
+        DepthOrderRule {
+            min_depth_ratio: self.min_depth_ratio,
+            uncertainty_sigmas: self.uncertainty_sigmas,
+            point_noise_px: self.point_noise_px,
         }
     }
 }

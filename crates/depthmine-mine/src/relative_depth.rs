@@ -50,6 +50,7 @@ pub fn sample_relative_pairs(
     seed: u64,
 ) -> Vec<RelativePair> {
     let (w, h) = (f64::from(record.width), f64::from(record.height));
+    let rule = options.order_rule();
     // (x, y, z, relative depth uncertainty σ_z / z).
     let points: Vec<(f64, f64, f64, f64)> = record
         .points
@@ -61,12 +62,10 @@ pub fn sample_relative_pairs(
                 (p.x2, p.y2, p.depth2)
             };
             let z = z.filter(|z| z.is_finite() && *z > 0.0)?;
-            let parallax_rad = p.tri_angle_deg.to_radians().max(1e-9);
-            let u = options.point_noise_px / (record.focal_px.max(1e-9) * parallax_rad);
+            let u = rule.relative_sigma(record.focal_px, p.tri_angle_deg);
             (x >= -0.5 && y >= -0.5 && x < w - 0.5 && y < h - 0.5).then_some((x, y, z, u))
         })
         .collect();
-    let log_margin = options.min_depth_ratio.ln();
     let n = points.len();
     let k = options.max_pairs_per_image;
     if n < 2 || k == 0 {
@@ -84,9 +83,7 @@ pub fn sample_relative_pairs(
             continue;
         }
         let (pa, pb) = (points[a], points[b]);
-        let log_ratio = (pa.2.max(pb.2) / pa.2.min(pb.2)).ln();
-        let needed = log_margin.max(options.uncertainty_sigmas * pa.3.hypot(pb.3));
-        if log_ratio < needed {
+        if !rule.is_ordered(pa.2, pa.3, pb.2, pb.3) {
             continue;
         }
         out.push(RelativePair {

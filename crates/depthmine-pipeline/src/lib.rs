@@ -9,8 +9,10 @@
 
 #![warn(missing_docs)]
 
+mod ordered_pairs;
 mod training_set;
 
+pub use ordered_pairs::ordered_pair_agreement;
 pub use training_set::{
     build_training_set, matches_between, reconstruct_features, BuildSetOptions, PairReconstruction, SequenceReport,
     TrainingSet,

@@ -10,12 +10,14 @@ use depthmine_features::{
     SiftOptions,
 };
 use depthmine_geometry::{
-    reconstruct_two_view, ImageSize, Match, Reconstruction, Rejection, TwoViewError, TwoViewOptions,
+    reconstruct_two_view, DepthOrderRule, ImageSize, Match, Reconstruction, Rejection, TwoViewError, TwoViewOptions,
 };
 use depthmine_groundtruth::{gt_quality, RgbdFrame, RgbdSequence};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+
+use crate::ordered_pairs::ordered_pair_agreement;
 
 /// Options of [`build_training_set`].
 #[derive(Debug, Clone, PartialEq)]
@@ -36,6 +38,9 @@ pub struct BuildSetOptions {
     pub two_view: TwoViewOptions,
     /// The SIFT implementation.
     pub backend: Backend,
+    /// Which point pairs have a depth order for the records' `gt_quality.ordered_pairs` (the
+    /// miner's relative-depth rule; its defaults).
+    pub order_rule: DepthOrderRule,
 }
 
 impl BuildSetOptions {
@@ -51,6 +56,7 @@ impl BuildSetOptions {
             // As mining's (`MineOptions`): a QANet learns the cues of the pipeline that mines.
             two_view: TwoViewOptions::search_only(),
             backend,
+            order_rule: DepthOrderRule::default(),
         }
     }
 }
@@ -150,8 +156,14 @@ fn load_frame(seq: &dyn RgbdSequence, id: u32, options: &BuildSetOptions) -> Res
     })
 }
 
-/// GT quality of a record from the two frames' depth maps (docs/architecture.md §5).
-pub fn gt_quality_of(record: &ReconstructionRecord, a: &RgbdFrame, b: &RgbdFrame) -> Option<GtQualityRecord> {
+/// GT quality of a record from the two frames' depth maps (docs/architecture.md §5), and the GT
+/// agreement of the point pairs `rule` orders ([`ordered_pair_agreement`]).
+pub fn gt_quality_of(
+    record: &ReconstructionRecord,
+    a: &RgbdFrame,
+    b: &RgbdFrame,
+    rule: &DepthOrderRule,
+) -> Option<GtQualityRecord> {
     let nan = f64::NAN;
     let gt1: Vec<f64> = record
         .points
@@ -166,10 +178,18 @@ pub fn gt_quality_of(record: &ReconstructionRecord, a: &RgbdFrame, b: &RgbdFrame
     let rec1: Vec<f64> = record.points.iter().map(|p| p.depth1.unwrap_or(nan)).collect();
     let rec2: Vec<f64> = record.points.iter().map(|p| p.depth2.unwrap_or(nan)).collect();
     let q = gt_quality(&gt1, &rec1, &gt2, &rec2)?;
+    let ordered = [
+        ordered_pair_agreement(record, 0, &gt1, rule),
+        ordered_pair_agreement(record, 1, &gt2, rule),
+    ];
     Some(GtQualityRecord {
         q1: q.q1,
         q2: q.q2,
         mean: q.mean,
+        ordered_pairs: ordered
+            .iter()
+            .all(|o| o.comparable > 0)
+            .then(|| ordered.iter().filter_map(|o| o.fraction()).sum::<f64>() / 2.0),
     })
 }
 
@@ -279,7 +299,7 @@ fn process_sequence(seq: &dyn RgbdSequence, options: &BuildSetOptions, on_pair: 
             Ok(PairReconstruction { mut record, .. }) => {
                 record.timings_ms.features = a.features_ms + b.features_ms;
                 record.scenario = scenario.clone();
-                match gt_quality_of(&record, &a.frame, &b.frame) {
+                match gt_quality_of(&record, &a.frame, &b.frame, &options.order_rule) {
                     Some(q) => {
                         record.gt_quality = Some(q);
                         report.records.push(record);

@@ -3,13 +3,14 @@
 //! that predicts it: Spearman correlations and AUC beside QANet, their rank fusion and the
 //! hand-made rankings, on the reconstructions that have a partner.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use clap::Args;
+use depthmine_dataset::ReconstructionRecord;
 use depthmine_qanet::{
     cross_reconstruction_consistency, default_device, evaluate_ranking, fused_rank_keys, spearman, Baseline,
-    ConsistencyOptions,
+    Consistency, ConsistencyOptions,
 };
 
 use crate::commands::qanet::baselines::read_set;
@@ -31,6 +32,35 @@ pub struct ConsistencyArgs {
     /// One JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Also write one JSON line per record, in input order (written atomically): its index,
+    /// QANet score, agreement (null without a partner), compared keypoint pairs, partners and
+    /// GT quality (null without GT).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// One JSON line per record: what `--out` writes.
+fn write_per_record(
+    path: &Path,
+    records: &[ReconstructionRecord],
+    consistency: &[Option<Consistency>],
+    scores: &[f64],
+) -> Result<()> {
+    let mut text = String::new();
+    for (i, (r, c)) in records.iter().zip(consistency).enumerate() {
+        let line = serde_json::json!({
+            "record": i,
+            "qanet_score": scores[i],
+            "agreement": c.map(|c| c.agreement),
+            "compared_pairs": c.map_or(0, |c| c.compared_pairs),
+            "partners": c.map_or(0, |c| c.partners),
+            "gt_quality": r.gt_quality.map(|q| q.mean),
+        });
+        text.push_str(&serde_json::to_string(&line)?);
+        text.push('\n');
+    }
+    depthmine_dataset::write_atomically(path, text.as_bytes())?;
+    Ok(())
 }
 
 pub fn run(args: &ConsistencyArgs) -> Result<ExitStatus> {
@@ -65,6 +95,9 @@ pub fn run(args: &ConsistencyArgs) -> Result<ExitStatus> {
         .filter_map(|&i| consistency[i].map(|c| c.agreement))
         .collect();
     let qanet = model.score_records(&subset);
+    if let Some(path) = &args.out {
+        write_per_record(path, &records, &consistency, &model.score_records(&records))?;
+    }
     // The miner's `--rank-by fused` key (every judged record has an agreement here).
     let fused = fused_rank_keys(&qanet, &cons.iter().map(|&c| Some(c)).collect::<Vec<_>>());
     let mut v = serde_json::json!({
