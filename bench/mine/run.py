@@ -144,6 +144,7 @@ def peak_rss(bin_dir, clip, work):
     kb = next(int(line.split()[-1]) for line in r.stderr.splitlines() if "Maximum resident set size" in line)
     manifest = json.loads(next((out / "manifests").glob("*.json")).read_text())
     return {"peak_rss_mib": kb / 1024, "frames": manifest["stats"]["frames_decoded"],
+            "pairs": manifest["stats"]["pairs_planned"], "images": manifest["stats"]["images"],
             "total_s": manifest["stats"]["timings_ms"]["total"] / 1e3}
 
 
@@ -154,9 +155,10 @@ def memory(bin_dir, work, data):
         print(f"skipped the memory check: {source} not found")
         return
     rows = {m: peak_rss(bin_dir, looped_clip(source, m, work), work) for m in (1, 10)}
-    md = ["| clip | frames | mine wall s | peak RSS MiB |", "|---|---|---|---|"]
+    md = ["| clip | frames | pairs planned | images | mine wall s | peak RSS MiB |", "|---|---|---|---|---|---|"]
     for m, r in rows.items():
-        md.append(f"| apple.mp4 looped to {m} min (1296×720) | {r['frames']} | {r['total_s']:.1f} | {r['peak_rss_mib']:.0f} |")
+        md.append(f"| apple.mp4 looped to {m} min (1296×720) | {r['frames']} | {r['pairs']} | {r['images']} | "
+                  f"{r['total_s']:.1f} | {r['peak_rss_mib']:.0f} |")
     ratio = rows[10]["peak_rss_mib"] / rows[1]["peak_rss_mib"]
     md.append(f"\n10 min / 1 min peak RSS: {ratio:.3f}")
     text = "\n".join(md)

@@ -17,8 +17,10 @@ pub struct PairOptions {
     pub gap_max: usize,
     /// One pair per this many frames of a shot. Default 3.
     pub frames_per_pair: usize,
-    /// At most this many pairs per shot. Default 40.
-    pub max_pairs_per_shot: usize,
+    /// At most this many pairs per shot. Default none: a shot's budget grows with its length,
+    /// so a long single-shot video (a drive, a walk) gives as many pairs per second as a cut
+    /// one (until 0.4.0 the default was 40, which a 10-minute shot got as a 1-minute one).
+    pub max_pairs_per_shot: Option<usize>,
     /// A pair is reconstructed only with at least this many feature matches. Default 30.
     pub min_matches: usize,
     /// Pair frames lie on a grid of this stride (and gaps are multiples of it), so pairs share
@@ -35,7 +37,7 @@ impl Default for PairOptions {
             gap_min: 8,
             gap_max: 20,
             frames_per_pair: 3,
-            max_pairs_per_shot: 40,
+            max_pairs_per_shot: None,
             min_matches: 30,
             frame_stride: 4,
         }
@@ -271,6 +273,11 @@ impl MineOptions {
         if p.frames_per_pair == 0 {
             return Err(MineError::Options("frames per pair must be ≥ 1".to_string()));
         }
+        if p.max_pairs_per_shot == Some(0) {
+            return Err(MineError::Options(
+                "at most 0 pairs per shot would mine nothing".to_string(),
+            ));
+        }
         let r = &self.relative;
         if r.min_depth_ratio.is_nan() || r.min_depth_ratio < 1.0 {
             return Err(MineError::Options(format!(
@@ -359,5 +366,16 @@ mod tests {
         assert!(o.validate().is_ok());
         o.frame_choice = FrameChoice::MostPoints;
         assert!(o.validate().is_err());
+    }
+
+    #[test]
+    fn a_per_shot_cap_of_zero_is_refused_and_none_is_the_default() {
+        let mut o = MineOptions::new(Backend::default_available().expect("a SIFT backend"));
+        assert_eq!(o.pairs.max_pairs_per_shot, None);
+        assert!(o.validate().is_ok());
+        o.pairs.max_pairs_per_shot = Some(0);
+        assert!(o.validate().is_err());
+        o.pairs.max_pairs_per_shot = Some(1);
+        assert!(o.validate().is_ok());
     }
 }

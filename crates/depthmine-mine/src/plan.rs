@@ -20,7 +20,7 @@ pub fn plan_pairs(shots: &[Shot], options: &PairOptions, seed: u64) -> Vec<Frame
         let budget = shot
             .len()
             .div_ceil(options.frames_per_pair)
-            .min(options.max_pairs_per_shot);
+            .min(options.max_pairs_per_shot.unwrap_or(usize::MAX));
         let stride = options.frame_stride.max(1);
         // Gaps are multiples of the stride within [gap_min, min(gap_max, shot length − 1)].
         let (min_mult, max_mult) = (
@@ -75,9 +75,18 @@ mod tests {
                 .expect("in a shot");
             assert!(p.second < shot.end, "{p:?} crosses the cut at {}", shot.end);
         }
-        // The 3-frame shot is shorter than the smallest gap; budgets: ⌈100/3⌉ = 34, min(⌈297/3⌉, 40) = 40.
+        // The 3-frame shot is shorter than the smallest gap; budgets grow with the shot:
+        // ⌈100/3⌉ = 34, ⌈297/3⌉ = 99.
         assert_eq!(pairs.iter().filter(|p| p.first < 100).count(), 34);
-        assert_eq!(pairs.iter().filter(|p| p.first >= 103).count(), 40);
+        assert_eq!(pairs.iter().filter(|p| p.first >= 103).count(), 99);
+        // A cap binds only on the long shot.
+        let capped = PairOptions {
+            max_pairs_per_shot: Some(40),
+            ..o
+        };
+        let c = plan_pairs(&shots, &capped, 7);
+        assert_eq!(c.iter().filter(|p| p.first < 100).count(), 34);
+        assert_eq!(c.iter().filter(|p| p.first >= 103).count(), 40);
         assert!(pairs
             .windows(2)
             .all(|w| (w[0].second, w[0].first) < (w[1].second, w[1].first)));
@@ -99,5 +108,18 @@ mod tests {
         );
         assert_eq!(plan_pairs(&shots, &o, 7), pairs, "deterministic per seed");
         assert_ne!(plan_pairs(&shots, &o, 8), pairs, "the seed matters");
+    }
+
+    #[test]
+    fn a_long_shot_gives_as_many_pairs_per_frame_as_a_short_one_across_its_length() {
+        let o = PairOptions::default();
+        let short = plan_pairs(&[Shot { start: 0, end: 300 }], &o, 3);
+        let long = plan_pairs(&[Shot { start: 0, end: 3000 }], &o, 3);
+        assert_eq!((short.len(), long.len()), (100, 1000));
+        // Spread over the whole shot, not its start: every tenth of it has its share.
+        for k in 0..10 {
+            let n = long.iter().filter(|p| p.first / 300 == k).count();
+            assert!((60..=140).contains(&n), "tenth {k}: {n} pairs");
+        }
     }
 }

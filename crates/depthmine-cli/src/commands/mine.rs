@@ -99,9 +99,10 @@ pub struct MineArgs {
     /// Pair frames on a grid of this stride, so pairs share frames (fewer SIFT runs); 1 = any frame.
     #[arg(long, default_value_t = PairOptions::default().frame_stride)]
     pub frame_stride: usize,
-    /// At most this many pairs per shot.
-    #[arg(long, default_value_t = PairOptions::default().max_pairs_per_shot)]
-    pub max_pairs_per_shot: usize,
+    /// At most this many pairs per shot (default: no cap; a shot gives one pair per
+    /// --frames-per-pair frames however long it is).
+    #[arg(long)]
+    pub max_pairs_per_shot: Option<usize>,
     /// At most this many relative-depth pairs per image.
     #[arg(long, default_value_t = 300)]
     pub pairs_per_image: usize,
