@@ -232,16 +232,26 @@ def markdown(sets, calib, videos):
            f"top {100 * TOP_FRACTION:.0f} %: precision | yield | top {100 * TOP_FRACTION:.0f} % fused: precision | yield | "
            "MAE calibrated | MAE constant |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    ordered = ["", "The same rules counted on the pairs the miner could write from what they keep (GT agreement of "
+               "`gt_quality.ordered_pairs`, the mining GT test's measure), beside an oracle that keeps each "
+               "sequence's top records by that figure itself:", "",
+               f"| test set | all | default τ | top {100 * TOP_FRACTION:.0f} % | top {100 * TOP_FRACTION:.0f} % fused | "
+               f"oracle top {100 * TOP_FRACTION:.0f} % |", "|---|---|---|---|---|---|"]
     for r in calib:
         if "skipped" in r:
             md.append(f"| {r['set']} | skipped: {r['skipped']} | | | | | | | | | | | | |")
             continue
+        o = r.get("ordered_pairs", {})
+        ordered.append(f"| {r['set']} | {num(o.get('test_mean'))} | {num(o.get('default_tau'))} | "
+                       f"{num(o.get('top_fraction'))} | {num(o.get('top_fraction_fused'))} | "
+                       f"{num(o.get('oracle_top_fraction'))} |")
         pct = lambda v: "—" if v is None else f"{100 * v:.0f} %"  # noqa: E731
         md.append(f"| {r['set']} | {r['test']} | {num(r['test_mean_quality'])} | {num(r['default_test_precision'])} | "
                   f"{pct(r['default_test_yield'])} | {num(r['tau'], 2)} | {num(r['test_precision'])} | "
                   f"{pct(r['test_yield'])} | {num(r['top_fraction_test_precision'])} | "
                   f"{pct(r['top_fraction_test_yield'])} | {num(r['top_fraction_fused_test_precision'])} | "
                   f"{pct(r['top_fraction_fused_test_yield'])} | {num(r['mae_calibrated'])} | {num(r['mae_constant'])} |")
+    md += ordered
     md += ["", f"### Real videos mined (default τ, --no-filter, --keep-top-fraction {TOP_FRACTION} --rank-per shot [--rank-by fused])", "",
            "| video | size | frames | pairs | reconstructed | images kept | unfiltered | kept share | top-fraction images | fused top-fraction images | score quartiles | focal px (median) |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|"]

@@ -202,6 +202,14 @@ fn synth_then_build_set_gives_scored_records() {
     let top = all["top_fraction_test_yield"].as_f64().expect("top yield");
     assert!((0.3..=1.0).contains(&top), "{all}");
     assert!(all["top_fraction_test_precision"].as_f64().is_some_and(f64::is_finite));
+    // Counted on the pairs the miner could write: no ranking's top fraction beats the oracle's
+    // (ranked by that figure itself), and keeping everything gives the set's mean.
+    let op = &all["ordered_pairs"];
+    let oracle = op["oracle_top_fraction"].as_f64().expect("oracle");
+    for rule in ["top_fraction", "top_fraction_fused", "test_mean"] {
+        let v = op[rule].as_f64().expect(rule);
+        assert!((0.0..=oracle + 1e-12).contains(&v), "{rule} {v} vs oracle {oracle}");
+    }
     // The hand-made rankings of the set, against its upper bound and random.
     let v: serde_json::Value =
         serde_json::from_str(&ok(&depthmine(&["qanet", "baselines", "--data", s(&set), "--json"]))).expect("json");

@@ -2,7 +2,10 @@
 //! one labelled set, judged on another: how far its predictions are from the test set's GT
 //! quality (against predicting the training mean), and the τ a target quality gives, with its
 //! precision and yield on the test set beside the default τ's and the relative rule's (the
-//! top fraction of each sequence, as `mine --keep-top-fraction` keeps per video).
+//! top fraction of each sequence, as `mine --keep-top-fraction` keeps per video). Each rule is
+//! also counted on the pairs the miner could write from what it keeps
+//! (`gt_quality.ordered_pairs`, the mining GT test's measure), beside the oracle that ranks by
+//! that figure itself.
 
 use std::path::PathBuf;
 
@@ -39,33 +42,47 @@ pub struct CalibrateArgs {
     pub json: bool,
 }
 
-/// (mean quality of the records `keep` takes, their share), NaN quality when it takes none.
-fn precision_yield(quality: &[f64], keep: impl Fn(usize) -> bool) -> (f64, f64) {
-    let kept: Vec<f64> = (0..quality.len()).filter(|&i| keep(i)).map(|i| quality[i]).collect();
-    let precision = if kept.is_empty() {
+/// What a keep rule takes from a test set.
+#[derive(Debug, Clone, Copy)]
+struct Kept {
+    /// Mean GT quality of the records kept (NaN when none).
+    precision: f64,
+    /// Mean GT agreement of the pairs the miner could write from them
+    /// (`gt_quality.ordered_pairs`; NaN when none has it).
+    ordered_pairs: f64,
+    /// Share of the records kept.
+    fraction: f64,
+}
+
+fn mean_or_nan(v: impl Iterator<Item = f64>) -> f64 {
+    let (sum, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    if n == 0 {
         f64::NAN
     } else {
-        kept.iter().sum::<f64>() / kept.len() as f64
-    };
-    (precision, kept.len() as f64 / quality.len().max(1) as f64)
+        sum / n as f64
+    }
 }
 
-/// (precision, yield) of the records scoring ≥ τ.
-fn tau_precision_yield(score: &[f64], quality: &[f64], tau: f64) -> (f64, f64) {
-    precision_yield(quality, |i| score[i] >= tau)
+/// The records `keep` takes, of `quality` and `ordered` (each record's ordered-pair agreement).
+fn kept(quality: &[f64], ordered: &[Option<f64>], keep: impl Fn(usize) -> bool) -> Kept {
+    let idx: Vec<usize> = (0..quality.len()).filter(|&i| keep(i)).collect();
+    Kept {
+        precision: mean_or_nan(idx.iter().map(|&i| quality[i])),
+        ordered_pairs: mean_or_nan(idx.iter().filter_map(|&i| ordered[i])),
+        fraction: idx.len() as f64 / quality.len().max(1) as f64,
+    }
 }
 
-/// (precision, yield) of keeping the top `fraction` of each sequence's reconstructions (ties
+/// Whether each record is in the top `fraction` of its sequence's reconstructions (ties
 /// included), ranked as `mine --keep-top-fraction --rank-by` ranks them (`agreement`: each
 /// record's cross-reconstruction agreement, for the fused rank).
-fn top_fraction_precision_yield(
+fn top_fraction_mask(
     records: &[depthmine_dataset::ReconstructionRecord],
     score: &[f64],
     agreement: &[Option<f64>],
-    quality: &[f64],
     fraction: f64,
     by: depthmine_mine::RankBy,
-) -> (f64, f64) {
+) -> Vec<bool> {
     let mut names: Vec<&str> = records.iter().map(|r| r.sequence.as_str()).collect();
     names.sort_unstable();
     names.dedup();
@@ -80,7 +97,7 @@ fn top_fraction_precision_yield(
     };
     let keys = rule.keys(score, agreement, &groups);
     let cutoffs = rule.cutoffs(&keys, &groups);
-    precision_yield(quality, |i| keys[i] >= cutoffs[groups[i]])
+    (0..records.len()).map(|i| keys[i] >= cutoffs[groups[i]]).collect()
 }
 
 pub fn run(args: &CalibrateArgs) -> Result<ExitStatus> {
@@ -118,17 +135,37 @@ pub fn run(args: &CalibrateArgs) -> Result<ExitStatus> {
     let (mae_calibrated, mae_constant) = (mae(&|s| calibration.predict(s)), mae(&|_| train_mean));
     let tau = calibration.threshold_for(args.target_quality);
     let default_tau = depthmine_mine::MineOptions::DEFAULT_THRESHOLD;
-    let (p_default, y_default) = tau_precision_yield(&test_s, &test_q, default_tau);
-    let calibrated = tau.map(|t| tau_precision_yield(&test_s, &test_q, t));
+    let ordered: Vec<Option<f64>> = test
+        .iter()
+        .map(|r| r.gt_quality.and_then(|q| q.ordered_pairs))
+        .collect();
+    let at_tau = |t: f64| kept(&test_q, &ordered, |i| test_s[i] >= t);
+    let default = at_tau(default_tau);
+    let calibrated = tau.map(at_tau);
     // The agreement among the test records themselves (a sequence's reconstructions share frames).
     let agreement: Vec<Option<f64>> =
         depthmine_qanet::cross_reconstruction_consistency(&test, &depthmine_qanet::ConsistencyOptions::default())
             .into_iter()
             .map(|c| c.map(|c| c.agreement))
             .collect();
-    let top = |by| top_fraction_precision_yield(&test, &test_s, &agreement, &test_q, args.top_fraction, by);
-    let (p_top, y_top) = top(depthmine_mine::RankBy::Score);
-    let (p_fused, y_fused) = top(depthmine_mine::RankBy::ScoreAndAgreement);
+    let top = |score: &[f64], by| {
+        let mask = top_fraction_mask(&test, score, &agreement, args.top_fraction, by);
+        kept(&test_q, &ordered, |i| mask[i])
+    };
+    let by_score = top(&test_s, depthmine_mine::RankBy::Score);
+    let fused = top(&test_s, depthmine_mine::RankBy::ScoreAndAgreement);
+    // What any ranking could keep at that fraction: the records ranked by their own
+    // ordered-pair agreement (records without it last).
+    let oracle = top(
+        &ordered
+            .iter()
+            .map(|o| o.unwrap_or(f64::NEG_INFINITY))
+            .collect::<Vec<_>>(),
+        depthmine_mine::RankBy::Score,
+    );
+    let (p_default, y_default) = (default.precision, default.fraction);
+    let (p_top, y_top) = (by_score.precision, by_score.fraction);
+    let (p_fused, y_fused) = (fused.precision, fused.fraction);
     if let Some(out) = &args.out {
         depthmine_dataset::write_atomically(out, serde_json::to_string_pretty(&calibration)?.as_bytes())?;
     }
@@ -136,17 +173,26 @@ pub fn run(args: &CalibrateArgs) -> Result<ExitStatus> {
         "train": train.len(), "test": test.len(),
         "mae_calibrated": mae_calibrated, "mae_constant": mae_constant,
         "target_quality": args.target_quality, "tau": tau,
-        "test_precision": calibrated.map(|c| c.0), "test_yield": calibrated.map(|c| c.1),
+        "test_precision": calibrated.map(|c| c.precision), "test_yield": calibrated.map(|c| c.fraction),
         "default_tau": default_tau, "default_test_precision": p_default, "default_test_yield": y_default,
         "top_fraction": args.top_fraction, "top_fraction_test_precision": p_top, "top_fraction_test_yield": y_top,
         "top_fraction_fused_test_precision": p_fused, "top_fraction_fused_test_yield": y_fused,
         "test_mean_quality": test_q.iter().sum::<f64>() / test_q.len() as f64,
+        // The same rules counted on the pairs the miner could write (gt_quality.ordered_pairs).
+        "ordered_pairs": {
+            "test_mean": kept(&test_q, &ordered, |_| true).ordered_pairs,
+            "default_tau": default.ordered_pairs,
+            "calibrated_tau": calibrated.map(|c| c.ordered_pairs),
+            "top_fraction": by_score.ordered_pairs,
+            "top_fraction_fused": fused.ordered_pairs,
+            "oracle_top_fraction": oracle.ordered_pairs,
+        },
     });
     if args.json {
         print_line(&serde_json::to_string(&v)?)?;
         return Ok(ExitStatus::Success);
     }
-    let tau_text = match (tau, calibrated) {
+    let tau_text = match (tau, calibrated.map(|c| (c.precision, c.fraction))) {
         (Some(t), Some((p, y))) => format!(
             "τ = {t:.3} (expected quality ≥ {} on train): test precision {p:.3}, yield {:.0} %",
             args.target_quality,
@@ -170,6 +216,18 @@ pub fn run(args: &CalibrateArgs) -> Result<ExitStatus> {
         100.0 * y_top,
         100.0 * y_fused,
         v["test_mean_quality"].as_f64().unwrap_or(f64::NAN)
+    ))?;
+    let f = |x: f64| if x.is_finite() { format!("{x:.3}") } else { "—".into() };
+    print_line(&format!(
+        "GT agreement of the pairs the miner could write (ordered pairs): all {}, default τ {}, top {:.0} % {}, \
+         fused {}; an oracle's top {:.0} % {}",
+        f(kept(&test_q, &ordered, |_| true).ordered_pairs),
+        f(default.ordered_pairs),
+        100.0 * args.top_fraction,
+        f(by_score.ordered_pairs),
+        f(fused.ordered_pairs),
+        100.0 * args.top_fraction,
+        f(oracle.ordered_pairs)
     ))?;
     Ok(ExitStatus::Success)
 }
