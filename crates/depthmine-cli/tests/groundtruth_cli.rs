@@ -229,20 +229,40 @@ fn synth_then_build_set_gives_scored_records() {
     }
     // Train a (tiny) model and evaluate it: the documented JSON keys, and a model file from
     // another version is refused with its name.
+    let train_model = |out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "qanet",
+            "train",
+            "--train",
+            s(&set),
+            "--val",
+            s(&set),
+            "--out",
+            s(out),
+            "--epochs",
+            "2",
+            "--no-progress",
+        ];
+        args.extend_from_slice(extra);
+        ok(&depthmine(&args));
+    };
     let model = dir.join("model.json");
-    ok(&depthmine(&[
-        "qanet",
-        "train",
-        "--train",
-        s(&set),
-        "--val",
-        s(&set),
-        "--out",
-        s(&model),
-        "--epochs",
-        "2",
-        "--no-progress",
-    ]));
+    train_model(&model, &[]);
+    // Trained with each sequence's reconstructions ranked only among themselves: the model
+    // file says so, and it is another model.
+    let within = dir.join("model_within.json");
+    train_model(&within, &["--pairs-within-sequence"]);
+    let options_of = |p: &Path| {
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).expect("model")).expect("json");
+        v["training"]["options"]["pairs_within_group"].as_bool()
+    };
+    assert_eq!((options_of(&model), options_of(&within)), (Some(false), Some(true)));
+    // The model file ends with its training details; everything before them is the network.
+    let weights = |p: &Path| {
+        let text = std::fs::read_to_string(p).expect("model");
+        text.split("\"training\"").next().map(str::to_owned)
+    };
+    assert_ne!(weights(&model), weights(&within), "the weights differ");
     let e: serde_json::Value = serde_json::from_str(&ok(&depthmine(&[
         "qanet",
         "eval",

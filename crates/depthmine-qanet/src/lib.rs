@@ -38,7 +38,9 @@ pub use model::{Batch, QaNet};
 pub use model_file::{LoadedModel, ModelFileError};
 pub use ranking::{choose_threshold, evaluate_ranking, ranking_curve, RankingReport, ThresholdChoice};
 pub use shipped::shipped_model;
-pub use train::{score, train, train_with_pseudo, EpochReport, PseudoExample, ReadBackError, TrainOptions, Trained};
+pub use train::{
+    score, train, train_grouped, train_with_pseudo, EpochReport, PseudoExample, ReadBackError, TrainOptions, Trained,
+};
 
 /// The CPU device QANet trains and scores on by default (burn's `flex` backend).
 pub fn default_device(autodiff: bool) -> burn::tensor::Device {

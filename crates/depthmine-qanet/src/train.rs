@@ -34,6 +34,12 @@ pub struct TrainOptions {
     /// δ of pseudo-labelled pairs (their labels are noisier than GT). Default 0.05.
     #[serde(default = "default_pseudo_min_gap")]
     pub pseudo_min_gap: f32,
+    /// Compare GT examples only with examples of their own group (their sequence, in
+    /// [`train_grouped`]): each batch holds one group's examples, so the network learns to rank
+    /// reconstructions of one scene and never the level of one scene against another's.
+    /// Default false (batches mix sequences, as the paper's).
+    #[serde(default)]
+    pub pairs_within_group: bool,
 }
 
 fn default_pseudo_weight() -> f64 {
@@ -55,6 +61,7 @@ impl Default for TrainOptions {
             ablation: Ablation::default(),
             pseudo_weight: default_pseudo_weight(),
             pseudo_min_gap: default_pseudo_min_gap(),
+            pairs_within_group: false,
         }
     }
 }
@@ -154,8 +161,28 @@ pub fn train_with_pseudo(
     validation: Option<&[(RecordCues, f32)]>,
     options: &TrainOptions,
     device: &Device,
+    on_epoch: impl FnMut(&EpochReport),
+) -> Result<Trained, ReadBackError> {
+    train_grouped(train, &[], pseudo, validation, options, device, on_epoch)
+}
+
+/// [`train_with_pseudo`] with each GT example's group (`train_groups[i]`, e.g. its sequence),
+/// used when [`TrainOptions::pairs_within_group`] is set (empty: one group).
+pub fn train_grouped(
+    train: &[(RecordCues, f32)],
+    train_groups: &[usize],
+    pseudo: &[PseudoExample],
+    validation: Option<&[(RecordCues, f32)]>,
+    options: &TrainOptions,
+    device: &Device,
     mut on_epoch: impl FnMut(&EpochReport),
 ) -> Result<Trained, ReadBackError> {
+    let mut gt_groups: std::collections::BTreeMap<usize, Vec<usize>> = std::collections::BTreeMap::new();
+    if options.pairs_within_group && train_groups.len() == train.len() {
+        for (i, &g) in train_groups.iter().enumerate() {
+            gt_groups.entry(g).or_default().push(i);
+        }
+    }
     device.seed(options.seed);
     let cues: Vec<RecordCues> = train.iter().map(|(c, _)| c.clone()).collect();
     let standardization = Standardization::fit(&cues);
@@ -172,7 +199,17 @@ pub fn train_with_pseudo(
     let mut history = Vec::new();
     for epoch in 0..options.epochs {
         order.shuffle(&mut rng);
-        let mut batches: Vec<BatchOf> = order.chunks(batch_size).map(|c| BatchOf::Gt(c.to_vec())).collect();
+        let mut batches: Vec<BatchOf> = if gt_groups.is_empty() {
+            order.chunks(batch_size).map(|c| BatchOf::Gt(c.to_vec())).collect()
+        } else {
+            let mut within = Vec::new();
+            for members in gt_groups.values_mut() {
+                members.shuffle(&mut rng);
+                within.extend(members.chunks(batch_size).map(|c| BatchOf::Gt(c.to_vec())));
+            }
+            within.shuffle(&mut rng);
+            within
+        };
         if !groups.is_empty() {
             for members in groups.values_mut() {
                 members.shuffle(&mut rng);

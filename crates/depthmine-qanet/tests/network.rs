@@ -2,8 +2,8 @@
 
 use depthmine_dataset::{PointRecord, ReconstructionRecord, TimingsRecord};
 use depthmine_qanet::{
-    default_device, evaluate_ranking, score, train, train_with_pseudo, Ablation, PseudoExample, RecordCues,
-    Standardization, TrainOptions,
+    default_device, evaluate_ranking, score, train, train_grouped, train_with_pseudo, Ablation, PseudoExample,
+    RecordCues, Standardization, TrainOptions,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -233,4 +233,54 @@ fn pseudo_labels_teach_what_scarce_gt_does_not() {
     // No pseudo examples: exactly `train`.
     let same = train_with_pseudo(&gt, &[], Some(&val_set), &options, &device, |_| {}).expect("trains");
     assert_eq!(gap_share(&same, &val_set, &device), a);
+}
+
+/// `n` records of quality exactly `q` (so no pair within them is a training pair).
+fn constant_set(seed: u64, n: usize, q: f64) -> Vec<(RecordCues, f32)> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| (RecordCues::from_record(&toy_record(&mut rng, q), 512), q as f32))
+        .collect()
+}
+
+#[test]
+fn pairs_within_group_never_compare_two_groups() {
+    let device = default_device(true);
+    // Two groups, each of one quality: every training pair would compare the groups.
+    let (good, bad) = (constant_set(41, 48, 0.9), constant_set(42, 48, 0.3));
+    let set: Vec<(RecordCues, f32)> = good.iter().chain(&bad).cloned().collect();
+    let groups: Vec<usize> = (0..set.len()).map(|i| usize::from(i >= good.len())).collect();
+    let options = |within| TrainOptions {
+        epochs: 4,
+        seed: 5,
+        pairs_within_group: within,
+        ..Default::default()
+    };
+    let mixed = train_grouped(&set, &groups, &[], None, &options(false), &device, |_| {}).expect("trains");
+    assert!(mixed.history.iter().all(|e| e.mean_loss > 0.0), "{:?}", mixed.history);
+    assert!(
+        gap_share(&mixed, &set, &device) > 0.5,
+        "mixed batches learn the groups' levels"
+    );
+    let within = train_grouped(&set, &groups, &[], None, &options(true), &device, |_| {}).expect("trains");
+    assert!(
+        within.history.iter().all(|e| e.mean_loss == 0.0),
+        "no pair within a group, so no loss: {:?}",
+        within.history
+    );
+    // With qualities that vary inside each group it learns to rank within them.
+    let (a, b) = (toy_set(43, 160), toy_set(44, 160));
+    let varied: Vec<(RecordCues, f32)> = a.iter().chain(&b).cloned().collect();
+    let groups: Vec<usize> = (0..varied.len()).map(|i| usize::from(i >= a.len())).collect();
+    let options = TrainOptions {
+        epochs: 12,
+        ..options(true)
+    };
+    let trained = train_grouped(&varied, &groups, &[], None, &options, &device, |_| {}).expect("trains");
+    let val = toy_set(45, 128);
+    assert!(
+        gap_share(&trained, &val, &device) > 0.5,
+        "gap share {}",
+        gap_share(&trained, &val, &device)
+    );
 }

@@ -66,7 +66,7 @@ pub fn run(args: &AblateArgs) -> Result<ExitStatus> {
             ablation: ablation_of(removed),
             ..Default::default()
         };
-        let (json, _, seconds) = train_to_json(&tr, &[], &va, &options, &args.train, !args.no_progress)?;
+        let (json, _, seconds) = train_to_json(&tr, &[], &[], &va, &options, &args.train, !args.no_progress)?;
         let name = format!("qanet{}.json", label.replace('-', "-no").to_lowercase());
         depthmine_dataset::write_atomically(&args.report.join(&name), json.as_bytes())?;
         let model = model_file::from_json(&json, &name, &device)?;

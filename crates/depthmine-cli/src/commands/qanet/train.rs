@@ -8,7 +8,7 @@ use anyhow::Result;
 use clap::{Args, ValueEnum};
 use depthmine_dataset::ReconstructionRecord;
 use depthmine_qanet::{
-    cross_reconstruction_consistency, default_device, train_with_pseudo, Ablation, ConsistencyOptions, PseudoExample,
+    cross_reconstruction_consistency, default_device, train_grouped, Ablation, ConsistencyOptions, PseudoExample,
     RecordCues, TrainOptions, MAX_POINTS,
 };
 use indicatif::{ProgressBar, ProgressStyle};
@@ -56,6 +56,10 @@ pub struct TrainArgs {
     /// with its partners (fewer give a noisy agreement).
     #[arg(long, default_value_t = 100)]
     pub pseudo_min_compared: usize,
+    /// Rank each training reconstruction only against others of its own sequence (a batch
+    /// holds one sequence), never one scene's level against another's.
+    #[arg(long)]
+    pub pairs_within_sequence: bool,
     #[arg(long)]
     pub no_progress: bool,
 }
@@ -107,12 +111,35 @@ pub fn to_examples(records: &[ReconstructionRecord]) -> Vec<(RecordCues, f32)> {
 /// Cues with their GT quality.
 pub type Examples = Vec<(RecordCues, f32)>;
 
+/// The sequence of each record `to_examples` keeps, as an index (for `--pairs-within-sequence`).
+pub fn sequence_groups(records: &[ReconstructionRecord]) -> Vec<usize> {
+    let names: Vec<&str> = records
+        .iter()
+        .map(|r| r.sequence.as_str())
+        .collect::<BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    records
+        .iter()
+        .filter(|r| r.gt_quality.is_some())
+        .map(|r| names.binary_search(&r.sequence.as_str()).unwrap_or(0))
+        .collect()
+}
+
 /// (train, validation) examples: the validation set if given, else every tenth sequence (by
 /// name) of the training set, split by sequence, never by pair, so no scene is in both.
 pub fn split_examples(
     train_path: &std::path::Path,
     val_path: Option<&std::path::Path>,
 ) -> Result<(Examples, Examples)> {
+    split_examples_grouped(train_path, val_path).map(|(tr, va, _)| (tr, va))
+}
+
+/// [`split_examples`] with each training example's sequence ([`sequence_groups`]).
+pub fn split_examples_grouped(
+    train_path: &std::path::Path,
+    val_path: Option<&std::path::Path>,
+) -> Result<(Examples, Examples, Vec<usize>)> {
     let records = read_set(train_path).map_err(CliError::bad_input)?;
     let (train_records, val_records): (Vec<ReconstructionRecord>, Vec<ReconstructionRecord>) = match val_path {
         Some(v) => (records, read_set(v).map_err(CliError::bad_input)?),
@@ -133,7 +160,7 @@ pub fn split_examples(
             CliError::bad_input(anyhow::anyhow!("{}: no records with gt_quality", train_path.display())).into(),
         );
     }
-    Ok((tr, va))
+    Ok((tr, va, sequence_groups(&train_records)))
 }
 
 pub fn ablation_of(flags: &[AblateArg]) -> Ablation {
@@ -149,6 +176,7 @@ pub fn ablation_of(flags: &[AblateArg]) -> Ablation {
 /// Trains with a progress bar (hidden when `progress` is false) and returns the model file's JSON.
 pub fn train_to_json(
     tr: &[(RecordCues, f32)],
+    tr_groups: &[usize],
     pseudo: &[PseudoExample],
     va: &[(RecordCues, f32)],
     options: &TrainOptions,
@@ -166,14 +194,22 @@ pub fn train_to_json(
     );
     let t = Instant::now();
     let device = default_device(true);
-    let trained = train_with_pseudo(tr, pseudo, (!va.is_empty()).then_some(va), options, &device, |e| {
-        bar.set_message(format!(
-            "loss {:.4} val AUC {}",
-            e.mean_loss,
-            e.val_auc.map_or("-".into(), |a| format!("{a:.2}"))
-        ));
-        bar.inc(1);
-    })?;
+    let trained = train_grouped(
+        tr,
+        tr_groups,
+        pseudo,
+        (!va.is_empty()).then_some(va),
+        options,
+        &device,
+        |e| {
+            bar.set_message(format!(
+                "loss {:.4} val AUC {}",
+                e.mean_loss,
+                e.val_auc.map_or("-".into(), |a| format!("{a:.2}"))
+            ));
+            bar.inc(1);
+        },
+    )?;
     bar.finish_and_clear();
     let seconds = t.elapsed().as_secs_f64();
     let training = serde_json::json!({
@@ -193,7 +229,7 @@ pub fn train_to_json(
 }
 
 pub fn run(args: &TrainArgs) -> Result<ExitStatus> {
-    let (tr, va) = split_examples(&args.train, args.val.as_deref())?;
+    let (tr, va, groups) = split_examples_grouped(&args.train, args.val.as_deref())?;
     if !(args.pseudo_weight.is_finite() && args.pseudo_weight >= 0.0) {
         return Err(CliError::bad_input(anyhow::anyhow!("--pseudo-weight {} is not ≥ 0", args.pseudo_weight)).into());
     }
@@ -203,9 +239,10 @@ pub fn run(args: &TrainArgs) -> Result<ExitStatus> {
         seed: args.seed,
         ablation: ablation_of(&args.ablate),
         pseudo_weight: args.pseudo_weight,
+        pairs_within_group: args.pairs_within_sequence,
         ..Default::default()
     };
-    let (json, trained, seconds) = train_to_json(&tr, &pseudo, &va, &options, &args.train, !args.no_progress)?;
+    let (json, trained, seconds) = train_to_json(&tr, &groups, &pseudo, &va, &options, &args.train, !args.no_progress)?;
     depthmine_dataset::write_atomically(&args.out, json.as_bytes())?;
     let best = trained
         .history
