@@ -40,6 +40,14 @@ fn toy_record(rng: &mut ChaCha8Rng, q: f64) -> ReconstructionRecord {
     }
 }
 
+/// Held by every test that trains: burn-flex's RNG is one per process (`Backend::seed` sets
+/// it), so two trainings running in parallel test threads would draw from each other's stream
+/// and a seeded training would not repeat.
+fn training_lock() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 fn toy_set(seed: u64, n: usize) -> Vec<(RecordCues, f32)> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     (0..n)
@@ -77,6 +85,7 @@ fn score_ignores_point_order_and_padding() {
 
 #[test]
 fn training_learns_to_rank() {
+    let _one_at_a_time = training_lock();
     let device = default_device(true);
     let (train_set, val_set) = (toy_set(1, 256), toy_set(2, 128));
     let options = TrainOptions {
@@ -187,6 +196,7 @@ fn gap_share(trained: &depthmine_qanet::Trained, set: &[(RecordCues, f32)], devi
 
 #[test]
 fn pseudo_labels_teach_what_scarce_gt_does_not() {
+    let _one_at_a_time = training_lock();
     let device = default_device(true);
     // 4 GT examples: too few to learn the ranking; 384 unlabelled ones in 12 "videos" whose
     // stand-in label follows the true quality with noise (as consistency does on real video).
@@ -245,6 +255,7 @@ fn constant_set(seed: u64, n: usize, q: f64) -> Vec<(RecordCues, f32)> {
 
 #[test]
 fn pairs_within_group_never_compare_two_groups() {
+    let _one_at_a_time = training_lock();
     let device = default_device(true);
     // Two groups, each of one quality: every training pair would compare the groups.
     let (good, bad) = (constant_set(41, 48, 0.9), constant_set(42, 48, 0.3));
