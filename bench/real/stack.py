@@ -61,14 +61,19 @@ def z(values, mean=None, std=None):
     return [(v - mean) / std for v in values]
 
 
-def within_sequence_z(rows):
-    """Each record's score standardised among its own sequence's records."""
+def per_sequence(rows, values_of):
+    """`values_of(indices)` computed within each sequence's rows, put back in the rows' order."""
     out = [0.0] * len(rows)
     for s in {r["sequence"] for r in rows}:
         idx = [i for i, r in enumerate(rows) if r["sequence"] == s]
-        for i, v in zip(idx, z([rows[i]["qanet_score"] for i in idx])):
+        for i, v in zip(idx, values_of(idx)):
             out[i] = v
     return out
+
+
+def within_sequence_z(rows):
+    """Each record's score standardised among its own sequence's records."""
+    return per_sequence(rows, lambda idx: z([rows[i]["qanet_score"] for i in idx]))
 
 
 def normalised_ranks(v):
@@ -124,15 +129,9 @@ def keep_rule_rows(sets):
         if not rows:
             continue
         score = [r["qanet_score"] for r in rows]
-        fused = [(x + y) / 2 for x, y in zip(normalised_ranks(score), normalised_ranks([r["agreement"] for r in rows]))]
-        if name == "pooled":  # the relative rules rank within each sequence, as the miner within a video
-            fused = [0.0] * len(rows)
-            for seq in {r["sequence"] for r in rows}:
-                idx = [i for i, r in enumerate(rows) if r["sequence"] == seq]
-                sub = [(x + y) / 2 for x, y in zip(normalised_ranks([score[i] for i in idx]),
-                                                   normalised_ranks([rows[i]["agreement"] for i in idx]))]
-                for i, v in zip(idx, sub):
-                    fused[i] = v
+        # Fused within each sequence, as the miner fuses within a video.
+        fused = per_sequence(rows, lambda idx: [(x + y) / 2 for x, y in zip(
+            normalised_ranks([score[i] for i in idx]), normalised_ranks([rows[i]["agreement"] for i in idx]))])
         rules = [("all (--no-filter)", list(range(len(rows)))),
                  (f"default τ (score ≥ {DEFAULT_TAU})", [i for i, s in enumerate(score) if s >= DEFAULT_TAU]),
                  (f"top {TOP:.0%} per sequence by score", top(rows, score)),

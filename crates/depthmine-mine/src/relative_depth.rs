@@ -4,6 +4,7 @@
 use std::collections::HashSet;
 
 use depthmine_dataset::ReconstructionRecord;
+use depthmine_pipeline::orderable_points;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -49,23 +50,8 @@ pub fn sample_relative_pairs(
     options: &RelativeDepthOptions,
     seed: u64,
 ) -> Vec<RelativePair> {
-    let (w, h) = (f64::from(record.width), f64::from(record.height));
     let rule = options.order_rule();
-    // (x, y, z, relative depth uncertainty σ_z / z).
-    let points: Vec<(f64, f64, f64, f64)> = record
-        .points
-        .iter()
-        .filter_map(|p| {
-            let (x, y, z) = if view == 0 {
-                (p.x1, p.y1, p.depth1)
-            } else {
-                (p.x2, p.y2, p.depth2)
-            };
-            let z = z.filter(|z| z.is_finite() && *z > 0.0)?;
-            let u = rule.relative_sigma(record.focal_px, p.tri_angle_deg);
-            (x >= -0.5 && y >= -0.5 && x < w - 0.5 && y < h - 0.5).then_some((x, y, z, u))
-        })
-        .collect();
+    let points = orderable_points(record, view, &rule);
     let n = points.len();
     let k = options.max_pairs_per_image;
     if n < 2 || k == 0 {
@@ -83,15 +69,15 @@ pub fn sample_relative_pairs(
             continue;
         }
         let (pa, pb) = (points[a], points[b]);
-        if !rule.is_ordered(pa.2, pa.3, pb.2, pb.3) {
+        if !rule.is_ordered(pa.depth, pa.sigma, pb.depth, pb.sigma) {
             continue;
         }
         out.push(RelativePair {
-            x_a: pa.0,
-            y_a: pa.1,
-            x_b: pb.0,
-            y_b: pb.1,
-            relation: if pa.2 > pb.2 { 1 } else { -1 },
+            x_a: pa.x,
+            y_a: pa.y,
+            x_b: pb.x,
+            y_b: pb.y,
+            relation: if pa.depth > pb.depth { 1 } else { -1 },
         });
     }
     out

@@ -12,7 +12,7 @@
 mod ordered_pairs;
 mod training_set;
 
-pub use ordered_pairs::ordered_pair_agreement;
+pub use ordered_pairs::{orderable_points, ordered_pair_agreement, OrderablePoint};
 pub use training_set::{
     build_training_set, matches_between, reconstruct_features, BuildSetOptions, PairReconstruction, SequenceReport,
     TrainingSet,

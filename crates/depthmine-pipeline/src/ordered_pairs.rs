@@ -10,6 +10,49 @@ use depthmine_dataset::ReconstructionRecord;
 use depthmine_geometry::DepthOrderRule;
 use depthmine_groundtruth::OrdinalAgreement;
 
+/// A point of one view that can form relative-depth pairs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OrderablePoint {
+    /// Its index in the record's points.
+    pub index: usize,
+    /// Pixel column in that view.
+    pub x: f64,
+    /// Pixel row in that view.
+    pub y: f64,
+    /// Reconstructed depth (finite, > 0).
+    pub depth: f64,
+    /// Relative depth uncertainty σ_z / z ([`DepthOrderRule::relative_sigma`]).
+    pub sigma: f64,
+}
+
+/// The points of view `view` (0: the record's first frame) the miner may pair, in the record's
+/// order: a finite, positive reconstructed depth and a position inside the image. The one
+/// definition behind the miner's relative-depth pairs and [`ordered_pair_agreement`].
+pub fn orderable_points(record: &ReconstructionRecord, view: usize, rule: &DepthOrderRule) -> Vec<OrderablePoint> {
+    let (w, h) = (f64::from(record.width), f64::from(record.height));
+    record
+        .points
+        .iter()
+        .enumerate()
+        .filter_map(|(index, p)| {
+            let (x, y, z) = if view == 0 {
+                (p.x1, p.y1, p.depth1)
+            } else {
+                (p.x2, p.y2, p.depth2)
+            };
+            let depth = z.filter(|z| z.is_finite() && *z > 0.0)?;
+            let sigma = rule.relative_sigma(record.focal_px, p.tri_angle_deg);
+            (x >= -0.5 && y >= -0.5 && x < w - 0.5 && y < h - 0.5).then_some(OrderablePoint {
+                index,
+                x,
+                y,
+                depth,
+                sigma,
+            })
+        })
+        .collect()
+}
+
 /// Pairs of view `view` (0: the record's first frame) ordered by `rule` whose order the GT
 /// depths `gt` (one per point of the record, 0 or non-finite = invalid) confirm, out of those
 /// with valid, distinct GT depths. Every such pair is counted, not a sample.
@@ -19,31 +62,22 @@ pub fn ordered_pair_agreement(
     gt: &[f64],
     rule: &DepthOrderRule,
 ) -> OrdinalAgreement {
-    let (w, h) = (f64::from(record.width), f64::from(record.height));
-    // (reconstructed depth, its relative σ, GT depth) of the points the miner could pair.
-    let points: Vec<(f64, f64, f64)> = record
-        .points
-        .iter()
-        .zip(gt)
-        .filter_map(|(p, &g)| {
-            let (x, y, z) = if view == 0 {
-                (p.x1, p.y1, p.depth1)
-            } else {
-                (p.x2, p.y2, p.depth2)
-            };
-            let z = z.filter(|z| z.is_finite() && *z > 0.0)?;
-            let inside = x >= -0.5 && y >= -0.5 && x < w - 0.5 && y < h - 0.5;
-            (inside && g.is_finite() && g > 0.0).then(|| (z, rule.relative_sigma(record.focal_px, p.tri_angle_deg), g))
+    // (the point, its GT depth) of the points the miner could pair that have valid GT.
+    let points: Vec<(OrderablePoint, f64)> = orderable_points(record, view, rule)
+        .into_iter()
+        .filter_map(|p| {
+            let g = *gt.get(p.index)?;
+            (g.is_finite() && g > 0.0).then_some((p, g))
         })
         .collect();
     let (mut agreeing, mut comparable) = (0u64, 0u64);
-    for (i, a) in points.iter().enumerate() {
-        for b in &points[i + 1..] {
-            if a.2 == b.2 || !rule.is_ordered(a.0, a.1, b.0, b.1) {
+    for (i, (a, ga)) in points.iter().enumerate() {
+        for (b, gb) in &points[i + 1..] {
+            if ga == gb || !rule.is_ordered(a.depth, a.sigma, b.depth, b.sigma) {
                 continue;
             }
             comparable += 1;
-            agreeing += u64::from((a.0 > b.0) == (a.2 > b.2));
+            agreeing += u64::from((a.depth > b.depth) == (ga > gb));
         }
     }
     OrdinalAgreement { agreeing, comparable }

@@ -149,6 +149,33 @@ enum BatchOf {
     Pseudo(Vec<usize>),
 }
 
+/// Example indices by group.
+type Groups = std::collections::BTreeMap<usize, Vec<usize>>;
+
+/// The indices of the examples of each group, `group_of` giving each example's group.
+fn members_by_group(group_of: impl Iterator<Item = usize>) -> Groups {
+    let mut groups = Groups::new();
+    for (i, g) in group_of.enumerate() {
+        groups.entry(g).or_default().push(i);
+    }
+    groups
+}
+
+/// Batches of one group each: every group's members shuffled, then cut into batches.
+fn group_batches(
+    groups: &mut Groups,
+    batch_size: usize,
+    rng: &mut ChaCha8Rng,
+    batch: fn(Vec<usize>) -> BatchOf,
+) -> Vec<BatchOf> {
+    let mut out = Vec::new();
+    for members in groups.values_mut() {
+        members.shuffle(rng);
+        out.extend(members.chunks(batch_size).map(|c| batch(c.to_vec())));
+    }
+    out
+}
+
 /// [`train`] with pseudo-labelled examples beside the GT ones: each epoch has the GT batches
 /// (as [`train`]) and batches of one group's pseudo-labelled examples each, in a shuffled order;
 /// a pseudo batch's loss is weighted by [`TrainOptions::pseudo_weight`] and its pairs need a
@@ -177,12 +204,11 @@ pub fn train_grouped(
     device: &Device,
     mut on_epoch: impl FnMut(&EpochReport),
 ) -> Result<Trained, ReadBackError> {
-    let mut gt_groups: std::collections::BTreeMap<usize, Vec<usize>> = std::collections::BTreeMap::new();
-    if options.pairs_within_group && train_groups.len() == train.len() {
-        for (i, &g) in train_groups.iter().enumerate() {
-            gt_groups.entry(g).or_default().push(i);
-        }
-    }
+    let mut gt_groups = if options.pairs_within_group && train_groups.len() == train.len() {
+        members_by_group(train_groups.iter().copied())
+    } else {
+        Groups::new()
+    };
     device.seed(options.seed);
     let cues: Vec<RecordCues> = train.iter().map(|(c, _)| c.clone()).collect();
     let standardization = Standardization::fit(&cues);
@@ -190,10 +216,7 @@ pub fn train_grouped(
     let mut optim: ModuleOptimizer = AdamConfig::new().init();
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
     let mut order: Vec<usize> = (0..train.len()).collect();
-    let mut groups: std::collections::BTreeMap<usize, Vec<usize>> = std::collections::BTreeMap::new();
-    for (i, p) in pseudo.iter().enumerate() {
-        groups.entry(p.group).or_default().push(i);
-    }
+    let mut groups = members_by_group(pseudo.iter().map(|p| p.group));
     let batch_size = options.batch_size.max(2);
     let mut best = depthmine_dataset::BestEpoch::new(depthmine_dataset::Goal::Maximize);
     let mut history = Vec::new();
@@ -202,19 +225,12 @@ pub fn train_grouped(
         let mut batches: Vec<BatchOf> = if gt_groups.is_empty() {
             order.chunks(batch_size).map(|c| BatchOf::Gt(c.to_vec())).collect()
         } else {
-            let mut within = Vec::new();
-            for members in gt_groups.values_mut() {
-                members.shuffle(&mut rng);
-                within.extend(members.chunks(batch_size).map(|c| BatchOf::Gt(c.to_vec())));
-            }
+            let mut within = group_batches(&mut gt_groups, batch_size, &mut rng, BatchOf::Gt);
             within.shuffle(&mut rng);
             within
         };
         if !groups.is_empty() {
-            for members in groups.values_mut() {
-                members.shuffle(&mut rng);
-                batches.extend(members.chunks(batch_size).map(|c| BatchOf::Pseudo(c.to_vec())));
-            }
+            batches.extend(group_batches(&mut groups, batch_size, &mut rng, BatchOf::Pseudo));
             batches.shuffle(&mut rng);
         }
         let (mut loss_sum, mut weight_sum) = (0.0, 0.0);

@@ -14,6 +14,7 @@ use clap::Args;
 use depthmine_qanet::{default_device, IsotonicCalibration};
 
 use crate::commands::qanet::eval::{load_model, read_set_with_quality};
+use crate::commands::qanet::train::sequence_indices;
 use crate::exit::{CliError, ExitStatus};
 use crate::output::print_line;
 
@@ -83,13 +84,7 @@ fn top_fraction_mask(
     fraction: f64,
     by: depthmine_mine::RankBy,
 ) -> Vec<bool> {
-    let mut names: Vec<&str> = records.iter().map(|r| r.sequence.as_str()).collect();
-    names.sort_unstable();
-    names.dedup();
-    let groups: Vec<usize> = records
-        .iter()
-        .map(|r| names.binary_search(&r.sequence.as_str()).unwrap_or(0))
-        .collect();
+    let groups = sequence_indices(&records.iter().collect::<Vec<_>>());
     let rule = depthmine_mine::TopFraction {
         fraction,
         scope: depthmine_mine::RankScope::Video,
@@ -139,6 +134,7 @@ pub fn run(args: &CalibrateArgs) -> Result<ExitStatus> {
         .iter()
         .map(|r| r.gt_quality.and_then(|q| q.ordered_pairs))
         .collect();
+    let all = kept(&test_q, &ordered, |_| true);
     let at_tau = |t: f64| kept(&test_q, &ordered, |i| test_s[i] >= t);
     let default = at_tau(default_tau);
     let calibrated = tau.map(at_tau);
@@ -180,7 +176,7 @@ pub fn run(args: &CalibrateArgs) -> Result<ExitStatus> {
         "test_mean_quality": test_q.iter().sum::<f64>() / test_q.len() as f64,
         // The same rules counted on the pairs the miner could write (gt_quality.ordered_pairs).
         "ordered_pairs": {
-            "test_mean": kept(&test_q, &ordered, |_| true).ordered_pairs,
+            "test_mean": all.ordered_pairs,
             "default_tau": default.ordered_pairs,
             "calibrated_tau": calibrated.map(|c| c.ordered_pairs),
             "top_fraction": by_score.ordered_pairs,
@@ -221,7 +217,7 @@ pub fn run(args: &CalibrateArgs) -> Result<ExitStatus> {
     print_line(&format!(
         "GT agreement of the pairs the miner could write (ordered pairs): all {}, default τ {}, top {:.0} % {}, \
          fused {}; an oracle's top {:.0} % {}",
-        f(kept(&test_q, &ordered, |_| true).ordered_pairs),
+        f(all.ordered_pairs),
         f(default.ordered_pairs),
         100.0 * args.top_fraction,
         f(by_score.ordered_pairs),

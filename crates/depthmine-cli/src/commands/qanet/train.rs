@@ -98,9 +98,13 @@ pub fn pseudo_examples(paths: &[PathBuf], min_compared: usize) -> Result<Vec<Pse
     Ok(out)
 }
 
+/// The records with GT quality: those training and validation learn from.
+fn labelled(records: &[ReconstructionRecord]) -> impl Iterator<Item = &ReconstructionRecord> {
+    records.iter().filter(|r| r.gt_quality.is_some())
+}
+
 pub fn to_examples(records: &[ReconstructionRecord]) -> Vec<(RecordCues, f32)> {
-    records
-        .iter()
+    labelled(records)
         .filter_map(|r| {
             r.gt_quality
                 .map(|q| (RecordCues::from_record(r, MAX_POINTS), q.mean as f32))
@@ -111,8 +115,8 @@ pub fn to_examples(records: &[ReconstructionRecord]) -> Vec<(RecordCues, f32)> {
 /// Cues with their GT quality.
 pub type Examples = Vec<(RecordCues, f32)>;
 
-/// The sequence of each record `to_examples` keeps, as an index (for `--pairs-within-sequence`).
-pub fn sequence_groups(records: &[ReconstructionRecord]) -> Vec<usize> {
+/// Each record's sequence as an index into the sorted names of `records`' sequences.
+pub fn sequence_indices(records: &[&ReconstructionRecord]) -> Vec<usize> {
     let names: Vec<&str> = records
         .iter()
         .map(|r| r.sequence.as_str())
@@ -121,7 +125,6 @@ pub fn sequence_groups(records: &[ReconstructionRecord]) -> Vec<usize> {
         .collect();
     records
         .iter()
-        .filter(|r| r.gt_quality.is_some())
         .map(|r| names.binary_search(&r.sequence.as_str()).unwrap_or(0))
         .collect()
 }
@@ -135,7 +138,7 @@ pub fn split_examples(
     split_examples_grouped(train_path, val_path).map(|(tr, va, _)| (tr, va))
 }
 
-/// [`split_examples`] with each training example's sequence ([`sequence_groups`]).
+/// [`split_examples`] with each training example's sequence ([`sequence_indices`]).
 pub fn split_examples_grouped(
     train_path: &std::path::Path,
     val_path: Option<&std::path::Path>,
@@ -160,7 +163,8 @@ pub fn split_examples_grouped(
             CliError::bad_input(anyhow::anyhow!("{}: no records with gt_quality", train_path.display())).into(),
         );
     }
-    Ok((tr, va, sequence_groups(&train_records)))
+    let groups = sequence_indices(&labelled(&train_records).collect::<Vec<_>>());
+    Ok((tr, va, groups))
 }
 
 pub fn ablation_of(flags: &[AblateArg]) -> Ablation {
