@@ -142,8 +142,10 @@ def peak_rss(bin_dir, clip, work):
     r = subprocess.run(["/usr/bin/time", "-v", str(bin_dir / "depthmine"), "-q", "mine", str(clip), "--out", str(out),
                         "--no-progress"], capture_output=True, text=True, check=True)
     kb = next(int(line.split()[-1]) for line in r.stderr.splitlines() if "Maximum resident set size" in line)
+    cpu = sum(float(line.split()[-1]) for line in r.stderr.splitlines()
+              if "User time (seconds)" in line or "System time (seconds)" in line)
     manifest = json.loads(next((out / "manifests").glob("*.json")).read_text())
-    return {"peak_rss_mib": kb / 1024, "frames": manifest["stats"]["frames_decoded"],
+    return {"peak_rss_mib": kb / 1024, "cpu_s": cpu, "frames": manifest["stats"]["frames_decoded"],
             "pairs": manifest["stats"]["pairs_planned"], "images": manifest["stats"]["images"],
             "total_s": manifest["stats"]["timings_ms"]["total"] / 1e3}
 
@@ -155,10 +157,11 @@ def memory(bin_dir, work, data):
         print(f"skipped the memory check: {source} not found")
         return
     rows = {m: peak_rss(bin_dir, looped_clip(source, m, work), work) for m in (1, 10)}
-    md = ["| clip | frames | pairs planned | images | mine wall s | peak RSS MiB |", "|---|---|---|---|---|---|"]
+    md = ["| clip | frames | pairs planned | images | mine wall s | CPU s | peak RSS MiB |",
+          "|---|---|---|---|---|---|---|"]
     for m, r in rows.items():
         md.append(f"| apple.mp4 looped to {m} min (1296×720) | {r['frames']} | {r['pairs']} | {r['images']} | "
-                  f"{r['total_s']:.1f} | {r['peak_rss_mib']:.0f} |")
+                  f"{r['total_s']:.1f} | {r['cpu_s']:.1f} | {r['peak_rss_mib']:.0f} |")
     ratio = rows[10]["peak_rss_mib"] / rows[1]["peak_rss_mib"]
     md.append(f"\n10 min / 1 min peak RSS: {ratio:.3f}")
     text = "\n".join(md)
@@ -220,7 +223,7 @@ def main():
     md.append("|---|---|---|---|")
     for r in rows:
         d, p = r["depthmine_stages_s"], r["pycolmap_stages_s"]
-        for label, dk, pk in [("decode (depthmine: both passes + shots)", None, "decode_s"), ("SIFT", "features", "sift_s"),
+        for label, dk, pk in [("decode (depthmine: + shot detection)", None, "decode_s"), ("SIFT", "features", "sift_s"),
                               ("matching", "matching", "matching_s"), ("two-view (+ triangulation in depthmine)", "two_view", "two_view_s"),
                               ("triangulation", None, "triangulation_s"), ("QANet scoring", "scoring", None), ("writing", "writing", None)]:
             dv = (d["shots"] + d["decode"]) if dk is None and label.startswith("decode") else (d.get(dk) if dk else None)

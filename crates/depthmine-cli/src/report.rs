@@ -258,8 +258,8 @@ fn scores_section(html: &mut String, layout: &Layout, scores: &[f64], tau: Optio
 fn timings_section(html: &mut String, t: &StageTimings) {
     html.push_str("<h2>Time per stage</h2><table><tr><th>stage</th><th>seconds</th></tr>");
     for (name, v) in [
-        ("pass 1: decode + shots (wall)", t.shots),
-        ("pass 2: decode (wall)", t.decode),
+        ("decode (wall)", t.decode),
+        ("shot detection and pair plan (wall)", t.shots),
         ("SIFT (CPU, summed over frames)", t.features),
         ("matching (CPU, summed over pairs)", t.matching),
         ("two-view geometry (CPU, summed)", t.two_view),

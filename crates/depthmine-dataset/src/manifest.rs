@@ -54,9 +54,10 @@ pub struct PairTimings {
 /// Wall-clock milliseconds per stage of one video (summed over parallel work where noted).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct StageTimings {
-    /// Pass 1: decoding and shot detection.
+    /// Shot detection and pair planning (on every frame's preview; until 0.5.0 a first
+    /// decoding pass of its own, decoding included).
     pub shots: f64,
-    /// Pass 2 decoding.
+    /// Decoding and colour conversion (one pass since 0.5.0).
     pub decode: f64,
     /// CPU time summed over frames.
     pub features: f64,
@@ -75,7 +76,7 @@ pub struct StageTimings {
 /// Per-stage counts of one video.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct VideoStats {
-    /// Frames decoded in pass 1.
+    /// Frames decoded.
     pub frames_decoded: usize,
     /// Working width, pixels.
     pub width: u32,
@@ -172,7 +173,7 @@ pub struct VideoManifest {
     pub status: VideoStatus,
     /// Why a video failed, or why a processed one gave no image.
     pub reason: Option<String>,
-    /// What went wrong without stopping the video (a decode error part-way through pass 2,
+    /// What went wrong without stopping the video (a decode error part-way through the video,
     /// SIFT failing on a frame): absent when nothing did.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,

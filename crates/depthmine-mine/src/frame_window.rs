@@ -1,56 +1,47 @@
-//! The frames pass 2 holds: each decoded frame that a planned pair needs, with its features,
-//! until the last pair that uses it is done — so memory is bounded by the largest pair gap, not
-//! by the video's length. And the planned pairs in the order their frames arrive.
+//! The frames the single pass holds: each decoded frame on its shot's pair grid, with its
+//! features once a pair needs them, until no later pair can use it — so memory is bounded by
+//! the largest pair gap, not by the video's length.
 
 use std::collections::BTreeMap;
 
 use depthmine_features::Features;
 use depthmine_video::Frame;
 
-use crate::plan::FramePair;
-
-/// A decoded frame, its SIFT features (`None`: not computed, or failed) and their time.
+/// A decoded frame, its SIFT features (computed once, when a first pair of it is planned) and
+/// their time.
 pub struct HeldFrame {
     /// The frame.
     pub frame: Frame,
-    /// Its features, when the reconstructor needs them and SIFT succeeded.
+    /// Its features, when SIFT ran on it and succeeded.
     pub features: Option<Features>,
+    /// Whether SIFT ran on it (whatever the outcome).
+    pub sifted: bool,
     /// Time spent on its features, ms.
     pub features_ms: f64,
 }
 
-/// The frames still needed by a pending pair.
+impl HeldFrame {
+    /// A frame without features yet.
+    pub fn new(frame: Frame) -> Self {
+        Self {
+            frame,
+            features: None,
+            sifted: false,
+            features_ms: 0.0,
+        }
+    }
+}
+
+/// The frames a pair may still need, by frame index.
+#[derive(Default)]
 pub struct FrameWindow {
-    /// Frame → the latest frame it is paired with: it can go once that frame has arrived.
-    last_use: BTreeMap<usize, usize>,
     held: BTreeMap<usize, HeldFrame>,
 }
 
 impl FrameWindow {
-    /// A window for `pairs` (any order).
-    pub fn new(pairs: &[FramePair]) -> Self {
-        let mut last_use: BTreeMap<usize, usize> = BTreeMap::new();
-        for p in pairs {
-            for (f, other) in [(p.first, p.second), (p.second, p.first)] {
-                let e = last_use.entry(f).or_insert(other);
-                *e = (*e).max(other);
-            }
-        }
-        Self {
-            last_use,
-            held: BTreeMap::new(),
-        }
-    }
-
-    /// The last frame any planned pair uses (pass 2 need not decode further); `None` without
-    /// pairs.
-    pub fn last_wanted(&self) -> Option<usize> {
-        self.last_use.keys().next_back().copied()
-    }
-
-    /// Whether a planned pair uses frame `index` (others are not kept at all).
-    pub fn wants(&self, index: usize) -> bool {
-        self.last_use.contains_key(&index)
+    /// An empty window.
+    pub fn new() -> Self {
+        Self::default()
     }
 
     /// Holds a frame.
@@ -63,9 +54,14 @@ impl FrameWindow {
         self.held.get(&index)
     }
 
-    /// The latest frame held (`None` when none is).
-    pub fn latest(&self) -> Option<usize> {
-        self.held.keys().next_back().copied()
+    /// Takes out the held frames among `indices` that SIFT has not run on (to extract their
+    /// features in parallel and [`FrameWindow::insert`] them back), in frame order.
+    pub fn take_unsifted(&mut self, indices: impl IntoIterator<Item = usize>) -> Vec<HeldFrame> {
+        let wanted: std::collections::BTreeSet<usize> = indices
+            .into_iter()
+            .filter(|i| self.held.get(i).is_some_and(|h| !h.sifted))
+            .collect();
+        wanted.iter().filter_map(|i| self.held.remove(i)).collect()
     }
 
     /// How many frames are held.
@@ -78,41 +74,10 @@ impl FrameWindow {
         self.held.is_empty()
     }
 
-    /// Removes and returns, in frame order, every held frame no pair after `latest` uses.
-    pub fn release_done(&mut self, latest: usize) -> Vec<HeldFrame> {
-        let done: Vec<usize> = self
-            .held
-            .keys()
-            .copied()
-            .filter(|f| self.last_use.get(f).is_none_or(|&l| l <= latest))
-            .collect();
+    /// Removes and returns, in frame order, every held frame for which `needed` is false.
+    pub fn release(&mut self, needed: impl Fn(usize) -> bool) -> Vec<HeldFrame> {
+        let done: Vec<usize> = self.held.keys().copied().filter(|&f| !needed(f)).collect();
         done.iter().filter_map(|f| self.held.remove(f)).collect()
-    }
-}
-
-/// The planned pairs, sorted by (second, first), handed out as their later frame arrives.
-pub struct PairSchedule {
-    pairs: Vec<FramePair>,
-    next: usize,
-}
-
-impl PairSchedule {
-    /// A schedule of `pairs`, which must be sorted by `(second, first)` (as
-    /// [`crate::plan::plan_pairs`] returns them).
-    pub fn new(pairs: Vec<FramePair>) -> Self {
-        Self { pairs, next: 0 }
-    }
-
-    /// The pairs not handed out yet whose later frame is at most `latest`.
-    pub fn ready(&mut self, latest: usize) -> &[FramePair] {
-        let start = self.next;
-        self.next += self.pairs[start..].iter().take_while(|p| p.second <= latest).count();
-        &self.pairs[start..self.next]
-    }
-
-    /// Whether every pair has been handed out.
-    pub fn is_done(&self) -> bool {
-        self.next == self.pairs.len()
     }
 }
 
@@ -122,46 +87,33 @@ mod tests {
     use depthmine_video::FrameSize;
 
     fn frame(index: usize) -> HeldFrame {
-        HeldFrame {
-            frame: Frame {
-                index,
-                size: FrameSize { width: 2, height: 2 },
-                rgb: vec![0; 12],
-                time_s: None,
-            },
-            features: None,
-            features_ms: 0.0,
-        }
+        HeldFrame::new(Frame {
+            index,
+            size: FrameSize { width: 2, height: 2 },
+            rgb: vec![0; 12],
+            time_s: None,
+        })
     }
 
     #[test]
-    fn frames_stay_exactly_as_long_as_a_pair_needs_them() {
-        let pairs = vec![
-            FramePair { first: 0, second: 4 },
-            FramePair { first: 2, second: 6 },
-            FramePair { first: 0, second: 8 },
-        ];
-        let mut window = FrameWindow::new(&pairs);
-        let mut schedule = PairSchedule::new(pairs);
-        assert!(window.wants(0) && window.wants(6) && !window.wants(1));
-        for k in [0, 2, 4] {
+    fn frames_are_sifted_once_and_released_when_not_needed() {
+        let mut window = FrameWindow::new();
+        for k in [0, 4, 8] {
             window.insert(frame(k));
         }
-        assert_eq!(schedule.ready(4), &[FramePair { first: 0, second: 4 }]);
-        // 4 is done (its only pair is), 0 and 2 wait for 8 and 6.
-        let released: Vec<usize> = window.release_done(4).iter().map(|h| h.frame.index).collect();
-        assert_eq!(released, vec![4]);
+        let taken = window.take_unsifted([8, 0, 12]);
+        assert_eq!(taken.iter().map(|h| h.frame.index).collect::<Vec<_>>(), vec![0, 8]);
+        assert_eq!(window.len(), 1);
+        for mut h in taken {
+            h.sifted = true;
+            window.insert(h);
+        }
+        assert!(window.take_unsifted([0, 4, 8]).iter().map(|h| h.frame.index).eq([4]));
         assert_eq!(window.len(), 2);
-        window.insert(frame(6));
-        assert_eq!(schedule.ready(6), &[FramePair { first: 2, second: 6 }]);
-        let released: Vec<usize> = window.release_done(6).iter().map(|h| h.frame.index).collect();
-        assert_eq!(released, vec![2, 6]);
-        assert!(!schedule.is_done());
-        window.insert(frame(8));
-        assert_eq!(window.latest(), Some(8));
-        assert_eq!(schedule.ready(usize::MAX).len(), 1);
-        assert!(schedule.is_done());
-        assert_eq!(window.release_done(8).len(), 2);
+        let released: Vec<usize> = window.release(|f| f >= 8).iter().map(|h| h.frame.index).collect();
+        assert_eq!(released, vec![0]);
+        assert!(window.get(8).is_some_and(|h| h.sifted));
+        assert_eq!(window.release(|_| false).len(), 1);
         assert!(window.is_empty());
     }
 }

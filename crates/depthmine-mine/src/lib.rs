@@ -4,8 +4,8 @@
 //! the folder format is `depthmine-dataset`'s).
 //!
 //! ```text
-//! input ─► pass 1: decode, shots ─► plan frame pairs per shot (seeded)           plan
-//!       ─► pass 2: decode again, hold each needed frame with its SIFT once        frame_window
+//! input ─► decode once: shots as frames arrive ─► pairs planned causally (seeded) plan
+//!       ─► hold each grid frame, SIFT it once when a pair needs it                frame_window
 //!       ─► matches ─► two-view reconstruction (or an external record)           pair_job
 //!       ─► QANet score ─► keep if ≥ τ ─► per frame the best kept reconstruction  scorer, frame_choice
 //!       ─► relative-depth pairs ─► images/…jpg + annotations/….npy               relative_depth, image_writer
@@ -22,7 +22,7 @@
 //! filter and sampler.
 //!
 //! A video is the unit of work: its manifest is written last (atomically), so a finished video
-//! is never redone and a killed run resumes where it stopped; pass 2 holds only the frames
+//! is never redone and a killed run resumes where it stopped; the pass holds only the frames
 //! within the largest pair gap, so memory does not grow with the video.
 
 #![warn(missing_docs)]
@@ -50,14 +50,14 @@ pub use draw::{draw_pairs, BadAnnotation};
 pub use error::MineError;
 pub use external::{ExternalRecords, InputRecords, Reconstructor};
 pub use frame_choice::{BestPerFrame, Candidate};
-pub use frame_window::{FrameWindow, HeldFrame, PairSchedule};
+pub use frame_window::{FrameWindow, HeldFrame};
 pub use jpeg::encode_rgb as encode_jpeg_rgb;
 pub use miner::Miner;
 pub use options::{FrameChoice, MineOptions, PairOptions, RankBy, RankScope, RelativeDepthOptions, TopFraction};
 pub use pair_job::{pair_timings, rejection_of, PairGeometry};
-pub use plan::{plan_pairs, FramePair};
+pub use plan::{plan_pairs, FramePair, PairPlanner, PlannedFrame};
 pub use relative_depth::{sample_relative_pairs, RelativePair};
 pub use run::{MineEvent, MineSummary};
 pub use scorer::Scorer;
 pub use shard::{select_shard, Shard, ShardError};
-pub use video_job::{scan, OpenSource, VideoScan};
+pub use video_job::OpenSource;

@@ -29,6 +29,12 @@ pub struct PairOptions {
     /// the former plan (stride 1, one pair per 6 frames, gaps 4–20) it SIFTs 18–24 % fewer
     /// frames for as many kept images (docs/benchmarks.md).
     pub frame_stride: usize,
+    /// A shot is planned in segments of this many frames, each once its frames have all
+    /// arrived (`PairPlanner`), so the video is decoded once and only one segment's grid
+    /// frames wait in memory (at 640×360 and stride 4, 75 frames: ~52 MB). A shot no longer
+    /// than this gets exactly the pairs of a plan drawn with its whole length known. Default
+    /// 300 (10 s at 30 fps; every clip the benchmarks and tests mine has shorter shots).
+    pub segment_frames: usize,
 }
 
 impl Default for PairOptions {
@@ -40,6 +46,7 @@ impl Default for PairOptions {
             max_pairs_per_shot: None,
             min_matches: 30,
             frame_stride: 4,
+            segment_frames: 300,
         }
     }
 }
@@ -216,9 +223,6 @@ pub struct MineOptions {
     pub jpeg_quality: u8,
     /// Seed of the pair sampler, RANSAC and the point-pair sampler. Default 0.
     pub seed: u64,
-    /// Frames whose features are extracted together (in parallel). Default 8. Output does not
-    /// depend on it (QANet scores do not depend on their batch).
-    pub block_frames: usize,
 }
 
 impl MineOptions {
@@ -251,7 +255,6 @@ impl MineOptions {
             relative: RelativeDepthOptions::default(),
             jpeg_quality: 92,
             seed: 0,
-            block_frames: 8,
         }
     }
 

@@ -1,8 +1,10 @@
-//! One video through the miner: pass 1 finds the shots, the pairs are planned, pass 2 decodes
-//! again and streams frames through features → matches → two-view → QANet → the choice per
-//! frame → relative depth, holding only the frames a pending pair still needs
-//! ([`FrameWindow`]). Problems that do not stop the video (a stream that breaks part-way, SIFT
-//! failing on a frame) are reported in the manifest's `warnings`.
+//! One video through the miner, in one decoding pass: each frame feeds the shot detector and
+//! the pair plan ([`PairPlanner`]), frames on the pair grid are held ([`FrameWindow`]), and
+//! when the plan closes a segment (a cut, a long shot's segment full, the end) its pairs go
+//! through features (SIFT once per frame, when a pair first needs it) → matches → two-view →
+//! QANet → the choice per frame → relative depth, and the frames no later pair can use are
+//! written and let go. Problems that do not stop the video (a stream that breaks part-way,
+//! SIFT failing on a frame) are reported in the manifest's `warnings`.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -11,24 +13,24 @@ use std::time::Instant;
 
 use depthmine_dataset::manifest::{ImageRecord, PairTimings, ShotRange, VideoManifest};
 use depthmine_dataset::{seed, Layout, ReconstructionRecord};
-use depthmine_features::{extract_features, FeatureError, Features, GrayImage};
+use depthmine_features::{extract_features, GrayImage};
 use depthmine_qanet::{ConsistencyAccumulator, ConsistencyOptions};
-use depthmine_video::{open_input, Frame, FrameSize, FrameSource, Shot, ShotDetector, VideoError};
+use depthmine_video::{open_input, FrameSource, ShotDetector, VideoError};
 use rayon::prelude::*;
 
 use crate::error::MineError;
 use crate::external::Reconstructor;
 use crate::frame_choice::{BestPerFrame, Candidate};
-use crate::frame_window::{FrameWindow, HeldFrame, PairSchedule};
+use crate::frame_window::{FrameWindow, HeldFrame};
 use crate::image_writer::{write_alternative, write_image, VideoOutput};
 use crate::miner::Miner;
 use crate::options::RankBy;
 use crate::pair_job::{reconstruct_pair, PairContext, PairGeometry, PairOutcome};
-use crate::plan::{plan_pairs, FramePair};
+use crate::plan::{FramePair, PairPlanner};
 use crate::record_sink::RecordSink;
 use crate::relative_rule::apply_top_fraction;
 
-/// Opens the frames of one input, once per pass.
+/// Opens the frames of one input (once per video).
 pub type OpenSource<'s> = &'s (dyn Fn() -> Result<Box<dyn FrameSource>, VideoError> + Sync);
 
 /// At most this many warnings per manifest; the rest are counted.
@@ -36,47 +38,6 @@ const MAX_WARNINGS: usize = 20;
 
 fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
-}
-
-/// What pass 1 found.
-pub struct VideoScan {
-    /// The shots, in order.
-    pub shots: Vec<Shot>,
-    /// Frames decoded.
-    pub frames: usize,
-    /// Their working size.
-    pub size: FrameSize,
-    /// The error that ended decoding before the end of the stream, if one did.
-    pub stopped_by: Option<VideoError>,
-}
-
-/// Pass 1: the shots and the frame count. A stream that breaks after its first frame is used
-/// up to the break (as a player shows it); one that gives no frame at all is an error.
-pub fn scan(source: &mut dyn FrameSource, options: &depthmine_video::ShotOptions) -> Result<VideoScan, VideoError> {
-    let size = source.size();
-    let mut detector = ShotDetector::new(*options);
-    let mut frames = 0;
-    let mut stopped_by = None;
-    loop {
-        match source.next_preview() {
-            Ok(Some(f)) => {
-                detector.push(&f);
-                frames += 1;
-            }
-            Ok(None) => break,
-            Err(e) if frames == 0 => return Err(e),
-            Err(e) => {
-                stopped_by = Some(e);
-                break;
-            }
-        }
-    }
-    Ok(VideoScan {
-        shots: detector.finish(),
-        frames,
-        size,
-        stopped_by,
-    })
 }
 
 /// Adds a warning to the manifest (the first [`MAX_WARNINGS`]; later ones are counted).
@@ -97,8 +58,8 @@ impl Miner<'_> {
         self.mine_source(input, &|| open_input(input, &video), on_pair)
     }
 
-    /// [`Miner::mine_video`] with the frames from `open` (called once per pass) instead of
-    /// the file: `input` names the video (its id and seed) but is not read.
+    /// [`Miner::mine_video`] with the frames from `open` (called once) instead of the file:
+    /// `input` names the video (its id and seed) but is not read.
     pub fn mine_source(
         &self,
         input: &Path,
@@ -111,20 +72,12 @@ impl Miner<'_> {
         let mut manifest = VideoManifest::new(input_text.clone(), video_id.clone());
         let file_name = input.file_name().map(|n| n.to_string_lossy().into_owned());
         let video_seed = seed::video_seed(self.options.seed, &file_name.unwrap_or_default());
-        let t = Instant::now();
-        let scanned = match open().and_then(|mut source| scan(source.as_mut(), &self.options.shots)) {
-            Ok(s) => s,
-            Err(e) => return Ok(manifest.failed(e.to_string())),
-        };
-        let Some(pairs) = self.plan(&mut manifest, &scanned, video_seed, ms(t)) else {
-            manifest.stats.timings_ms.total = ms(start);
-            return Ok(manifest);
-        };
-        self.layout.clear_video(&video_id)?;
         let mut source = match open() {
             Ok(s) => s,
             Err(e) => return Ok(manifest.failed(e.to_string())),
         };
+        let size = source.size();
+        (manifest.stats.width, manifest.stats.height) = (size.width, size.height);
         let input_records = match self.reconstructor {
             Reconstructor::Records(records) => Some(records.of_input(input, &video_id)),
             Reconstructor::TwoView => None,
@@ -145,8 +98,10 @@ impl Miner<'_> {
                 model_sha256: self.scorer.model_sha256(),
             },
             miner: self,
-            window: FrameWindow::new(&pairs),
-            schedule: PairSchedule::new(pairs),
+            detector: ShotDetector::new(self.options.shots),
+            planner: PairPlanner::new(&self.options.pairs, video_seed),
+            window: FrameWindow::new(),
+            planned: Vec::new(),
             best: {
                 let best = BestPerFrame::new(self.options.frame_choice);
                 // A fused rank is not monotone in the score: a frame may need another candidate.
@@ -157,17 +112,47 @@ impl Miner<'_> {
             },
             alternatives: HashMap::new(),
             consistency: ConsistencyAccumulator::new(ConsistencyOptions::default()),
-            records: self
-                .save_records
-                .then(|| RecordSink::create(&self.layout.path(&Layout::qanet_records_rel(&video_id))))
-                .transpose()?,
+            records: None,
             score_pairs: Vec::new(),
             on_pair,
             suppressed: 0,
         };
-        pass.run(source.as_mut(), scanned.frames, &mut manifest)?;
+        if let Err(e) = pass.run(source.as_mut(), &mut manifest)? {
+            return Ok(manifest.failed(e.to_string()));
+        }
         if let Some(sink) = pass.records.take() {
             sink.finish()?;
+        }
+        let stats = &mut manifest.stats;
+        stats.shots = pass
+            .detector
+            .finish()
+            .iter()
+            .map(|s| ShotRange {
+                start: s.start,
+                end: s.end,
+            })
+            .collect();
+        stats.pairs_planned = pass.planned.len();
+        stats.pairs = std::mem::take(&mut pass.planned);
+        let why_not = match stats.frames_decoded {
+            0 => Some("no decodable video frame"),
+            1 => Some("a single frame, so no frame pair"),
+            _ => None,
+        };
+        if let Some(why) = why_not {
+            let reason = format!("{}: {why}", manifest.input);
+            manifest.mark_failed(reason);
+            manifest.stats.timings_ms.total = ms(start);
+            return Ok(manifest);
+        }
+        if stats.pairs.is_empty() {
+            manifest.reason = Some(format!(
+                "no shot is longer than the smallest pair gap ({} frames)",
+                self.options.pairs.gap_min
+            ));
+            manifest.stats.timings_ms.total = ms(start);
+            return Ok(manifest);
         }
         manifest.stats.agreement = pass
             .consistency
@@ -194,55 +179,6 @@ impl Miner<'_> {
         manifest.stats.timings_ms.total = ms(start);
         Ok(manifest)
     }
-
-    /// Records pass 1 in the manifest and plans the pairs; `None` when the video ends here
-    /// (failed, or no shot long enough).
-    fn plan(
-        &self,
-        manifest: &mut VideoManifest,
-        scanned: &VideoScan,
-        video_seed: u64,
-        shots_ms: f64,
-    ) -> Option<Vec<FramePair>> {
-        let stats = &mut manifest.stats;
-        stats.timings_ms.shots = shots_ms;
-        stats.frames_decoded = scanned.frames;
-        (stats.width, stats.height) = (scanned.size.width, scanned.size.height);
-        if let Some(e) = &scanned.stopped_by {
-            let text = format!("pass 1: decoding stopped after {} frames: {e}", scanned.frames);
-            manifest.warnings.push(text);
-        }
-        let why_not = match scanned.frames {
-            0 => Some("no decodable video frame"),
-            1 => Some("a single frame, so no frame pair"),
-            _ => None,
-        };
-        if let Some(why) = why_not {
-            let reason = format!("{}: {why}", manifest.input);
-            manifest.mark_failed(reason);
-            return None;
-        }
-        let stats = &mut manifest.stats;
-        stats.shots = scanned
-            .shots
-            .iter()
-            .map(|s| ShotRange {
-                start: s.start,
-                end: s.end,
-            })
-            .collect();
-        let pairs = plan_pairs(&scanned.shots, &self.options.pairs, video_seed);
-        stats.pairs_planned = pairs.len();
-        stats.pairs = pairs.clone();
-        if pairs.is_empty() {
-            manifest.reason = Some(format!(
-                "no shot is longer than the smallest pair gap ({} frames)",
-                self.options.pairs.gap_min
-            ));
-            return None;
-        }
-        Some(pairs)
-    }
 }
 
 /// Why a processed video gave no image, when it gave none.
@@ -266,17 +202,20 @@ fn finish(manifest: &mut VideoManifest) {
     ));
 }
 
-/// Pass 2 of one video.
+/// The single pass over one video.
 struct VideoPass<'a> {
     miner: &'a Miner<'a>,
     context: PairContext<'a>,
     output: VideoOutput<'a>,
+    detector: ShotDetector,
+    planner: PairPlanner,
     window: FrameWindow,
-    schedule: PairSchedule,
+    /// Every pair planned so far, in plan order (by second frame, then first).
+    planned: Vec<FramePair>,
     best: BestPerFrame,
     /// Every reconstruction's agreement with the others of its frames (in score order).
     consistency: ConsistencyAccumulator,
-    /// Where every reconstruction goes with `--save-records`.
+    /// Where every reconstruction goes with `--save-records` (created with the first frame).
     records: Option<RecordSink>,
     /// The pair behind each score (in the order of `stats.scores`).
     score_pairs: Vec<FramePair>,
@@ -289,104 +228,122 @@ struct VideoPass<'a> {
 }
 
 impl VideoPass<'_> {
-    /// Decodes `source` in blocks of frames, and after each block reconstructs the pairs whose
-    /// frames have all arrived and writes the frames no pending pair needs.
+    /// Decodes `source` to its end; whenever the plan closes a segment, reconstructs its
+    /// pairs (their frames have all arrived) and writes the frames no later pair can use.
+    /// `Ok(Err(e))`: the first frame could not be decoded (the video fails; nothing was
+    /// written).
     fn run(
         &mut self,
         source: &mut dyn FrameSource,
-        frames_in_pass1: usize,
         manifest: &mut VideoManifest,
-    ) -> Result<(), MineError> {
-        let block = self.miner.options.block_frames.max(1);
-        let mut pending: Vec<Frame> = Vec::new();
-        let (mut decoded, mut eof) = (0, false);
-        let last_wanted = self.window.last_wanted();
+    ) -> Result<Result<(), VideoError>, MineError> {
+        let (mut decoded, mut eof) = (0usize, false);
         while !eof {
             let t = Instant::now();
-            // Frames no pair uses are decoded (later frames depend on them) but not converted,
-            // and nothing after the last used frame is decoded at all.
-            let next = if last_wanted.is_none_or(|last| decoded > last) {
-                Ok(None)
-            } else if self.window.wants(decoded) {
-                source.next_frame().map(|f| f.map(Some))
-            } else {
-                source.skip_frame().map(|more| more.then_some(None))
-            };
+            let mut shots_ms = 0.0;
+            let mut closed: Vec<FramePair> = Vec::new();
+            let (detector, planner) = (&mut self.detector, &mut self.planner);
+            // Every frame feeds the shot detector (on its preview); only frames on the pair
+            // grid are converted at full size and held.
+            let next = source.next_scanned(&mut |preview| {
+                let t = Instant::now();
+                let new_shot = detector.push(preview);
+                let frame = planner.push(new_shot);
+                closed = frame.pairs;
+                shots_ms += ms(t);
+                frame.on_grid
+            });
             match next {
-                Ok(Some(frame)) => {
+                Ok(Some(scanned)) => {
+                    if decoded == 0 {
+                        self.start_output()?;
+                    }
                     decoded += 1;
-                    pending.extend(frame);
-                }
-                Ok(None) => eof = true,
-                Err(e) => {
-                    eof = true;
-                    // A break pass 1 saw too is reported once, by pass 1.
-                    if decoded < frames_in_pass1 {
-                        let text = format!("pass 2: decoding stopped after {decoded} of {frames_in_pass1} frames: {e}");
-                        warn(manifest, &mut self.suppressed, text);
+                    if let Some(frame) = scanned.full {
+                        self.window.insert(HeldFrame::new(frame));
                     }
                 }
+                Ok(None) => eof = true,
+                Err(e) if decoded == 0 => return Ok(Err(e)),
+                Err(e) => {
+                    eof = true;
+                    let text = format!("decoding stopped after {decoded} frames: {e}");
+                    manifest.warnings.push(text);
+                }
             }
-            manifest.stats.timings_ms.decode += ms(t);
-            if pending.len() < block && !eof {
-                continue;
+            let timings = &mut manifest.stats.timings_ms;
+            timings.shots += shots_ms;
+            timings.decode += ms(t) - shots_ms;
+            if eof {
+                closed.extend(self.planner.finish());
             }
-            self.extract(std::mem::take(&mut pending), manifest);
-            let latest = if eof {
-                usize::MAX
-            } else {
-                self.window.latest().unwrap_or(0)
-            };
-            self.reconstruct_ready(latest, manifest)?;
-            self.write_done(latest, manifest)?;
+            if !closed.is_empty() {
+                self.extract(&closed, manifest);
+                self.reconstruct(&closed, manifest)?;
+                self.planned.extend(closed);
+            }
+            self.write_done(eof, manifest)?;
+        }
+        manifest.stats.frames_decoded = decoded;
+        Ok(Ok(()))
+    }
+
+    /// The video gives frames: its earlier output goes, and its records file is started.
+    fn start_output(&mut self) -> Result<(), MineError> {
+        let layout = &self.miner.layout;
+        layout.clear_video(self.context.video_id)?;
+        if self.miner.save_records {
+            self.records = Some(RecordSink::create(
+                &layout.path(&Layout::qanet_records_rel(self.context.video_id)),
+            )?);
         }
         Ok(())
     }
 
-    /// SIFT on a block of frames, in parallel, and holds them.
-    fn extract(&mut self, frames: Vec<Frame>, manifest: &mut VideoManifest) {
+    /// SIFT, in parallel, on the held frames that `pairs` use and that have no features yet.
+    fn extract(&mut self, pairs: &[FramePair], manifest: &mut VideoManifest) {
         // External records need the frames (to write them), not their features.
-        let need_features = self.context.records.is_none();
-        let options = self.miner.options;
-        let input = self.output.input;
-        type Extracted = (Frame, Option<Result<Features, FeatureError>>, f64);
-        let extracted: Vec<Extracted> = frames
+        if self.context.records.is_some() {
+            return;
+        }
+        let frames = self
+            .window
+            .take_unsifted(pairs.iter().flat_map(|p| [p.first, p.second]));
+        let (options, input) = (self.miner.options, self.output.input);
+        // Each frame with the error SIFT gave on it, if any.
+        let extracted: Vec<(HeldFrame, Option<String>)> = frames
             .into_par_iter()
-            .map(|frame| {
+            .map(|mut held| {
                 let t = Instant::now();
-                if !need_features {
-                    return (frame, None, 0.0);
-                }
+                let frame = &held.frame;
                 let (w, h) = (frame.size.width, frame.size.height);
                 let features = GrayImage::from_rgb8_strided(w, h, &frame.rgb, 3 * w as usize, input)
                     .and_then(|g| extract_features(&g, &options.sift, options.backend));
-                (frame, Some(features), ms(t))
+                held.features_ms = ms(t);
+                held.sifted = true;
+                match features {
+                    Ok(f) => {
+                        held.features = Some(f);
+                        (held, None)
+                    }
+                    Err(e) => (held, Some(e.to_string())),
+                }
             })
             .collect();
-        for (frame, features, features_ms) in extracted {
-            manifest.stats.timings_ms.features += features_ms;
-            let features = match features {
-                Some(Ok(f)) => Some(f),
-                Some(Err(e)) => {
-                    let text = format!("frame {}: SIFT failed: {e}", frame.index);
-                    warn(manifest, &mut self.suppressed, text);
-                    None
-                }
-                None => None,
-            };
-            manifest.stats.frames_with_features += usize::from(features.is_some());
-            self.window.insert(HeldFrame {
-                frame,
-                features,
-                features_ms,
-            });
+        for (held, error) in extracted {
+            manifest.stats.timings_ms.features += held.features_ms;
+            if let Some(e) = error {
+                let text = format!("frame {}: SIFT failed: {e}", held.frame.index);
+                warn(manifest, &mut self.suppressed, text);
+            }
+            manifest.stats.frames_with_features += usize::from(held.features.is_some());
+            self.window.insert(held);
         }
     }
 
-    /// Reconstructs (in parallel) every pair whose later frame is at most `latest`, scores the
+    /// Reconstructs `ready` (in parallel; their frames have all arrived), scores the
     /// reconstructions in one batch and offers the kept ones to their frames.
-    fn reconstruct_ready(&mut self, latest: usize, manifest: &mut VideoManifest) -> Result<(), MineError> {
-        let ready: Vec<FramePair> = self.schedule.ready(latest).to_vec();
+    fn reconstruct(&mut self, ready: &[FramePair], manifest: &mut VideoManifest) -> Result<(), MineError> {
         let (window, context) = (&self.window, &self.context);
         let outcomes: Vec<PairOutcome> = ready
             .par_iter()
@@ -442,12 +399,12 @@ impl VideoPass<'_> {
         Ok(())
     }
 
-    /// Releases the frames no pair after `latest` needs; writes those with a kept
-    /// reconstruction (in parallel).
-    fn write_done(&mut self, latest: usize, manifest: &mut VideoManifest) -> Result<(), MineError> {
-        let finished: Vec<(HeldFrame, Candidate, Vec<Candidate>)> = self
-            .window
-            .release_done(latest)
+    /// Releases the frames no later pair can use (all of them at the end of the video);
+    /// writes those with a kept reconstruction (in parallel).
+    fn write_done(&mut self, end: bool, manifest: &mut VideoManifest) -> Result<(), MineError> {
+        let planner = &self.planner;
+        let done = self.window.release(|f| !end && planner.may_use_later(f));
+        let finished: Vec<(HeldFrame, Candidate, Vec<Candidate>)> = done
             .into_iter()
             .filter_map(|h| {
                 // No pair of this frame is still to come: compare its reconstructions now and

@@ -69,8 +69,8 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
-/// Mines `frames` with the shipped model, breaking pass `k` (1 or 2) at `break_at[k - 1]`.
-fn mine(name: &str, frames: &[Frame], break_at: [Option<usize>; 2]) -> (VideoManifest, PathBuf) {
+/// Mines `frames` with the shipped model, the stream breaking at frame `break_at`.
+fn mine(name: &str, frames: &[Frame], break_at: Option<usize>) -> (VideoManifest, PathBuf) {
     let backend = Backend::default_available().expect("a SIFT backend");
     mine_with(name, name, frames, break_at, &MineOptions::new(backend))
 }
@@ -80,7 +80,7 @@ fn mine_with(
     name: &str,
     clip: &str,
     frames: &[Frame],
-    break_at: [Option<usize>; 2],
+    break_at: Option<usize>,
     options: &MineOptions,
 ) -> (VideoManifest, PathBuf) {
     let out = scratch(name);
@@ -91,24 +91,23 @@ fn mine_with(
     let opens = AtomicUsize::new(0);
     let input = out.join(format!("{clip}.mp4"));
     let open = || -> Result<Box<dyn FrameSource>, VideoError> {
-        let pass = opens.fetch_add(1, Ordering::SeqCst);
+        opens.fetch_add(1, Ordering::SeqCst);
         Ok(Box::new(ListSource {
             path: input.clone(),
             frames: frames.to_vec(),
             next: 0,
-            break_at: break_at[pass.min(1)],
+            break_at,
         }))
     };
     let manifest = miner.mine_source(&input, &open, &|_| {}).expect("mines");
-    let passes = if manifest.status == VideoStatus::Done { 2 } else { 1 };
-    assert_eq!(opens.load(Ordering::SeqCst), passes, "one open per pass");
+    assert_eq!(opens.load(Ordering::SeqCst), 1, "one pass: the input is opened once");
     (manifest, out)
 }
 
 #[test]
 fn a_rendered_scene_gives_images_whose_files_exist() {
     let frames = rendered(36);
-    let (m, out) = mine("rendered", &frames, [None, None]);
+    let (m, out) = mine("rendered", &frames, None);
     assert_eq!(m.status, VideoStatus::Done, "{:?}", m.reason);
     assert!(m.warnings.is_empty(), "{:?}", m.warnings);
     assert_eq!(m.stats.frames_decoded, 36);
@@ -149,37 +148,72 @@ fn a_rendered_scene_gives_images_whose_files_exist() {
 }
 
 #[test]
-fn a_stream_that_breaks_in_both_passes_is_reported_once_and_mined_up_to_the_break() {
+fn a_stream_that_breaks_is_reported_once_and_mined_up_to_the_break() {
     let frames = rendered(30);
-    let (m, out) = mine("both", &frames, [Some(20), Some(20)]);
+    let (m, out) = mine("break", &frames, Some(20));
     assert_eq!(m.status, VideoStatus::Done);
     assert_eq!(m.stats.frames_decoded, 20);
     assert_eq!(m.warnings.len(), 1, "{:?}", m.warnings);
-    assert!(m.warnings[0].contains("pass 1") && m.warnings[0].contains("synthetic break"));
-    assert!(m.stats.pairs.iter().all(|p| p.second < 20));
+    assert!(
+        m.warnings[0].contains("decoding stopped after 20 frames") && m.warnings[0].contains("synthetic break"),
+        "{:?}",
+        m.warnings
+    );
+    assert!(!m.stats.pairs.is_empty() && m.stats.pairs.iter().all(|p| p.second < 20));
+    // Pairs are planned as frames arrive, so none waits for a frame that never came.
+    assert_eq!(m.stats.rejections.get(&PairRejection::FrameUnavailable), None);
+    assert!(m.images.iter().all(|r| r.frame < 20 && r.paired_frame < 20));
     let _ = std::fs::remove_dir_all(out);
 }
 
 #[test]
-fn a_break_in_pass_two_only_is_reported_and_its_pairs_are_rejected() {
-    let frames = rendered(30);
-    let (m, out) = mine("second", &frames, [None, Some(12)]);
-    assert_eq!(m.warnings.len(), 1, "{:?}", m.warnings);
-    assert!(
-        m.warnings[0].contains("pass 2: decoding stopped after 12 of 30 frames"),
-        "{:?}",
-        m.warnings
+fn the_plan_follows_the_shots_found_in_the_same_pass_and_long_shots_go_in_segments() {
+    // Two shots back to back, a cut at 40: the second is the scene again, much darker.
+    let mut frames = rendered(40);
+    for k in 0..40 {
+        let f = &frames[k];
+        frames.push(Frame {
+            index: 40 + k,
+            rgb: f.rgb.iter().map(|v| v / 4).collect(),
+            ..f.clone()
+        });
+    }
+    let backend = Backend::default_available().expect("a SIFT backend");
+    let mut options = MineOptions::new(backend);
+    options.threshold = None;
+    let (m, out) = mine_with("shots", "clip", &frames, None, &options);
+    let shots: Vec<(usize, usize)> = m.stats.shots.iter().map(|s| (s.start, s.end)).collect();
+    assert_eq!(shots, vec![(0, 40), (40, 80)]);
+    let as_shots: Vec<depthmine_video::Shot> = shots
+        .iter()
+        .map(|&(start, end)| depthmine_video::Shot { start, end })
+        .collect();
+    let video_seed = depthmine_dataset::seed::video_seed(options.seed, "clip.mp4");
+    assert_eq!(
+        m.stats.pairs,
+        crate::plan_pairs(&as_shots, &options.pairs, video_seed),
+        "the pass plans what the shots it found give"
     );
-    let late = m.stats.pairs.iter().filter(|p| p.second >= 12).count();
-    assert!(late > 0);
-    assert_eq!(m.stats.rejections.get(&PairRejection::FrameUnavailable), Some(&late));
-    assert!(m.images.iter().all(|r| r.frame < 12 && r.paired_frame < 12));
+    assert!(m.stats.pairs.iter().all(|p| p.first >= 40 || p.second < 40));
+    assert!(m.stats.images > 0);
+    // A shot split in segments (here of 20 frames) is mined segment by segment: pairs end
+    // in the segment that drew them and reach back at most a gap.
+    let mut short = options.clone();
+    short.pairs.segment_frames = 20;
+    let (m1, out1) = mine_with("shots-20", "clip", &frames, None, &short);
+    assert_eq!(m1.stats.pairs, crate::plan_pairs(&as_shots, &short.pairs, video_seed));
+    assert_ne!(m1.stats.pairs, m.stats.pairs);
+    assert!(
+        m1.stats.images > 0
+            && m1.stats.reconstructions + m1.stats.rejections.values().sum::<usize>() == m1.stats.pairs_planned
+    );
     let _ = std::fs::remove_dir_all(out);
+    let _ = std::fs::remove_dir_all(out1);
 }
 
 #[test]
 fn frames_sift_cannot_use_are_warned_about_and_a_broken_first_frame_fails_the_video() {
-    // 12×12 frames are below SIFT's minimum size; 300 of them plan 40 pairs over > 20 frames.
+    // 12×12 frames are below SIFT's minimum size; 300 of them plan 100 pairs on 75 frames.
     let tiny: Vec<Frame> = (0..300)
         .map(|k| Frame {
             index: k,
@@ -188,7 +222,7 @@ fn frames_sift_cannot_use_are_warned_about_and_a_broken_first_frame_fails_the_vi
             time_s: None,
         })
         .collect();
-    let (m, out) = mine("tiny", &tiny, [None, None]);
+    let (m, out) = mine("tiny", &tiny, None);
     assert_eq!(m.stats.frames_with_features, 0);
     assert!(m.warnings.iter().any(|w| w.contains("SIFT failed")), "{:?}", m.warnings);
     assert!(m.warnings.len() <= super::MAX_WARNINGS + 1);
@@ -202,7 +236,7 @@ fn frames_sift_cannot_use_are_warned_about_and_a_broken_first_frame_fails_the_vi
         Some(&m.stats.pairs_planned)
     );
     let _ = std::fs::remove_dir_all(out);
-    let (m, out) = mine("first", &tiny, [Some(0), None]);
+    let (m, out) = mine("first", &tiny, Some(0));
     assert_eq!(m.status, VideoStatus::Failed);
     assert!(
         m.reason.as_deref().is_some_and(|r| r.contains("synthetic break")),
@@ -223,17 +257,14 @@ fn mine_unfiltered_and_top(
     let backend = Backend::default_available().expect("a SIFT backend");
     let mut all = MineOptions::new(backend);
     all.threshold = None;
-    let every = mine_with(&format!("{name}-all"), "clip", &frames, [None, None], &all);
+    let every = mine_with(&format!("{name}-all"), "clip", &frames, None, &all);
     let mut top = all.clone();
     top.top_fraction = Some(TopFraction {
         fraction,
         scope: RankScope::Video,
         by,
     });
-    (
-        every,
-        mine_with(&format!("{name}-top"), "clip", &frames, [None, None], &top),
-    )
+    (every, mine_with(&format!("{name}-top"), "clip", &frames, None, &top))
 }
 
 #[test]

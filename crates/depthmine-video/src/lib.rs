@@ -24,5 +24,5 @@ pub use error::VideoError;
 pub use frame::{Frame, FrameSize};
 pub use image_folder::ImageFolder;
 pub use shots::{detect_shots, Shot, ShotDetector, ShotOptions};
-pub use source::{open_input, FrameSource, InputKind, VideoOptions};
+pub use source::{open_input, FrameSource, InputKind, ScannedFrame, VideoOptions};
 pub use video_file::{VideoFile, ALLOWED_DEMUXERS};

@@ -51,9 +51,8 @@ pub trait FrameSource {
     fn size(&self) -> FrameSize;
     /// The next frame, `Ok(None)` at the end.
     fn next_frame(&mut self) -> Result<Option<Frame>, VideoError>;
-    /// Moves past the next frame without making its pixels (a frame nobody needs: the miner's
-    /// second pass holds about one frame in three); `Ok(false)` at the end. The frames after it
-    /// are the same as without the skip. By default it makes the frame and drops it.
+    /// Moves past the next frame without making its pixels (a frame nobody needs); `Ok(false)`
+    /// at the end. The frames after it are the same as without the skip. By default it makes the frame and drops it.
     fn skip_frame(&mut self) -> Result<bool, VideoError> {
         self.next_frame().map(|f| f.is_some())
     }
@@ -63,6 +62,25 @@ pub trait FrameSource {
     fn next_preview(&mut self) -> Result<Option<Frame>, VideoError> {
         self.next_frame()
     }
+    /// One decode for both uses: the next frame's preview (as [`FrameSource::next_preview`]
+    /// gives it) and, when `wants_full` says so on seeing that preview, its working-size frame
+    /// too (the miner's single pass: every frame feeds the shot detector, about one in four is
+    /// SIFT'd). `Ok(None)` at the end. By default the full-size frame is its own preview.
+    fn next_scanned(&mut self, wants_full: &mut dyn FnMut(&Frame) -> bool) -> Result<Option<ScannedFrame>, VideoError> {
+        let Some(frame) = self.next_frame()? else {
+            return Ok(None);
+        };
+        let full = wants_full(&frame).then(|| frame.clone());
+        Ok(Some(ScannedFrame { preview: frame, full }))
+    }
+}
+
+/// One frame from [`FrameSource::next_scanned`].
+pub struct ScannedFrame {
+    /// The frame at about half the working size (or the working size: see the source).
+    pub preview: Frame,
+    /// The frame at the working size, when it was wanted.
+    pub full: Option<Frame>,
 }
 
 /// Opens a video file or an image folder.

@@ -11,7 +11,7 @@ use ffmpeg_next as ffmpeg;
 
 use crate::error::VideoError;
 use crate::frame::{Frame, FrameSize};
-use crate::source::{check_size, FrameSource, VideoOptions};
+use crate::source::{check_size, FrameSource, ScannedFrame, VideoOptions};
 
 /// The demuxers opened by default: video containers and raw video streams, none of which
 /// reads a second file (no hls, concat, image2 patterns, subtitles or network formats).
@@ -158,8 +158,8 @@ impl VideoFile {
         }
     }
 
-    /// Converts a decoded frame to RGB8 at the working size, or at the preview size
-    /// (rebuilding the scaler when the stream changes format or size mid-way).
+    /// Converts the decoded frame `next_index` to RGB8 at the working size, or at the preview
+    /// size (rebuilding the scaler when the stream changes format or size mid-way).
     fn convert(&mut self, decoded: &Video, preview: bool) -> Result<Frame, VideoError> {
         let size = if preview { preview_size(self.size) } else { self.size };
         let key = (decoded.format(), decoded.width(), decoded.height());
@@ -199,14 +199,12 @@ impl VideoFile {
             packed.extend_from_slice(&data[y * stride..y * stride + w * 3]);
         }
         let time_s = decoded.timestamp().map(|t| t as f64 * self.time_base);
-        let frame = Frame {
+        Ok(Frame {
             index: self.next_index,
             size,
             rgb: packed,
             time_s,
-        };
-        self.next_index += 1;
-        Ok(frame)
+        })
     }
 }
 
@@ -230,19 +228,37 @@ impl FrameSource for VideoFile {
     }
 
     fn next_frame(&mut self) -> Result<Option<Frame>, VideoError> {
-        match self.decode_next()? {
-            Some(decoded) => self.convert(&decoded, false).map(Some),
-            None => Ok(None),
-        }
+        let Some(decoded) = self.decode_next()? else {
+            return Ok(None);
+        };
+        let frame = self.convert(&decoded, false)?;
+        self.next_index += 1;
+        Ok(Some(frame))
     }
 
     fn next_preview(&mut self) -> Result<Option<Frame>, VideoError> {
-        // Half the size each way: a quarter of the colour conversion (pass 1 converts every
-        // frame of the video only for shot detection).
-        match self.decode_next()? {
-            Some(decoded) => self.convert(&decoded, true).map(Some),
-            None => Ok(None),
-        }
+        // Half the size each way: a quarter of the colour conversion (shot detection converts
+        // every frame of the video only for its statistics).
+        let Some(decoded) = self.decode_next()? else {
+            return Ok(None);
+        };
+        let frame = self.convert(&decoded, true)?;
+        self.next_index += 1;
+        Ok(Some(frame))
+    }
+
+    fn next_scanned(&mut self, wants_full: &mut dyn FnMut(&Frame) -> bool) -> Result<Option<ScannedFrame>, VideoError> {
+        let Some(decoded) = self.decode_next()? else {
+            return Ok(None);
+        };
+        let preview = self.convert(&decoded, true)?;
+        let full = if wants_full(&preview) {
+            Some(self.convert(&decoded, false)?)
+        } else {
+            None
+        };
+        self.next_index += 1;
+        Ok(Some(ScannedFrame { preview, full }))
     }
 
     fn skip_frame(&mut self) -> Result<bool, VideoError> {

@@ -82,6 +82,36 @@ fn skipped_frames_leave_the_others_unchanged() {
     }
 }
 
+/// One decode for both uses (the miner's single pass): the previews and the full frames
+/// asked for are bit-identical to those of `next_preview` and `next_frame`.
+#[test]
+fn scanned_frames_are_the_previews_and_frames_of_separate_decodes() {
+    for name in ["bikes.mp4", "cut3r_room_13"] {
+        let Some(path) = video(name) else { return };
+        let open = || open_input(&path, &VideoOptions::default()).expect("opens");
+        let all = decode_all(open().as_mut());
+        let mut previews = Vec::new();
+        let mut src = open();
+        while let Some(p) = src.next_preview().expect("decodes") {
+            previews.push(p);
+        }
+        let mut src = open();
+        let (mut n, mut full) = (0, 0);
+        while let Some(s) = src.next_scanned(&mut |p| p.index % 4 == 0).expect("decodes") {
+            assert_eq!(s.preview.index, n, "{name}");
+            assert!(s.preview.rgb == previews[n].rgb, "{name}: preview {n} differs");
+            assert_eq!(s.full.is_some(), n % 4 == 0, "{name}: frame {n}");
+            if let Some(f) = s.full {
+                assert_eq!(f.index, n);
+                assert!(f.rgb == all[n].rgb, "{name}: frame {n} differs");
+                full += 1;
+            }
+            n += 1;
+        }
+        assert_eq!((n, full), (all.len(), all.len().div_ceil(4)), "{name}");
+    }
+}
+
 #[test]
 fn downscales_to_the_working_size() {
     let Some(path) = video("bikes.mp4") else { return };
