@@ -31,9 +31,11 @@ pub struct PairOptions {
     pub frame_stride: usize,
     /// A shot is planned in segments of this many frames, each once its frames have all
     /// arrived (`PairPlanner`), so the video is decoded once and only one segment's grid
-    /// frames wait in memory (at 640×360 and stride 4, 75 frames: ~52 MB). A shot no longer
-    /// than this gets exactly the pairs of a plan drawn with its whole length known. Default
-    /// 300 (10 s at 30 fps; every clip the benchmarks and tests mine has shorter shots).
+    /// frames wait in memory (at 640×360 and stride 4, 75 frames: ~52 MB, and their SIFT
+    /// features once the segment closes: peak RSS 256 MiB on a 720p clip, docs/benchmarks.md).
+    /// A shot no longer than this gets exactly the pairs of a plan drawn with its whole
+    /// length known. Default 300 (10 s at 30 fps; every clip the benchmarks and tests mine has
+    /// shorter shots).
     pub segment_frames: usize,
 }
 

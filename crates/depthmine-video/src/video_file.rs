@@ -158,6 +158,16 @@ impl VideoFile {
         }
     }
 
+    /// The next frame at the working size, or at the preview size; `None` at the end.
+    fn next_converted(&mut self, preview: bool) -> Result<Option<Frame>, VideoError> {
+        let Some(decoded) = self.decode_next()? else {
+            return Ok(None);
+        };
+        let frame = self.convert(&decoded, preview)?;
+        self.next_index += 1;
+        Ok(Some(frame))
+    }
+
     /// Converts the decoded frame `next_index` to RGB8 at the working size, or at the preview
     /// size (rebuilding the scaler when the stream changes format or size mid-way).
     fn convert(&mut self, decoded: &Video, preview: bool) -> Result<Frame, VideoError> {
@@ -228,23 +238,13 @@ impl FrameSource for VideoFile {
     }
 
     fn next_frame(&mut self) -> Result<Option<Frame>, VideoError> {
-        let Some(decoded) = self.decode_next()? else {
-            return Ok(None);
-        };
-        let frame = self.convert(&decoded, false)?;
-        self.next_index += 1;
-        Ok(Some(frame))
+        self.next_converted(false)
     }
 
     fn next_preview(&mut self) -> Result<Option<Frame>, VideoError> {
         // Half the size each way: a quarter of the colour conversion (shot detection converts
         // every frame of the video only for its statistics).
-        let Some(decoded) = self.decode_next()? else {
-            return Ok(None);
-        };
-        let frame = self.convert(&decoded, true)?;
-        self.next_index += 1;
-        Ok(Some(frame))
+        self.next_converted(true)
     }
 
     fn next_scanned(&mut self, wants_full: &mut dyn FnMut(&Frame) -> bool) -> Result<Option<ScannedFrame>, VideoError> {
