@@ -12,10 +12,13 @@ prints the kept pairs a screen "drop the pair if flow < thr" would lose and the 
 would save (a frame is saved only when every pair of it is dropped). Pairs that failed before
 reconstruction (too few matches) have no record and are not counted.
 
-A second table does the same for a screen without tracking, the normal flow
+Then the same for depthmine's own tracker (the miner's pre-screen since 0.6.0, `depthmine-bench
+flow` on the same frames: its median and its 80th and 90th percentiles of the track lengths, on
+pairs with ≥ 8 tracks), and for a screen without tracking, the normal flow
 median(|I2 - I1| / |grad I|) on 80-column thumbnails.
 
-Usage: python3 bench/mine/prescreen.py [--tau 5.61] [--thresholds 2,3,4,5] [--normal-thresholds ...] [--tables-only]
+Usage: python3 bench/mine/prescreen.py [--tau 5.61] [--seeds 0,1,2,3] [--thresholds 2,3,4,5]
+       [--normal-thresholds ...] [--tables-only]
 Writes bench/out/prescreen.{md,json}.
 """
 import argparse
@@ -33,8 +36,8 @@ from plan import REAL, gt_clips, mine  # noqa: E402
 WIDTH = 320
 
 
-def frames_of(path, wanted):
-    """Grey frames `wanted` of a video (decode order, as depthmine counts), WIDTH columns."""
+def decoded_frames(path, wanted):
+    """The BGR frames `wanted` of a video (decode order, as depthmine counts), by index."""
     import cv2
 
     cap, out, k = cv2.VideoCapture(str(path)), {}, 0
@@ -43,9 +46,19 @@ def frames_of(path, wanted):
         if not ok:
             break
         if k in wanted:
-            g = cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)
-            out[k] = cv2.resize(g, (WIDTH, round(g.shape[0] * WIDTH / g.shape[1])), interpolation=cv2.INTER_AREA)
+            out[k] = f
         k += 1
+    return out
+
+
+def frames_of(path, wanted):
+    """Grey frames `wanted` of a video, WIDTH columns."""
+    import cv2
+
+    out = {}
+    for k, f in decoded_frames(path, wanted).items():
+        g = cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)
+        out[k] = cv2.resize(g, (WIDTH, round(g.shape[0] * WIDTH / g.shape[1])), interpolation=cv2.INTER_AREA)
     return out
 
 
@@ -91,7 +104,24 @@ def screen(a, b):
     return row
 
 
-def pairs_of(bin_dir, out, videos, kind, tau):
+def depthmine_flows(bin_dir, video, frames, pairs, work):
+    """depthmine's own tracker (the miner's pre-screen, `depthmine-bench flow`) on `pairs` of
+    `video`: per pair its median and 80th/90th percentile flow and tracks, px at 320 columns."""
+    import cv2
+
+    have = decoded_frames(video, frames)
+    for k, f in have.items():
+        cv2.imwrite(str(work / f"{k}.png"), f)
+    pairs = [p for p in pairs if p[0] in have and p[1] in have]
+    if not pairs:
+        return {}
+    images = [str(work / f"{k}.png") for p in pairs for k in p]
+    out = subprocess.run([str(bin_dir / "depthmine-bench"), "flow", "1", *images], check=True,
+                         capture_output=True, text=True).stdout.splitlines()
+    return {p: json.loads(line) for p, line in zip(pairs, out)}
+
+
+def pairs_of(bin_dir, out, videos, kind, tau, seed=0):
     """Every reconstructed pair of a `--no-filter --save-records` run of `videos`, screened."""
     by_id = {}
     for line in (out / "records.jsonl").read_text().splitlines():
@@ -99,6 +129,8 @@ def pairs_of(bin_dir, out, videos, kind, tau):
         by_id[r["video_id"]] = Path(r["video"])
     rows = []
     for records in sorted((out / "qanet-records").glob("*.jsonl")):
+        if not records.read_text().strip():
+            continue  # no pair of this video was reconstructed
         scored = records.with_suffix(".scored")
         r = subprocess.run([str(bin_dir / "depthmine"), "-q", "qanet", "score", "--data", str(records), "--out", str(scored)],
                            capture_output=True, text=True)
@@ -106,12 +138,20 @@ def pairs_of(bin_dir, out, videos, kind, tau):
             sys.exit(f"qanet score {records}: {r.stderr}")
         recs = [json.loads(l) for l in scored.read_text().splitlines()]
         video = by_id.get(records.stem) or next(v for v in videos if records.stem.startswith(Path(v).stem))
-        grey = frames_of(video, {k for rec in recs for k in rec["frames"]})
+        wanted = {k for rec in recs for k in rec["frames"]}
+        grey = frames_of(video, wanted)
+        work = out / "frames" / records.stem
+        work.mkdir(parents=True, exist_ok=True)
+        ours = depthmine_flows(bin_dir, video, wanted, [tuple(rec["frames"]) for rec in recs], work)
         for rec in recs:
             i, j = rec["frames"]
             row = screen(grey[i], grey[j]) if i in grey and j in grey else {"tracks": 0}
+            o = ours.get((i, j), {})
             row.update(kind=kind, video=Path(video).name, i=i, j=j, score=rec["qanet_score"],
-                       kept=rec["qanet_score"] >= tau)
+                       kept=rec["qanet_score"] >= tau, seed=seed, ours_tracks=o.get("tracked", 0))
+            for key, name in [("median_px", "ours_flow"), ("p80_px", "ours_p80"), ("p90_px", "ours_p90")]:
+                if o.get(key) is not None and o.get("tracked", 0) >= 8:
+                    row[name] = o[key]
             rows.append(row)
     return rows
 
@@ -127,7 +167,7 @@ def summary(rows, key, thresholds, groups):
         frames = collections.defaultdict(list)
         for r in sel:
             for f in (r["i"], r["j"]):
-                frames[(r["video"], f)].append(r)
+                frames[(r.get("seed", 0), r["video"], f)].append(r)
         value = lambda r: r.get(key, float("nan"))  # noqa: E731
         kept = [value(r) for r in sel if r["kept"] and value(r) == value(r)]
         rejected = [value(r) for r in sel if not r["kept"] and value(r) == value(r)]
@@ -149,6 +189,7 @@ def main():
     ap.add_argument("--thresholds", default="2,3,4,5", help="median-flow thresholds, px at 320 columns")
     ap.add_argument("--normal-thresholds", default="1.5,2,2.5,3", help="normal-flow thresholds, px at 320 columns")
     ap.add_argument("--tables-only", action="store_true", help="the tables of the last run's prescreen.json")
+    ap.add_argument("--seeds", default="0", help="mining seeds (comma-separated): more pairs per clip")
     args = ap.parse_args()
     ensure_venv()
     bin_dir = build()
@@ -161,18 +202,23 @@ def main():
         rows = json.loads((OUT / "prescreen.json").read_text())
     else:
         rows = []
-        for kind, videos in [("synthetic", clips), ("real", real)]:
-            if videos:
-                mine(bin_dir, ["--no-filter", "--save-records"], videos, work / kind)
-                rows += pairs_of(bin_dir, work / kind, videos, kind, args.tau)
+        for seed in [int(x) for x in args.seeds.split(",")]:
+            for kind, videos in [("synthetic", clips), ("real", real)]:
+                if videos:
+                    out = work / f"{kind}-{seed}"
+                    mine(bin_dir, ["--no-filter", "--save-records", "--seed", str(seed)], videos, out)
+                    rows += pairs_of(bin_dir, out, videos, kind, args.tau, seed)
     groups = [
         ("synthetic GT clips + bench clip", lambda r: r["kind"] == "synthetic"),
         ("bench clip (synthetic_640x360)", lambda r: r["video"].startswith("synthetic_640x360")),
         ("real videos", lambda r: r["kind"] == "real"),
         ("bikes.mp4", lambda r: r["video"] == "bikes.mp4"),
     ]
-    md = summary(rows, "flow", [float(t) for t in args.thresholds.split(",")], groups) + [""] + summary(
-        rows, "normal_flow", [float(t) for t in args.normal_thresholds.split(",")], groups)
+    thresholds = [float(t) for t in args.thresholds.split(",")]
+    md = summary(rows, "flow", thresholds, groups) + [""]
+    for key in ("ours_flow", "ours_p80", "ours_p90"):
+        md += summary(rows, key, thresholds, groups) + [""]
+    md += summary(rows, "normal_flow", [float(t) for t in args.normal_thresholds.split(",")], groups)
     (OUT / "prescreen.md").write_text("\n".join(md) + "\n")
     (OUT / "prescreen.json").write_text(json.dumps(rows, indent=1))
     print("\n".join(md))

@@ -67,7 +67,10 @@ def run_pycolmap(clip, manifest):
     cv2.setNumThreads(1)
     s = manifest["stats"]
     w, h = s["width"], s["height"]
-    pairs = [(p["first"], p["second"]) for p in s["pairs"]]
+    # The pairs depthmine reconstructed: its pre-screen's drops are not redone (their cost is
+    # in depthmine's time, its saving is the point of the screen).
+    screened = {(p["first"], p["second"]) for p in s.get("screened_out", [])}
+    pairs = [(p["first"], p["second"]) for p in s["pairs"] if (p["first"], p["second"]) not in screened]
     needed = sorted({f for p in pairs for f in p})
     t0 = time.process_time()
     cap = cv2.VideoCapture(str(clip))
@@ -223,7 +226,8 @@ def main():
     md.append("|---|---|---|---|")
     for r in rows:
         d, p = r["depthmine_stages_s"], r["pycolmap_stages_s"]
-        for label, dk, pk in [("decode (depthmine: + shot detection)", None, "decode_s"), ("SIFT", "features", "sift_s"),
+        for label, dk, pk in [("decode (depthmine: + shot detection)", None, "decode_s"),
+                              ("pre-screen", "screen", None), ("SIFT", "features", "sift_s"),
                               ("matching", "matching", "matching_s"), ("two-view (+ triangulation in depthmine)", "two_view", "two_view_s"),
                               ("triangulation", None, "triangulation_s"), ("QANet scoring", "scoring", None), ("writing", "writing", None)]:
             dv = (d["shots"] + d["decode"]) if dk is None and label.startswith("decode") else (d.get(dk) if dk else None)

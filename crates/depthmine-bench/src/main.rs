@@ -4,6 +4,7 @@
 //! PoseLib and pycolmap on the very same correspondences.
 
 mod features;
+mod flow;
 mod qanet_score;
 mod scenes;
 
@@ -17,7 +18,7 @@ fn usage() -> ! {
          depthmine-bench run-depthmine SCENES.jsonl OUT.jsonl REPS [truncated-fit|no-refine]\n  depthmine-bench run-focal SCENES.jsonl FUNDAMENTALS.jsonl OUT.jsonl REPS [refine]\n  \
          depthmine-bench features BACKEND THREADS REPS IMAGE...\n  depthmine-bench matching THREADS REPS IMAGE1 IMAGE2\n  \
          depthmine-bench feature-hashes BACKEND THREADS IMAGE...\n  \
-         depthmine-bench qanet-score SET.jsonl REPS CAP..."
+         depthmine-bench qanet-score SET.jsonl REPS CAP...\n  depthmine-bench flow REPS [width=N corners=N radius=N levels=N iterations=N distance=N] IMAGE_A IMAGE_B [...]"
     );
     std::process::exit(2)
 }
@@ -54,6 +55,7 @@ fn main() -> Result<()> {
             number(2)?,
             &args[3..],
         ),
+        Some("flow") => flow::run(number(1)?, &args[2..]),
         Some("matching") => features::time_matching(number(1)?, number(2)?, &path(3), &path(4)),
         Some(other) => bail!("unknown command {other}"),
         None => usage(),

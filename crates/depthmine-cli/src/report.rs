@@ -36,6 +36,7 @@ fn esc(s: &str) -> String {
 fn add_timings(total: &mut StageTimings, t: &StageTimings) {
     total.shots += t.shots;
     total.decode += t.decode;
+    total.screen += t.screen;
     total.features += t.features;
     total.matching += t.matching;
     total.two_view += t.two_view;
@@ -260,6 +261,7 @@ fn timings_section(html: &mut String, t: &StageTimings) {
     for (name, v) in [
         ("decode (wall)", t.decode),
         ("shot detection and pair plan (wall)", t.shots),
+        ("pre-screen before SIFT (CPU, summed)", t.screen),
         ("SIFT (CPU, summed over frames)", t.features),
         ("matching (CPU, summed over pairs)", t.matching),
         ("two-view geometry (CPU, summed)", t.two_view),

@@ -221,6 +221,25 @@ fn real_clips_mine_into_a_valid_dataset() {
         .map(|s| s["start"].as_u64().expect("start"))
         .collect();
     assert_eq!(starts, vec![0, 30, 76, 137, 187, 242]);
+    // tree.avi's handheld camera barely moves: the pre-screen drops its pairs before SIFT,
+    // each listed with the flow it measured (below the default 3 px, on enough tracks).
+    let tree_m = manifests
+        .iter()
+        .find(|m| m["input"].as_str().is_some_and(|i| i.ends_with("tree.avi")))
+        .expect("tree");
+    let screened = tree_m["stats"]["screened_out"].as_array().expect("screened_out");
+    assert!(!screened.is_empty(), "{tree_m}");
+    assert_eq!(
+        tree_m["stats"]["rejections"]["little_motion"].as_u64(),
+        Some(screened.len() as u64)
+    );
+    for p in screened {
+        let (flow, tracks) = (
+            p["flow_px"].as_f64().expect("flow"),
+            p["tracks"].as_u64().expect("tracks"),
+        );
+        assert!(flow < 3.0 && tracks >= 8, "{p}");
+    }
     check_dataset_with_numpy(&out);
     check_exports(&out, &dir);
     assert!(out.join("report.html").is_file());
@@ -229,6 +248,7 @@ fn real_clips_mine_into_a_valid_dataset() {
         report.contains("τ = 5.610") && report.contains("<img src=\"report/"),
         "histogram with τ and a gallery"
     );
+    assert!(report.contains("pre-screen before SIFT"), "the screen's stage time");
     // Gallery images are thumbnails that decode (shown at 280 CSS px, written at most 640 wide).
     let mut gallery = 0;
     for entry in std::fs::read_dir(out.join("report")).expect("report/") {

@@ -28,6 +28,20 @@ pub struct FramePair {
     pub second: usize,
 }
 
+/// A planned pair the pre-screen dropped.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ScreenedPair {
+    /// The earlier frame.
+    pub first: usize,
+    /// The later frame.
+    pub second: usize,
+    /// The flow between the two the screen judged by (the quantile of the tracked corners'
+    /// displacements, `PrescreenOptions::quantile`), pixels at 320 columns.
+    pub flow_px: f32,
+    /// The corners tracked both ways that gave it.
+    pub tracks: usize,
+}
+
 /// Whether a video was processed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -59,6 +73,10 @@ pub struct StageTimings {
     pub shots: f64,
     /// Decoding and colour conversion (one pass since 0.5.0).
     pub decode: f64,
+    /// The pre-screen before SIFT (thumbnails and sparse flow; CPU time summed over frames and
+    /// pairs). Absent in manifests before 0.6.0.
+    #[serde(default)]
+    pub screen: f64,
     /// CPU time summed over frames.
     pub features: f64,
     /// CPU time summed over pairs.
@@ -88,6 +106,10 @@ pub struct VideoStats {
     pub pairs_planned: usize,
     /// The planned frame pairs (what a comparison with another pipeline needs to redo).
     pub pairs: Vec<FramePair>,
+    /// The planned pairs the pre-screen dropped before SIFT (`mine --min-flow-px`), with the
+    /// flow it measured. Empty when it did not run (and in older manifests).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub screened_out: Vec<ScreenedPair>,
     /// Frames SIFT succeeded on.
     pub frames_with_features: usize,
     /// Pairs rejected before or by the two-view engine, per reason.

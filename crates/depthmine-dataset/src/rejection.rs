@@ -16,6 +16,9 @@ pub enum PairRejection {
     FrameUnavailable,
     /// The matches or options were invalid for the two-view engine.
     InvalidInput,
+    /// The pre-screen measured less image motion than `--min-flow-px` (the camera barely
+    /// moved), so SIFT was not spent on the pair.
+    LittleMotion,
     /// Matching the two frames' descriptors failed.
     MatchingFailed,
     /// `--reconstructions`: the file has no record of this pair.
@@ -36,11 +39,12 @@ pub enum PairRejection {
 
 impl PairRejection {
     /// Every rejection, in code order.
-    pub const ALL: [PairRejection; 12] = [
+    pub const ALL: [PairRejection; 13] = [
         Self::FeaturesFailed,
         Self::FocalSearchFailed,
         Self::FrameUnavailable,
         Self::InvalidInput,
+        Self::LittleMotion,
         Self::MatchingFailed,
         Self::NotInRecords,
         Self::OutliersPresent,
@@ -58,6 +62,7 @@ impl PairRejection {
             Self::FocalSearchFailed => "focal_search_failed",
             Self::FrameUnavailable => "frame_unavailable",
             Self::InvalidInput => "invalid_input",
+            Self::LittleMotion => "little_motion",
             Self::MatchingFailed => "matching_failed",
             Self::NotInRecords => "not_in_records",
             Self::OutliersPresent => "outliers_present",
@@ -81,6 +86,7 @@ impl PairRejection {
             Self::FocalSearchFailed => "no focal length gave a valid pose",
             Self::FrameUnavailable => "a frame was not decoded",
             Self::InvalidInput => "invalid matches or options",
+            Self::LittleMotion => "the camera barely moved (pre-screen, before SIFT)",
             Self::MatchingFailed => "matching failed",
             Self::NotInRecords => "no record of the pair in --reconstructions",
             Self::OutliersPresent => "no outlier-free inlier set",

@@ -5,6 +5,7 @@
 //! ```text
 //! image (file or memory) ─► GrayImage ─► SIFT (OpenCV │ kornia) ─► Features (RootSIFT, canonical order)
 //! Features × Features ─► exact 2-NN (one GEMM) ─► ratio test ─► distance cap ─► mutual check ─► matches
+//! frame ─► FlowFrame (320-column thumbnail, corners) ─► sparse_flow (Lucas–Kanade both ways) ─► median px
 //! ```
 //!
 //! Features are computed once per frame and reused for every pair it is in.
@@ -16,12 +17,17 @@
 mod backend;
 mod error;
 mod features;
+mod flow;
 mod gray_image;
 mod matching;
 mod options;
 
 pub use error::FeatureError;
 pub use features::{normalize_descriptor, Features, Keypoint, DESCRIPTOR_LEN, DESCRIPTOR_STEPS};
+pub use flow::{
+    flow_below, length_quantile, sparse_flow, track_lengths, FlowBelow, FlowFrame, FlowOptions, SparseFlow,
+    FLOW_REFERENCE_WIDTH_PX,
+};
 pub use gray_image::GrayImage;
 pub use matching::{match_features, FeatureMatch};
 pub use options::{Backend, CapOrder, MatchOptions, SiftOptions, CAP_REFERENCE_PIXELS};

@@ -7,11 +7,13 @@ use std::collections::BTreeMap;
 use depthmine_features::Features;
 use depthmine_video::Frame;
 
-/// A decoded frame, its SIFT features (computed once, when a first pair of it is planned) and
-/// their time.
+/// A decoded frame, its preview, its SIFT features (computed once, when a first pair of it is
+/// planned) and their time.
 pub struct HeldFrame {
     /// The frame.
     pub frame: Frame,
+    /// The same frame at about half the size, for the pre-screen (when the source gave one).
+    pub preview: Option<Frame>,
     /// Its features, when SIFT ran on it and succeeded.
     pub features: Option<Features>,
     /// Whether SIFT ran on it (whatever the outcome).
@@ -21,10 +23,19 @@ pub struct HeldFrame {
 }
 
 impl HeldFrame {
+    /// The frame with its preview.
+    pub fn with_preview(frame: Frame, preview: Frame) -> Self {
+        Self {
+            preview: Some(preview),
+            ..Self::new(frame)
+        }
+    }
+
     /// A frame without features yet.
     pub fn new(frame: Frame) -> Self {
         Self {
             frame,
+            preview: None,
             features: None,
             sifted: false,
             features_ms: 0.0,

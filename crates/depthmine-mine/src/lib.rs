@@ -5,6 +5,7 @@
 //!
 //! ```text
 //! input ─► decode once: shots as frames arrive ─► pairs planned causally (seeded) plan
+//!       ─► drop pairs the camera barely moved in (sparse flow on previews)        prescreen
 //!       ─► hold each grid frame, SIFT it once when a pair needs it                frame_window
 //!       ─► matches ─► two-view reconstruction (or an external record)           pair_job
 //!       ─► QANet score ─► keep if ≥ τ ─► per frame the best kept reconstruction  scorer, frame_choice
@@ -38,6 +39,7 @@ mod miner;
 mod options;
 mod pair_job;
 mod plan;
+mod prescreen;
 mod record_sink;
 mod relative_depth;
 mod relative_rule;
@@ -53,9 +55,12 @@ pub use frame_choice::{BestPerFrame, Candidate};
 pub use frame_window::{FrameWindow, HeldFrame};
 pub use jpeg::encode_rgb as encode_jpeg_rgb;
 pub use miner::Miner;
-pub use options::{FrameChoice, MineOptions, PairOptions, RankBy, RankScope, RelativeDepthOptions, TopFraction};
+pub use options::{
+    FrameChoice, MineOptions, PairOptions, PrescreenOptions, RankBy, RankScope, RelativeDepthOptions, TopFraction,
+};
 pub use pair_job::{pair_timings, rejection_of, PairGeometry};
 pub use plan::{plan_pairs, FramePair, PairPlanner, PlannedFrame};
+pub use prescreen::{screen_pairs, Screened};
 pub use relative_depth::{sample_relative_pairs, RelativePair};
 pub use run::{MineEvent, MineSummary};
 pub use scorer::Scorer;

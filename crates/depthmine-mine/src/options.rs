@@ -1,6 +1,6 @@
 //! Options of the miner, every field with its documented default.
 
-use depthmine_features::{Backend, MatchOptions, SiftOptions};
+use depthmine_features::{Backend, FlowOptions, MatchOptions, SiftOptions};
 use depthmine_geometry::{DepthOrderRule, TwoViewOptions};
 use depthmine_video::{ShotOptions, VideoOptions};
 
@@ -49,6 +49,43 @@ impl Default for PairOptions {
             min_matches: 30,
             frame_stride: 4,
             segment_frames: 300,
+        }
+    }
+}
+
+/// The pre-screen before SIFT: a planned pair whose frames barely moved against each other is
+/// dropped before either frame is SIFT'd (docs/architecture.md §6).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PrescreenOptions {
+    /// Drop a pair when the `quantile` of its tracks' lengths (corners tracked both ways by
+    /// [`depthmine_features::flow_below`]) is below this, pixels at 320 columns; 0 turns the
+    /// screen off. It runs only when pairs are kept by τ alone ([`MineOptions::screens`]): with
+    /// `--no-filter` or a relative rule a dropped pair would change what is written. Default 3:
+    /// over 4 seeds of the mining GT clips, the bench clip and the real videos no pair τ kept
+    /// is below 4.2 px, and below 3 px lie 13 % of the real videos' SIFT'd frames (20 % of
+    /// bikes.mp4's; `bench/mine/prescreen.py`, docs/benchmarks.md).
+    pub min_flow_px: f32,
+    /// A pair is dropped only when at least this many corners were tracked both ways (fewer
+    /// give no median to trust: on hard pairs OpenCV's tracker and ours then disagree by tens
+    /// of pixels, `bench/mine/flow.py`). Default 8.
+    pub min_tracks: usize,
+    /// Which quantile of the tracks' lengths is compared with `min_flow_px` (nearest rank).
+    /// Default 0.8: "the camera barely moved" means most of the image barely moved. The median
+    /// let go of kept pairs under forward motion, where the centre moves little (one pair of
+    /// 360 kept on the synthetic GT clips, 4 seeds); the 80th percentile's kept minimum is 5.7
+    /// px there and 4.2 px on the real videos (`bench/mine/prescreen.py --seeds 0,1,2,3`).
+    pub quantile: f32,
+    /// The tracker.
+    pub flow: FlowOptions,
+}
+
+impl Default for PrescreenOptions {
+    fn default() -> Self {
+        Self {
+            min_flow_px: 3.0,
+            min_tracks: 8,
+            quantile: 0.8,
+            flow: FlowOptions::default(),
         }
     }
 }
@@ -201,6 +238,8 @@ pub struct MineOptions {
     pub shots: ShotOptions,
     /// Which frame pairs are reconstructed.
     pub pairs: PairOptions,
+    /// The pre-screen of planned pairs before SIFT.
+    pub prescreen: PrescreenOptions,
     /// SIFT (the miner's default starts at octave 0: working frames are small already).
     pub sift: SiftOptions,
     /// Descriptor matching.
@@ -242,6 +281,7 @@ impl MineOptions {
             video: VideoOptions::default(),
             shots: ShotOptions::default(),
             pairs: PairOptions::default(),
+            prescreen: PrescreenOptions::default(),
             // At the 640-px working size, no 2× upsampling: SIFT is 3.5× faster (19 vs 65 ms a
             // frame of bikes.mp4, one core) for 15 instead of 18 kept images.
             sift: SiftOptions {
@@ -258,6 +298,13 @@ impl MineOptions {
             jpeg_quality: 92,
             seed: 0,
         }
+    }
+
+    /// Whether the pre-screen runs: a positive `min_flow_px`, and pairs kept by τ alone (a
+    /// pair τ would reject is not written then, so dropping it earlier changes nothing but
+    /// the records of `--save-records`).
+    pub fn screens(&self) -> bool {
+        self.prescreen.min_flow_px > 0.0 && self.threshold.is_some() && self.top_fraction.is_none()
     }
 
     /// Checks that the options can work together.
@@ -316,6 +363,22 @@ impl MineOptions {
                 self.jpeg_quality
             )));
         }
+        if !(self.prescreen.min_flow_px >= 0.0 && self.prescreen.min_flow_px.is_finite()) {
+            return Err(MineError::Options(format!(
+                "pre-screen flow threshold {} must be ≥ 0 px",
+                self.prescreen.min_flow_px
+            )));
+        }
+        if !(0.0..=1.0).contains(&self.prescreen.quantile) {
+            return Err(MineError::Options(format!(
+                "pre-screen quantile {} must be in [0, 1]",
+                self.prescreen.quantile
+            )));
+        }
+        self.prescreen
+            .flow
+            .validate()
+            .map_err(|e| MineError::Options(e.to_string()))?;
         self.sift.validate().map_err(|e| MineError::Options(e.to_string()))?;
         self.matching
             .validate()

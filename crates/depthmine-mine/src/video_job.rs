@@ -1,7 +1,8 @@
 //! One video through the miner, in one decoding pass: each frame feeds the shot detector and
 //! the pair plan ([`PairPlanner`]), frames on the pair grid are held ([`FrameWindow`]), and
 //! when the plan closes a segment (a cut, a long shot's segment full, the end) its pairs go
-//! through features (SIFT once per frame, when a pair first needs it) → matches → two-view →
+//! through the pre-screen (a pair the camera barely moved in is dropped before SIFT) → features
+//! (SIFT once per frame, when a pair first needs it) → matches → two-view →
 //! QANet → the choice per frame → relative depth, and the frames no later pair can use are
 //! written and let go. Problems that do not stop the video (a stream that breaks part-way,
 //! SIFT failing on a frame) are reported in the manifest's `warnings`.
@@ -11,8 +12,8 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
-use depthmine_dataset::manifest::{ImageRecord, PairTimings, ShotRange, VideoManifest};
-use depthmine_dataset::{seed, Layout, ReconstructionRecord};
+use depthmine_dataset::manifest::{ImageRecord, PairTimings, ScreenedPair, ShotRange, VideoManifest};
+use depthmine_dataset::{seed, Layout, PairRejection, ReconstructionRecord};
 use depthmine_features::{extract_features, GrayImage};
 use depthmine_qanet::{ConsistencyAccumulator, ConsistencyOptions};
 use depthmine_video::{open_input, FrameSource, ShotDetector, VideoError};
@@ -27,6 +28,7 @@ use crate::miner::Miner;
 use crate::options::RankBy;
 use crate::pair_job::{reconstruct_pair, PairContext, PairGeometry, PairOutcome};
 use crate::plan::{FramePair, PairPlanner};
+use crate::prescreen::screen_pairs;
 use crate::record_sink::RecordSink;
 use crate::relative_rule::apply_top_fraction;
 
@@ -260,7 +262,11 @@ impl VideoPass<'_> {
                     }
                     decoded += 1;
                     if let Some(frame) = scanned.full {
-                        self.window.insert(HeldFrame::new(frame));
+                        // The preview is held only for the pre-screen.
+                        self.window.insert(match self.screens() {
+                            true => HeldFrame::with_preview(frame, scanned.preview),
+                            false => HeldFrame::new(frame),
+                        });
                     }
                 }
                 Ok(None) => eof = true,
@@ -278,8 +284,9 @@ impl VideoPass<'_> {
                 closed.extend(self.planner.finish());
             }
             if !closed.is_empty() {
-                self.extract(&closed, manifest);
-                self.reconstruct(&closed, manifest)?;
+                let ready = self.screen(&closed, manifest);
+                self.extract(&ready, manifest);
+                self.reconstruct(&ready, manifest)?;
                 self.planned.extend(closed);
             }
             self.write_done(eof, manifest)?;
@@ -298,6 +305,33 @@ impl VideoPass<'_> {
             )?);
         }
         Ok(())
+    }
+
+    /// Whether the pre-screen runs (records from a file need no SIFT to save).
+    fn screens(&self) -> bool {
+        self.miner.options.screens() && self.context.records.is_none()
+    }
+
+    /// The pairs of `closed` worth SIFT: all of them, or those the pre-screen lets through
+    /// (the others are counted as rejected).
+    fn screen(&mut self, closed: &[FramePair], manifest: &mut VideoManifest) -> Vec<FramePair> {
+        if !self.screens() {
+            return closed.to_vec();
+        }
+        let screened = screen_pairs(closed.to_vec(), &self.window, &self.miner.options.prescreen);
+        let stats = &mut manifest.stats;
+        stats.timings_ms.screen += screened.cpu_ms;
+        for &(pair, flow_px, tracks) in &screened.dropped {
+            *stats.rejections.entry(PairRejection::LittleMotion).or_insert(0) += 1;
+            stats.screened_out.push(ScreenedPair {
+                first: pair.first,
+                second: pair.second,
+                flow_px,
+                tracks,
+            });
+            (self.on_pair)(false);
+        }
+        screened.kept
     }
 
     /// SIFT, in parallel, on the held frames that `pairs` use and that have no features yet.

@@ -379,3 +379,46 @@ fn a_fused_top_fraction_ranks_by_score_and_agreement_and_keeps_those_images() {
     let _ = std::fs::remove_dir_all(out);
     let _ = std::fs::remove_dir_all(every_out);
 }
+
+#[test]
+fn a_static_camera_is_screened_out_before_sift_unless_every_reconstruction_is_kept() {
+    // One rendered frame shown 36 times: the camera never moves.
+    let still: Vec<Frame> = (0..36)
+        .map(|k| Frame {
+            index: k,
+            ..rendered(1).remove(0)
+        })
+        .collect();
+    let (m, _) = mine("still", &still, None);
+    assert_eq!(m.status, VideoStatus::Done, "{:?}", m.reason);
+    let planned = m.stats.pairs_planned;
+    assert!(planned > 0);
+    assert_eq!(m.stats.rejections.get(&PairRejection::LittleMotion), Some(&planned));
+    assert_eq!(m.stats.screened_out.len(), planned);
+    assert!(
+        m.stats.screened_out.iter().all(|p| p.flow_px < 0.1),
+        "{:?}",
+        m.stats.screened_out
+    );
+    // No frame was SIFT'd and nothing reconstructed; the reason says why.
+    assert_eq!(
+        (m.stats.frames_with_features, m.stats.reconstructions, m.stats.images),
+        (0, 0, 0)
+    );
+    assert!(
+        m.reason.as_deref().is_some_and(|r| r.contains("little_motion")),
+        "{:?}",
+        m.reason
+    );
+    assert!(m.stats.timings_ms.screen > 0.0);
+
+    // Without the filter every reconstruction would be written, so nothing is screened.
+    let backend = Backend::default_available().expect("a SIFT backend");
+    let unfiltered = MineOptions {
+        threshold: None,
+        ..MineOptions::new(backend)
+    };
+    let (m, _) = mine_with("still-unfiltered", "still", &still, None, &unfiltered);
+    assert!(m.stats.screened_out.is_empty() && !m.stats.rejections.contains_key(&PairRejection::LittleMotion));
+    assert!(m.stats.frames_with_features > 0, "{:?}", m.stats);
+}

@@ -9,7 +9,7 @@ use clap::Args;
 use depthmine_dataset::{DatasetError, Layout};
 use depthmine_mine::{
     select_shard, ExternalRecords, FrameChoice, MineError, MineEvent, MineOptions, MineSummary, Miner, PairOptions,
-    RankBy, RankScope, Reconstructor, Scorer, Shard, TopFraction,
+    PrescreenOptions, RankBy, RankScope, Reconstructor, Scorer, Shard, TopFraction,
 };
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -99,6 +99,11 @@ pub struct MineArgs {
     /// Pair frames on a grid of this stride, so pairs share frames (fewer SIFT runs); 1 = any frame.
     #[arg(long, default_value_t = PairOptions::default().frame_stride)]
     pub frame_stride: usize,
+    /// Drop a planned pair before SIFT when 80 % of its tracked corners moved less than this
+    /// many pixels at 320 columns (the camera barely moved: τ would reject it); 0 = off. Runs
+    /// only when pairs are kept by τ alone (not with --no-filter or --keep-top-fraction).
+    #[arg(long, default_value_t = PrescreenOptions::default().min_flow_px)]
+    pub min_flow_px: f32,
     /// At most this many pairs per shot (default: no cap; a shot gives one pair per
     /// --frames-per-pair frames however long it is).
     #[arg(long)]
@@ -283,6 +288,7 @@ pub fn mine_options(args: &MineArgs) -> Result<MineOptions> {
     o.pairs.frames_per_pair = args.frames_per_pair;
     o.pairs.max_pairs_per_shot = args.max_pairs_per_shot;
     o.pairs.frame_stride = args.frame_stride;
+    o.prescreen.min_flow_px = args.min_flow_px;
     o.relative.max_pairs_per_image = args.pairs_per_image;
     o.relative.min_depth_ratio = args.depth_ratio;
     o.validate().map_err(|e| CliError::bad_input(anyhow::anyhow!(e)))?;
