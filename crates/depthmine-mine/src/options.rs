@@ -66,7 +66,7 @@ pub struct PrescreenOptions {
     /// bikes.mp4's; `bench/mine/prescreen.py`, docs/benchmarks.md).
     pub min_flow_px: f32,
     /// A pair is dropped only when at least this many corners were tracked both ways (fewer
-    /// give no median to trust: on hard pairs OpenCV's tracker and ours then disagree by tens
+    /// give no flow to trust: on hard pairs OpenCV's tracker and ours then disagree by tens
     /// of pixels, `bench/mine/flow.py`). Default 8.
     pub min_tracks: usize,
     /// Which quantile of the tracks' lengths is compared with `min_flow_px` (nearest rank).

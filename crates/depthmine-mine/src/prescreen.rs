@@ -1,13 +1,14 @@
 //! The pre-screen before SIFT: a planned pair whose two frames barely moved against each other
 //! (80 % of the corners tracked between them moved less than `PrescreenOptions::min_flow_px`
 //! at 320 columns) is dropped before either frame is SIFT'd. τ rejects such pairs anyway (on
-//! the benchmark clips no pair it kept is below 4.2 px), and on real footage a static camera is common: tripod shots,
-//! talking heads. A pair the tracker cannot measure (no texture, fewer than
-//! `PrescreenOptions::min_tracks` tracks survive) is kept.
+//! the benchmark clips no pair it kept is below 4.2 px), and on real footage a static camera
+//! is common: tripod shots, talking heads. A pair the tracker cannot measure (no texture,
+//! fewer than `PrescreenOptions::min_tracks` tracks survive) is kept.
 
 use std::collections::BTreeSet;
 use std::time::Instant;
 
+use depthmine_dataset::manifest::ScreenedPair;
 use depthmine_features::{flow_below, FlowFrame};
 use rayon::prelude::*;
 
@@ -19,9 +20,8 @@ use crate::plan::FramePair;
 pub struct Screened {
     /// The pairs to reconstruct, in their planned order.
     pub kept: Vec<FramePair>,
-    /// The dropped pairs, their flows (the quantile, pixels at 320 columns) and how many tracks
-    /// gave it.
-    pub dropped: Vec<(FramePair, f32, usize)>,
+    /// The dropped pairs, each with its flow (the quantile, pixels at 320 columns) and tracks.
+    pub dropped: Vec<ScreenedPair>,
     /// CPU time of the screen, ms (summed over the parallel work).
     pub cpu_ms: f64,
 }
@@ -67,7 +67,12 @@ pub fn screen_pairs(pairs: Vec<FramePair>, window: &FrameWindow, options: &Presc
     for (pair, (below, ms)) in pairs.into_iter().zip(flows) {
         cpu_ms += ms;
         match below {
-            Some((m, tracks)) => dropped.push((pair, m, tracks)),
+            Some((flow_px, tracks)) => dropped.push(ScreenedPair {
+                first: pair.first,
+                second: pair.second,
+                flow_px,
+                tracks,
+            }),
             None => kept.push(pair),
         }
     }
@@ -117,12 +122,12 @@ mod tests {
         let pairs = vec![pair(0, 4), pair(0, 8), pair(4, 8), pair(8, 12), pair(12, 16)];
         let options = PrescreenOptions::default();
         let screened = screen_pairs(pairs, &window, &options);
-        let dropped: Vec<FramePair> = screened.dropped.iter().map(|d| d.0).collect();
+        let dropped: Vec<FramePair> = screened.dropped.iter().map(|d| pair(d.first, d.second)).collect();
         assert_eq!(dropped, vec![pair(0, 4), pair(8, 12)]);
-        for (p, flow, tracks) in &screened.dropped {
+        for d in &screened.dropped {
             assert!(
-                *flow < options.min_flow_px && *tracks >= options.min_tracks,
-                "{p:?}: {flow}, {tracks}"
+                d.flow_px < options.min_flow_px && d.tracks >= options.min_tracks,
+                "{d:?}"
             );
         }
         // Frame 16 was never decoded: unmeasurable, so kept for the later stages to report.

@@ -12,7 +12,7 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
-use depthmine_dataset::manifest::{ImageRecord, PairTimings, ScreenedPair, ShotRange, VideoManifest};
+use depthmine_dataset::manifest::{ImageRecord, PairTimings, ShotRange, VideoManifest};
 use depthmine_dataset::{seed, Layout, PairRejection, ReconstructionRecord};
 use depthmine_features::{extract_features, GrayImage};
 use depthmine_qanet::{ConsistencyAccumulator, ConsistencyOptions};
@@ -321,16 +321,11 @@ impl VideoPass<'_> {
         let screened = screen_pairs(closed.to_vec(), &self.window, &self.miner.options.prescreen);
         let stats = &mut manifest.stats;
         stats.timings_ms.screen += screened.cpu_ms;
-        for &(pair, flow_px, tracks) in &screened.dropped {
+        for _ in &screened.dropped {
             *stats.rejections.entry(PairRejection::LittleMotion).or_insert(0) += 1;
-            stats.screened_out.push(ScreenedPair {
-                first: pair.first,
-                second: pair.second,
-                flow_px,
-                tracks,
-            });
             (self.on_pair)(false);
         }
+        stats.screened_out.extend(screened.dropped);
         screened.kept
     }
 
