@@ -51,12 +51,12 @@ def decoded_frames(path, wanted):
     return out
 
 
-def frames_of(path, wanted):
-    """Grey frames `wanted` of a video, WIDTH columns."""
+def grey_thumbnails(frames):
+    """The BGR `frames` (by index) in grey, WIDTH columns."""
     import cv2
 
     out = {}
-    for k, f in decoded_frames(path, wanted).items():
+    for k, f in frames.items():
         g = cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)
         out[k] = cv2.resize(g, (WIDTH, round(g.shape[0] * WIDTH / g.shape[1])), interpolation=cv2.INTER_AREA)
     return out
@@ -104,12 +104,12 @@ def screen(a, b):
     return row
 
 
-def depthmine_flows(bin_dir, video, frames, pairs, work):
-    """depthmine's own tracker (the miner's pre-screen, `depthmine-bench flow`) on `pairs` of
-    `video`: per pair its median and 80th/90th percentile flow and tracks, px at 320 columns."""
+def depthmine_flows(bin_dir, have, pairs, work):
+    """depthmine's own tracker (the miner's pre-screen, `depthmine-bench flow`) on `pairs` of the
+    BGR frames `have` (by index): per pair its median and 80th/90th percentile flow and tracks,
+    px at 320 columns."""
     import cv2
 
-    have = decoded_frames(video, frames)
     for k, f in have.items():
         cv2.imwrite(str(work / f"{k}.png"), f)
     pairs = [p for p in pairs if p[0] in have and p[1] in have]
@@ -138,11 +138,11 @@ def pairs_of(bin_dir, out, videos, kind, tau, seed=0):
             sys.exit(f"qanet score {records}: {r.stderr}")
         recs = [json.loads(l) for l in scored.read_text().splitlines()]
         video = by_id.get(records.stem) or next(v for v in videos if records.stem.startswith(Path(v).stem))
-        wanted = {k for rec in recs for k in rec["frames"]}
-        grey = frames_of(video, wanted)
+        frames = decoded_frames(video, {k for rec in recs for k in rec["frames"]})
+        grey = grey_thumbnails(frames)
         work = out / "frames" / records.stem
         work.mkdir(parents=True, exist_ok=True)
-        ours = depthmine_flows(bin_dir, video, wanted, [tuple(rec["frames"]) for rec in recs], work)
+        ours = depthmine_flows(bin_dir, frames, [tuple(rec["frames"]) for rec in recs], work)
         for rec in recs:
             i, j = rec["frames"]
             row = screen(grey[i], grey[j]) if i in grey and j in grey else {"tracks": 0}

@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use depthmine_features::{sparse_flow, track_lengths, FlowFrame, FlowOptions};
+use depthmine_features::{length_quantile, sparse_flow, track_lengths, FlowFrame, FlowOptions};
 
 /// Median time over `reps` of preparing each frame and of tracking the pair, ms.
 /// `overrides`: `width=…`, `corners=…`, `radius=…`, `levels=…`, `iterations=…`, `distance=…` (the defaults
@@ -44,25 +44,21 @@ pub fn run(reps: usize, args: &[String]) -> Result<()> {
     };
     for pair in images.chunks_exact(2) {
         let (mut prepare_ms, mut track_ms) = (Vec::new(), Vec::new());
-        let mut flow = None;
+        let mut last = None;
         let (ra, rb) = (read(&pair[0])?, read(&pair[1])?);
         for _ in 0..reps {
             let t = Instant::now();
             let (a, b) = (prepare(&ra)?, prepare(&rb)?);
             prepare_ms.push(t.elapsed().as_secs_f64() * 1e3 / 2.0);
             let t = Instant::now();
-            flow = Some(sparse_flow(&a, &b, &options));
+            let flow = sparse_flow(&a, &b, &options);
             track_ms.push(t.elapsed().as_secs_f64() * 1e3);
+            last = Some((a, b, flow));
         }
-        let flow = flow.expect("reps ≥ 1");
+        let (a, b, flow) = last.expect("reps ≥ 1");
         // Percentiles of the checked tracks (the screen's statistic is chosen on them).
-        let mut lengths = track_lengths(&prepare(&ra)?, &prepare(&rb)?, &options);
-        lengths.sort_by(f32::total_cmp);
-        let pct = |q: f64| {
-            lengths
-                .get(((lengths.len() as f64 - 1.0) * q).round() as usize)
-                .copied()
-        };
+        let lengths = track_lengths(&a, &b, &options);
+        let pct = |q: f32| length_quantile(&lengths, q);
         let line = serde_json::json!({
             "a": pair[0], "b": pair[1], "median_px": flow.median_px, "tracked": flow.tracked,
             "corners": flow.corners, "p80_px": pct(0.8), "p90_px": pct(0.9), "prepare_ms": median(prepare_ms), "track_ms": median(track_ms),

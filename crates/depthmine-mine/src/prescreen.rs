@@ -28,7 +28,7 @@ pub struct Screened {
 
 /// Screens `pairs` on the previews of their frames in `window` (the frames themselves where a
 /// source gave no preview).
-pub fn screen_pairs(pairs: Vec<FramePair>, window: &FrameWindow, options: &PrescreenOptions) -> Screened {
+pub fn screen_pairs(pairs: &[FramePair], window: &FrameWindow, options: &PrescreenOptions) -> Screened {
     let indices: BTreeSet<usize> = pairs.iter().flat_map(|p| [p.first, p.second]).collect();
     let prepared: Vec<(usize, Option<FlowFrame>, f64)> = indices
         .into_par_iter()
@@ -64,7 +64,7 @@ pub fn screen_pairs(pairs: Vec<FramePair>, window: &FrameWindow, options: &Presc
         })
         .collect();
     let (mut kept, mut dropped) = (Vec::new(), Vec::new());
-    for (pair, (below, ms)) in pairs.into_iter().zip(flows) {
+    for (&pair, (below, ms)) in pairs.iter().zip(flows) {
         cpu_ms += ms;
         match below {
             Some((flow_px, tracks)) => dropped.push(ScreenedPair {
@@ -121,7 +121,7 @@ mod tests {
         let pair = |first, second| FramePair { first, second };
         let pairs = vec![pair(0, 4), pair(0, 8), pair(4, 8), pair(8, 12), pair(12, 16)];
         let options = PrescreenOptions::default();
-        let screened = screen_pairs(pairs, &window, &options);
+        let screened = screen_pairs(&pairs, &window, &options);
         let dropped: Vec<FramePair> = screened.dropped.iter().map(|d| pair(d.first, d.second)).collect();
         assert_eq!(dropped, vec![pair(0, 4), pair(8, 12)]);
         for d in &screened.dropped {

@@ -318,7 +318,7 @@ impl VideoPass<'_> {
         if !self.screens() {
             return closed.to_vec();
         }
-        let screened = screen_pairs(closed.to_vec(), &self.window, &self.miner.options.prescreen);
+        let screened = screen_pairs(closed, &self.window, &self.miner.options.prescreen);
         let stats = &mut manifest.stats;
         stats.timings_ms.screen += screened.cpu_ms;
         for _ in &screened.dropped {

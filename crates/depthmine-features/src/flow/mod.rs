@@ -187,6 +187,11 @@ impl FlowFrame {
     pub fn size(&self) -> (usize, usize) {
         (self.levels[0].width, self.levels[0].height)
     }
+
+    /// The distance from `p` to `q` (thumbnail pixels), in pixels at [`FLOW_REFERENCE_WIDTH_PX`].
+    fn length_px(&self, p: [f32; 2], q: [f32; 2]) -> f32 {
+        (q[0] - p[0]).hypot(q[1] - p[1]) * self.to_reference
+    }
 }
 
 /// The corners of `a` tracked into `b` and back, and the median displacement of those whose
@@ -205,18 +210,23 @@ pub fn sparse_flow(a: &FlowFrame, b: &FlowFrame, options: &FlowOptions) -> Spars
 /// pixels at [`FLOW_REFERENCE_WIDTH_PX`], in corner order.
 pub fn track_lengths(a: &FlowFrame, b: &FlowFrame, options: &FlowOptions) -> Vec<f32> {
     let mut scratch = Scratch::default();
-    let mut moved = Vec::new();
-    if a.size() == b.size() {
-        for &p in &a.corners {
-            let Some(q) = track(a, b, p, options, &mut scratch) else {
-                continue;
-            };
-            if round_trip_holds(a, b, p, q, options, &mut scratch) {
-                moved.push((q[0] - p[0]).hypot(q[1] - p[1]) * a.to_reference);
-            }
-        }
+    forward_tracks(a, b, options, &mut scratch)
+        .into_iter()
+        .filter(|&(p, q)| round_trip_holds(a, b, p, q, options, &mut scratch))
+        .map(|(p, q)| a.length_px(p, q))
+        .collect()
+}
+
+/// Each corner of `a` with where it was tracked to in `b` (lost ones left out), in corner
+/// order; nothing when the thumbnails differ in size.
+fn forward_tracks(a: &FlowFrame, b: &FlowFrame, options: &FlowOptions, s: &mut Scratch) -> Vec<([f32; 2], [f32; 2])> {
+    if a.size() != b.size() {
+        return Vec::new();
     }
-    moved
+    a.corners
+        .iter()
+        .filter_map(|&p| track(a, b, p, options, s).map(|q| (p, q)))
+        .collect()
 }
 
 /// The `quantile` of the round-trip-checked track lengths ([`track_lengths`]) by nearest rank:
@@ -254,25 +264,14 @@ pub fn flow_below(
     threshold_px: f32,
     options: &FlowOptions,
 ) -> Option<FlowBelow> {
-    if a.size() != b.size() {
-        return None;
-    }
     let mut scratch = Scratch::default();
-    let length = |p: [f32; 2], q: [f32; 2]| (q[0] - p[0]).hypot(q[1] - p[1]) * a.to_reference;
-    let (mut low, mut high): (Vec<_>, Vec<_>) = (Vec::new(), Vec::new());
-    for &p in &a.corners {
-        if let Some(q) = track(a, b, p, options, &mut scratch) {
-            if length(p, q) < threshold_px {
-                low.push((p, q));
-            } else {
-                high.push((p, q));
-            }
-        }
-    }
+    let (low, high): (Vec<_>, Vec<_>) = forward_tracks(a, b, options, &mut scratch)
+        .into_iter()
+        .partition(|&(p, q)| a.length_px(p, q) < threshold_px);
     let mut low: Vec<f32> = low
         .into_iter()
         .filter(|&(p, q)| round_trip_holds(a, b, p, q, options, &mut scratch))
-        .map(|(p, q)| length(p, q))
+        .map(|(p, q)| a.length_px(p, q))
         .collect();
     if low.is_empty() {
         return None;
