@@ -53,32 +53,11 @@ fn nearest(a: &Features, b: &Features) -> Nearest {
                 &a.descriptors[start * DESCRIPTOR_LEN..(start + rows) * DESCRIPTOR_LEN],
             );
             let dots = ab * &bt; // rows × n2, column-major: column j = dots of b's row j
-            let mut best = vec![f32::NEG_INFINITY; rows];
-            let mut best_idx = vec![u32::MAX; rows];
-            let mut second = vec![f32::NEG_INFINITY; rows];
-            let mut cols = Vec::with_capacity(n2);
-            for (j, column) in dots.as_slice().chunks_exact(rows).enumerate() {
-                let jj = j as u32;
-                for r in 0..rows {
-                    let d = column[r];
-                    let better = d > best[r];
-                    second[r] = if better { best[r] } else { second[r].max(d) };
-                    best_idx[r] = if better { jj } else { best_idx[r] };
-                    best[r] = if better { d } else { best[r] };
-                }
-                let max = column.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-                let arg = column.iter().position(|&d| d == max).unwrap_or(0);
-                cols.push((start + arg, max));
-            }
-            Nearest {
-                row_best: best_idx
-                    .iter()
-                    .zip(&best)
-                    .map(|(&j, &d)| (if j == u32::MAX { usize::MAX } else { j as usize }, d))
-                    .collect(),
-                row_second: second,
-                cols,
-            }
+            pulp::Arch::new().dispatch(ReduceBlock {
+                dots: dots.as_slice(),
+                rows,
+                start,
+            })
         })
         .collect();
     let mut row_best = Vec::with_capacity(n1);
@@ -98,6 +77,51 @@ fn nearest(a: &Features, b: &Features) -> Nearest {
         row_best,
         row_second,
         cols,
+    }
+}
+
+/// One block of the product (`rows` rows of A from `start`, column-major) reduced to
+/// [`Nearest`], under [`pulp`]'s run-time dispatch: compiled once per instruction set (AVX2
+/// selects where the CPU has them instead of SSE2's and/andnot/or) with the same
+/// comparisons in the same order, so the answer does not depend on the CPU.
+struct ReduceBlock<'a> {
+    dots: &'a [f32],
+    rows: usize,
+    start: usize,
+}
+
+impl pulp::WithSimd for ReduceBlock<'_> {
+    type Output = Nearest;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Nearest {
+        let (rows, start) = (self.rows, self.start);
+        let mut best = vec![f32::NEG_INFINITY; rows];
+        let mut best_idx = vec![u32::MAX; rows];
+        let mut second = vec![f32::NEG_INFINITY; rows];
+        let mut cols = Vec::with_capacity(self.dots.len() / rows.max(1));
+        for (j, column) in self.dots.chunks_exact(rows).enumerate() {
+            let jj = j as u32;
+            for r in 0..rows {
+                let d = column[r];
+                let better = d > best[r];
+                second[r] = if better { best[r] } else { second[r].max(d) };
+                best_idx[r] = if better { jj } else { best_idx[r] };
+                best[r] = if better { d } else { best[r] };
+            }
+            let max = column.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            let arg = column.iter().position(|&d| d == max).unwrap_or(0);
+            cols.push((start + arg, max));
+        }
+        Nearest {
+            row_best: best_idx
+                .iter()
+                .zip(&best)
+                .map(|(&j, &d)| (if j == u32::MAX { usize::MAX } else { j as usize }, d))
+                .collect(),
+            row_second: second,
+            cols,
+        }
     }
 }
 

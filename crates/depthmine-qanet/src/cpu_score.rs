@@ -6,7 +6,8 @@
 //! The layer kernel is our own, not a BLAS: every output is `bias + Σ_k x_k·w_k` summed in the
 //! same order, with no fused multiply-add, so a score is bit-identical on every x86-64 CPU
 //! (a GEMM library picks FMA or plain kernels at run time and blocks differently by size) and
-//! does not depend on which other records share its batch.
+//! does not depend on which other records share its batch. It is tiled in registers and
+//! dispatched at run time to AVX2 (same operations, wider vectors).
 
 use crate::cues::{Ablation, RecordCues, Standardization, POINT_DIM, RECON_DIM};
 
@@ -64,25 +65,100 @@ impl DenseLayer {
 
     fn apply(&self, x: &Rows, relu: bool) -> Rows {
         let mut y = Rows::zeros(x.len(), self.d_out);
-        for r in 0..x.len() {
-            let out = y.row_mut(r);
-            out.copy_from_slice(&self.bias);
-            for (k, &a) in x.row(r).iter().enumerate() {
-                let w = &self.weight[k * self.d_out..(k + 1) * self.d_out];
-                // Independent outputs: vectorised across j, one fixed order over k.
-                for (o, &wj) in out.iter_mut().zip(w) {
-                    *o += a * wj;
-                }
-            }
-            if relu {
-                for o in out.iter_mut() {
-                    *o = o.max(0.0);
-                }
-            }
-        }
+        pulp::Arch::new().dispatch(LayerKernel {
+            layer: self,
+            x,
+            y: &mut y,
+            relu,
+        });
         y
     }
+
+    /// `y = x·W + b` (then ReLU): tiles of [`TILE_ROWS`] rows × [`TILE_COLS`] outputs are
+    /// summed in registers over k, each weight row loaded once per tile instead of once per
+    /// row; every output is still `bias + x_0·w_0 + x_1·w_1 + …` in that order.
+    #[inline(always)]
+    fn apply_into(&self, x: &Rows, y: &mut Rows, relu: bool) {
+        let (d_in, d_out) = (self.d_in, self.d_out);
+        let rows = x.len();
+        let full_cols = d_out - d_out % TILE_COLS;
+        let mut r0 = 0;
+        while r0 + TILE_ROWS <= rows {
+            let xt = &x.data[r0 * d_in..(r0 + TILE_ROWS) * d_in];
+            for j0 in (0..full_cols).step_by(TILE_COLS) {
+                let mut acc = [[0f32; TILE_COLS]; TILE_ROWS];
+                for row in acc.iter_mut() {
+                    row.copy_from_slice(&self.bias[j0..j0 + TILE_COLS]);
+                }
+                for k in 0..d_in {
+                    let w = &self.weight[k * d_out + j0..k * d_out + j0 + TILE_COLS];
+                    let w: [f32; TILE_COLS] = std::array::from_fn(|c| w[c]);
+                    for (i, row) in acc.iter_mut().enumerate() {
+                        let a = xt[i * d_in + k];
+                        for (o, &wc) in row.iter_mut().zip(&w) {
+                            *o += a * wc;
+                        }
+                    }
+                }
+                for (i, row) in acc.iter().enumerate() {
+                    let out = &mut y.row_mut(r0 + i)[j0..j0 + TILE_COLS];
+                    for (o, &v) in out.iter_mut().zip(row) {
+                        *o = if relu { v.max(0.0) } else { v };
+                    }
+                }
+            }
+            for r in r0..r0 + TILE_ROWS {
+                self.apply_row(x.row(r), &mut y.row_mut(r)[full_cols..], full_cols, relu);
+            }
+            r0 += TILE_ROWS;
+        }
+        for r in r0..rows {
+            self.apply_row(x.row(r), y.row_mut(r), 0, relu);
+        }
+    }
+
+    /// Outputs `first..d_out` of one row (the tails the tiles leave), in the same order.
+    #[inline(always)]
+    fn apply_row(&self, x: &[f32], out: &mut [f32], first: usize, relu: bool) {
+        out.copy_from_slice(&self.bias[first..]);
+        for (k, &a) in x.iter().enumerate() {
+            let w = &self.weight[k * self.d_out + first..(k + 1) * self.d_out];
+            for (o, &wj) in out.iter_mut().zip(w) {
+                *o += a * wj;
+            }
+        }
+        if relu {
+            for o in out.iter_mut() {
+                *o = o.max(0.0);
+            }
+        }
+    }
 }
+
+/// One layer applied under [`pulp`]'s run-time dispatch: the kernel is compiled once per
+/// instruction set (AVX2 where the CPU has it, ~2× the baseline SSE2 build) and does the same
+/// operations in the same order in each, so the bits do not depend on the CPU. A `WithSimd`
+/// type rather than a closure: a closure is not reliably inlined into the dispatched body.
+struct LayerKernel<'a> {
+    layer: &'a DenseLayer,
+    x: &'a Rows,
+    y: &'a mut Rows,
+    relu: bool,
+}
+
+impl pulp::WithSimd for LayerKernel<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        self.layer.apply_into(self.x, self.y, self.relu);
+    }
+}
+
+/// Rows per register tile of [`DenseLayer::apply_into`].
+const TILE_ROWS: usize = 4;
+/// Outputs per register tile (two AVX vectors).
+const TILE_COLS: usize = 16;
 
 /// QANet for inference on the CPU.
 #[derive(Debug, Clone)]
@@ -176,6 +252,52 @@ mod tests {
         RecordCues {
             points: (0..n).map(|_| std::array::from_fn(|_| next())).collect(),
             recon: std::array::from_fn(|_| next()),
+        }
+    }
+
+    /// The tiled, dispatched kernel gives the bits of the plain loop `bias + Σ_k x_k·w_k`
+    /// (in k order, no FMA) for every shape: full tiles, column tails and row tails.
+    #[test]
+    fn tiled_layer_matches_the_plain_sum_bit_for_bit() {
+        let mut state = 0x9E37_79B9u32;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            (state % 20_000) as f32 / 7_000.0 - 1.4
+        };
+        for (rows, d_in, d_out) in [
+            (9, 6, 64),
+            (4, 64, 128),
+            (7, 128, 256),
+            (5, 288, 64),
+            (3, 64, 1),
+            (11, 2, 37),
+        ] {
+            let weight: Vec<f32> = (0..d_in * d_out).map(|_| next()).collect();
+            let bias: Vec<f32> = (0..d_out).map(|_| next()).collect();
+            let layer = DenseLayer::from_row_major(d_in, d_out, &weight, &bias);
+            let x = Rows {
+                cols: d_in,
+                data: (0..rows * d_in).map(|_| next()).collect(),
+            };
+            for relu in [false, true] {
+                let y = layer.apply(&x, relu);
+                for r in 0..rows {
+                    for j in 0..d_out {
+                        let mut v = bias[j];
+                        for k in 0..d_in {
+                            v += x.data[r * d_in + k] * weight[k * d_out + j];
+                        }
+                        let v = if relu { v.max(0.0) } else { v };
+                        assert_eq!(
+                            y.data[r * d_out + j].to_bits(),
+                            v.to_bits(),
+                            "{rows}×{d_in}→{d_out} ({r}, {j})"
+                        );
+                    }
+                }
+            }
         }
     }
 
