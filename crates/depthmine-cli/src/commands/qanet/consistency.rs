@@ -94,9 +94,12 @@ pub fn run(args: &ConsistencyArgs) -> Result<ExitStatus> {
         .iter()
         .filter_map(|&i| consistency[i].map(|c| c.agreement))
         .collect();
-    let qanet = model.score_records(&subset);
+    // Scored once, all of them: a record's score does not depend on the others in its batch
+    // (tested in depthmine-qanet), so the judged ones' scores are picked from these.
+    let scores = model.score_records(&records);
+    let qanet: Vec<f64> = judged.iter().map(|&i| scores[i]).collect();
     if let Some(path) = &args.out {
-        write_per_record(path, &records, &consistency, &model.score_records(&records))?;
+        write_per_record(path, &records, &consistency, &scores)?;
     }
     // The miner's `--rank-by fused` key (every judged record has an agreement here).
     let fused = fused_rank_keys(&qanet, &cons.iter().map(|&c| Some(c)).collect::<Vec<_>>());
