@@ -44,6 +44,7 @@ mod record_sink;
 mod relative_depth;
 mod relative_rule;
 mod run;
+mod scan;
 mod scorer;
 mod shard;
 mod video_job;
@@ -59,7 +60,7 @@ pub use options::{
     FrameChoice, MineOptions, PairOptions, PrescreenOptions, RankBy, RankScope, RelativeDepthOptions, TopFraction,
 };
 pub use pair_job::{pair_timings, rejection_of, PairGeometry};
-pub use plan::{plan_pairs, FramePair, PairPlanner, PlannedFrame};
+pub use plan::{plan_pairs, FramePair, LaterUse, PairPlanner, PlannedFrame};
 pub use prescreen::{screen_pairs, Screened};
 pub use relative_depth::{sample_relative_pairs, RelativePair};
 pub use run::{MineEvent, MineSummary};

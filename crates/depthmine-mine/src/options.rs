@@ -264,6 +264,12 @@ pub struct MineOptions {
     pub jpeg_quality: u8,
     /// Seed of the pair sampler, RANSAC and the point-pair sampler. Default 0.
     pub seed: u64,
+    /// Frames decoded ahead of the pass, on a thread of their own, while the last segment's
+    /// pairs are reconstructed (0: decode in line). Only when the miner's thread pool has more
+    /// than one thread. The output is the same either way; memory grows by up to this many
+    /// frames' pixels (a quarter of them, the grid frames, at the working size). Default
+    /// [`MineOptions::DEFAULT_DECODE_AHEAD_FRAMES`].
+    pub decode_ahead_frames: usize,
 }
 
 impl MineOptions {
@@ -274,6 +280,9 @@ impl MineOptions {
     /// reconstructions scoring ≥ τ, 22 % of all, have a mean GT quality of 0.90 against 0.65
     /// overall; 5.66 on the same scenes uncompressed). Retrained models need their own τ.
     pub const DEFAULT_THRESHOLD: f64 = 5.61;
+
+    /// The default of [`MineOptions::decode_ahead_frames`]: one segment of the pair plan.
+    pub const DEFAULT_DECODE_AHEAD_FRAMES: usize = 300;
 
     /// The defaults with the SIFT implementation `backend`.
     pub fn new(backend: Backend) -> Self {
@@ -297,6 +306,7 @@ impl MineOptions {
             relative: RelativeDepthOptions::default(),
             jpeg_quality: 92,
             seed: 0,
+            decode_ahead_frames: Self::DEFAULT_DECODE_AHEAD_FRAMES,
         }
     }
 

@@ -23,6 +23,32 @@ pub struct PlannedFrame {
     pub pairs: Vec<FramePair>,
 }
 
+/// Which held frames a later pair may still use, as the plan stood after one frame
+/// ([`PairPlanner::later_use`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LaterUse {
+    shot_start: Option<usize>,
+    segment_start: usize,
+    gap_max: usize,
+    stride: usize,
+    cap_left: bool,
+}
+
+impl LaterUse {
+    /// Whether a pair planned after this point may use frame `index`.
+    pub fn may_use_later(&self, index: usize) -> bool {
+        let Some(shot_start) = self.shot_start else {
+            return false;
+        };
+        // Later pairs end in the open segment or after it, and start within the shot and at
+        // most the largest gap before their end.
+        index >= shot_start
+            && index + self.gap_max >= self.segment_start
+            && (index - shot_start).is_multiple_of(self.stride)
+            && self.cap_left
+    }
+}
+
 /// The pair plan of one video, fed every frame in order with whether a shot starts there
 /// ([`depthmine_video::ShotDetector::push`] says so as the frame arrives), then
 /// [`PairPlanner::finish`]ed.
@@ -111,15 +137,19 @@ impl PairPlanner {
     /// Whether a pair planned after the frames pushed so far may still use frame `index`
     /// (a held frame for which it is false can be let go, its pairs all planned).
     pub fn may_use_later(&self, index: usize) -> bool {
-        let Some(shot_start) = self.shot_start else {
-            return false;
-        };
-        // Later pairs end in the open segment or after it, and start within the shot and at
-        // most the largest gap before their end.
-        index >= shot_start
-            && index + self.options.gap_max >= self.segment_start
-            && (index - shot_start).is_multiple_of(self.stride())
-            && self.options.max_pairs_per_shot.is_none_or(|cap| self.planned < cap)
+        self.later_use().may_use_later(index)
+    }
+
+    /// The plan as it stands, for [`LaterUse::may_use_later`] (a copy: a pass that runs
+    /// behind decoding asks the plan as it was at its own frame).
+    pub fn later_use(&self) -> LaterUse {
+        LaterUse {
+            shot_start: self.shot_start,
+            segment_start: self.segment_start,
+            gap_max: self.options.gap_max,
+            stride: self.stride(),
+            cap_left: self.options.max_pairs_per_shot.is_none_or(|cap| self.planned < cap),
+        }
     }
 
     fn start_shot(&mut self, index: usize) {

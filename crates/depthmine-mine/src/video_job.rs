@@ -17,6 +17,7 @@ use depthmine_dataset::{seed, Layout, PairRejection, ReconstructionRecord};
 use depthmine_features::{extract_features, GrayImage};
 use depthmine_qanet::{ConsistencyAccumulator, ConsistencyOptions};
 use depthmine_video::{open_input, FrameSource, ShotDetector, VideoError};
+
 use rayon::prelude::*;
 
 use crate::error::MineError;
@@ -27,10 +28,11 @@ use crate::image_writer::{write_alternative, write_image, VideoOutput};
 use crate::miner::Miner;
 use crate::options::RankBy;
 use crate::pair_job::{reconstruct_pair, PairContext, PairGeometry, PairOutcome};
-use crate::plan::{FramePair, PairPlanner};
+use crate::plan::{FramePair, LaterUse, PairPlanner};
 use crate::prescreen::screen_pairs;
 use crate::record_sink::RecordSink;
 use crate::relative_rule::apply_top_fraction;
+use crate::scan::{scan_video, Scanned, Scanner};
 
 /// Opens the frames of one input (once per video).
 pub type OpenSource<'s> = &'s (dyn Fn() -> Result<Box<dyn FrameSource>, VideoError> + Sync);
@@ -74,12 +76,6 @@ impl Miner<'_> {
         let mut manifest = VideoManifest::new(input_text.clone(), video_id.clone());
         let file_name = input.file_name().map(|n| n.to_string_lossy().into_owned());
         let video_seed = seed::video_seed(self.options.seed, &file_name.unwrap_or_default());
-        let mut source = match open() {
-            Ok(s) => s,
-            Err(e) => return Ok(manifest.failed(e.to_string())),
-        };
-        let size = source.size();
-        (manifest.stats.width, manifest.stats.height) = (size.width, size.height);
         let input_records = match self.reconstructor {
             Reconstructor::Records(records) => Some(records.of_input(input, &video_id)),
             Reconstructor::TwoView => None,
@@ -100,8 +96,7 @@ impl Miner<'_> {
                 model_sha256: self.scorer.model_sha256(),
             },
             miner: self,
-            detector: ShotDetector::new(self.options.shots),
-            planner: PairPlanner::new(&self.options.pairs, video_seed),
+            later: None,
             window: FrameWindow::new(),
             planned: Vec::new(),
             best: {
@@ -119,16 +114,39 @@ impl Miner<'_> {
             on_pair,
             suppressed: 0,
         };
-        if let Err(e) = pass.run(source.as_mut(), &mut manifest)? {
-            return Ok(manifest.failed(e.to_string()));
+        let scanner = Scanner {
+            detector: ShotDetector::new(self.options.shots),
+            planner: PairPlanner::new(&self.options.pairs, video_seed),
+            keep_previews: pass.screens(),
+        };
+        // Decoding runs ahead on its own thread only where another thread can reconstruct
+        // meanwhile (`--jobs 1` stays one thread).
+        let ahead = match rayon::current_num_threads() > 1 {
+            true => self.options.decode_ahead_frames,
+            false => 0,
+        };
+        let mut decoded = 0usize;
+        let (scanner, result) = scan_video(scanner, open, ahead, &mut |step| {
+            pass.step(step, &mut decoded, &mut manifest)
+        });
+        match result {
+            Some(Ok(Ok(()))) => {}
+            Some(Ok(Err(e))) => return Ok(manifest.failed(e.to_string())),
+            Some(Err(e)) => return Err(e),
+            // Every source ends with a step that gives a result; this is a decoder that stopped
+            // without one.
+            None => {
+                let reason = format!("{}: decoding ended early", manifest.input);
+                return Ok(manifest.failed(reason));
+            }
         }
+        manifest.stats.frames_decoded = decoded;
         if let Some(sink) = pass.records.take() {
             sink.finish()?;
         }
         let stats = &mut manifest.stats;
-        stats.shots = pass
-            .detector
-            .finish()
+        stats.shots = scanner
+            .into_shots()
             .iter()
             .map(|s| ShotRange {
                 start: s.start,
@@ -209,8 +227,8 @@ struct VideoPass<'a> {
     miner: &'a Miner<'a>,
     context: PairContext<'a>,
     output: VideoOutput<'a>,
-    detector: ShotDetector,
-    planner: PairPlanner,
+    /// The plan as it stood after the last frame the pass took.
+    later: Option<LaterUse>,
     window: FrameWindow,
     /// Every pair planned so far, in plan order (by second frame, then first).
     planned: Vec<FramePair>,
@@ -230,69 +248,68 @@ struct VideoPass<'a> {
 }
 
 impl VideoPass<'_> {
-    /// Decodes `source` to its end; whenever the plan closes a segment, reconstructs its
-    /// pairs (their frames have all arrived) and writes the frames no later pair can use.
-    /// `Ok(Err(e))`: the first frame could not be decoded (the video fails; nothing was
-    /// written).
-    fn run(
+    /// Takes one step of decoding ([`scan_video`] gives them in order): holds a grid frame;
+    /// whenever the plan closes a segment, reconstructs its pairs (their frames have all
+    /// arrived) and writes the frames no later pair can use. `Some` at the end:
+    /// `Ok(Err(e))` when the video could not be opened or its first frame decoded (the video
+    /// fails; nothing was written), `Err` on an output error.
+    fn step(
         &mut self,
-        source: &mut dyn FrameSource,
+        step: Scanned,
+        decoded: &mut usize,
         manifest: &mut VideoManifest,
-    ) -> Result<Result<(), VideoError>, MineError> {
-        let (mut decoded, mut eof) = (0usize, false);
-        while !eof {
-            let t = Instant::now();
-            let mut shots_ms = 0.0;
-            let mut closed: Vec<FramePair> = Vec::new();
-            let (detector, planner) = (&mut self.detector, &mut self.planner);
-            // Every frame feeds the shot detector (on its preview); only frames on the pair
-            // grid are converted at full size and held.
-            let next = source.next_scanned(&mut |preview| {
-                let t = Instant::now();
-                let new_shot = detector.push(preview);
-                let frame = planner.push(new_shot);
-                closed = frame.pairs;
-                shots_ms += ms(t);
-                frame.on_grid
-            });
-            match next {
-                Ok(Some(scanned)) => {
-                    if decoded == 0 {
-                        self.start_output()?;
-                    }
-                    decoded += 1;
-                    if let Some(frame) = scanned.full {
-                        // The preview is held only for the pre-screen.
-                        self.window.insert(match self.screens() {
-                            true => HeldFrame::with_preview(frame, scanned.preview),
-                            false => HeldFrame::new(frame),
-                        });
+    ) -> Option<Result<Result<(), VideoError>, MineError>> {
+        let (closed, eof) = match step {
+            Scanned::Opened(size) => {
+                (manifest.stats.width, manifest.stats.height) = (size.width, size.height);
+                return None;
+            }
+            Scanned::OpenFailed(e) => return Some(Ok(Err(e))),
+            Scanned::Frame {
+                held,
+                closed,
+                later,
+                decode_ms,
+                shots_ms,
+            } => {
+                self.later = Some(later);
+                if *decoded == 0 {
+                    if let Err(e) = self.start_output() {
+                        return Some(Err(e));
                     }
                 }
-                Ok(None) => eof = true,
-                Err(e) if decoded == 0 => return Ok(Err(e)),
-                Err(e) => {
-                    eof = true;
+                *decoded += 1;
+                if let Some(frame) = held {
+                    self.window.insert(frame);
+                }
+                let timings = &mut manifest.stats.timings_ms;
+                timings.shots += shots_ms;
+                timings.decode += decode_ms;
+                (closed, false)
+            }
+            Scanned::End { error: Some(e), .. } if *decoded == 0 => return Some(Ok(Err(e))),
+            Scanned::End { closed, error } => {
+                if let Some(e) = error {
                     let text = format!("decoding stopped after {decoded} frames: {e}");
                     manifest.warnings.push(text);
                 }
+                (closed, true)
             }
-            let timings = &mut manifest.stats.timings_ms;
-            timings.shots += shots_ms;
-            timings.decode += ms(t) - shots_ms;
-            if eof {
-                closed.extend(self.planner.finish());
-            }
+        };
+        let segment = || -> Result<(), MineError> {
             if !closed.is_empty() {
                 let ready = self.screen(&closed, manifest);
                 self.extract(&ready, manifest);
                 self.reconstruct(&ready, manifest)?;
                 self.planned.extend(closed);
             }
-            self.write_done(eof, manifest)?;
+            self.write_done(eof, manifest)
+        };
+        match segment() {
+            Err(e) => Some(Err(e)),
+            Ok(()) if eof => Some(Ok(Ok(()))),
+            Ok(()) => None,
         }
-        manifest.stats.frames_decoded = decoded;
-        Ok(Ok(()))
     }
 
     /// The video gives frames: its earlier output goes, and its records file is started.
@@ -431,8 +448,10 @@ impl VideoPass<'_> {
     /// Releases the frames no later pair can use (all of them at the end of the video);
     /// writes those with a kept reconstruction (in parallel).
     fn write_done(&mut self, end: bool, manifest: &mut VideoManifest) -> Result<(), MineError> {
-        let planner = &self.planner;
-        let done = self.window.release(|f| !end && planner.may_use_later(f));
+        let later = self.later;
+        let done = self
+            .window
+            .release(|f| !end && later.is_some_and(|l| l.may_use_later(f)));
         let finished: Vec<(HeldFrame, Candidate, Vec<Candidate>)> = done
             .into_iter()
             .filter_map(|h| {

@@ -422,3 +422,55 @@ fn a_static_camera_is_screened_out_before_sift_unless_every_reconstruction_is_ke
     assert!(m.stats.screened_out.is_empty() && !m.stats.rejections.contains_key(&PairRejection::LittleMotion));
     assert!(m.stats.frames_with_features > 0, "{:?}", m.stats);
 }
+
+/// Decoding ahead on its own thread (here at most 2 frames ahead, so it waits on the pass
+/// all along) gives the pass the same frames and segments in the same order: the same
+/// pairs, scores, warnings and bytes as decoding in line, on a whole stream and on one that
+/// breaks.
+#[test]
+fn decoding_ahead_on_a_thread_mines_exactly_what_decoding_in_line_does() {
+    let frames = rendered(44);
+    let backend = Backend::default_available().expect("a SIFT backend");
+    let mut options = MineOptions::new(backend);
+    // Segments of 20 frames: the pass reconstructs while later frames are being decoded.
+    options.pairs.segment_frames = 20;
+    let pool = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("thread pool")
+    };
+    for break_at in [None, Some(33)] {
+        let mut runs = Vec::new();
+        for (name, threads, ahead) in [("inline", 1, 300), ("ahead", 2, 2)] {
+            options.decode_ahead_frames = ahead;
+            let name = format!("ahead-{name}-{}", break_at.unwrap_or(0));
+            let (m, out) = pool(threads).install(|| mine_with(&name, "ahead", &frames, break_at, &options));
+            let files: Vec<(String, Vec<u8>)> = m
+                .images
+                .iter()
+                .flat_map(|r| [&r.image_path, &r.annotation_path])
+                .map(|p| {
+                    // The folder is named by the input's path, which differs between the runs.
+                    let name = Path::new(p).file_name().expect("a file").to_string_lossy().into_owned();
+                    (name, std::fs::read(out.join(p)).expect("written file"))
+                })
+                .collect();
+            let _ = std::fs::remove_dir_all(&out);
+            runs.push((m, files));
+        }
+        let ((a, files_a), (b, files_b)) = (&runs[0], &runs[1]);
+        assert!(!a.images.is_empty(), "{:?}", a.stats);
+        assert_eq!(a.stats.frames_decoded, b.stats.frames_decoded);
+        assert_eq!(a.stats.pairs, b.stats.pairs);
+        assert_eq!(a.stats.scores, b.stats.scores);
+        assert_eq!(a.stats.rejections, b.stats.rejections);
+        assert_eq!(a.stats.shots.len(), b.stats.shots.len());
+        // The warnings name the input, whose folder differs between the runs.
+        let unnamed =
+            |m: &VideoManifest| -> Vec<String> { m.warnings.iter().map(|w| w.replace(&m.input, "INPUT")).collect() };
+        assert_eq!(unnamed(a), unnamed(b));
+        assert_eq!(a.warnings.len(), usize::from(break_at.is_some()), "{:?}", a.warnings);
+        assert_eq!(files_a, files_b, "images and annotations, byte for byte");
+    }
+}

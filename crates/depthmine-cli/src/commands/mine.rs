@@ -104,6 +104,11 @@ pub struct MineArgs {
     /// only when pairs are kept by τ alone (not with --no-filter or --keep-top-fraction).
     #[arg(long, default_value_t = PrescreenOptions::default().min_flow_px)]
     pub min_flow_px: f32,
+    /// Frames decoded ahead on a thread of their own while the last segment's pairs are
+    /// reconstructed (with more than one job thread; 0 decodes in line). Same output; bounds the
+    /// extra memory (at 1296×720, 300 frames: ~60 MiB more peak RSS, ~20 % less wall time).
+    #[arg(long, default_value_t = MineOptions::DEFAULT_DECODE_AHEAD_FRAMES)]
+    pub decode_ahead: usize,
     /// At most this many pairs per shot (default: no cap; a shot gives one pair per
     /// --frames-per-pair frames however long it is).
     #[arg(long)]
@@ -289,6 +294,7 @@ pub fn mine_options(args: &MineArgs) -> Result<MineOptions> {
     o.pairs.max_pairs_per_shot = args.max_pairs_per_shot;
     o.pairs.frame_stride = args.frame_stride;
     o.prescreen.min_flow_px = args.min_flow_px;
+    o.decode_ahead_frames = args.decode_ahead;
     o.relative.max_pairs_per_image = args.pairs_per_image;
     o.relative.min_depth_ratio = args.depth_ratio;
     o.validate().map_err(|e| CliError::bad_input(anyhow::anyhow!(e)))?;
