@@ -11,7 +11,7 @@ use depthmine_video::{FrameSize, FrameSource, Shot, ShotDetector, VideoError};
 
 use crate::frame_window::HeldFrame;
 use crate::plan::{FramePair, LaterUse, PairPlanner};
-use crate::video_job::OpenSource;
+use crate::video_job::{ms, OpenSource};
 
 /// One step of decoding.
 pub(crate) enum Scanned {
@@ -60,7 +60,7 @@ impl Scanner {
             let new_shot = detector.push(preview);
             let frame = planner.push(new_shot);
             closed = frame.pairs;
-            shots_ms += t.elapsed().as_secs_f64() * 1e3;
+            shots_ms += ms(t);
             frame.on_grid
         });
         match next {
@@ -71,7 +71,7 @@ impl Scanner {
                 }),
                 closed,
                 later: self.planner.later_use(),
-                decode_ms: t.elapsed().as_secs_f64() * 1e3 - shots_ms,
+                decode_ms: ms(t) - shots_ms,
                 shots_ms,
             },
             Ok(None) => {

@@ -17,7 +17,6 @@ use depthmine_dataset::{seed, Layout, PairRejection, ReconstructionRecord};
 use depthmine_features::{extract_features, GrayImage};
 use depthmine_qanet::{ConsistencyAccumulator, ConsistencyOptions};
 use depthmine_video::{open_input, FrameSource, ShotDetector, VideoError};
-
 use rayon::prelude::*;
 
 use crate::error::MineError;
@@ -40,7 +39,7 @@ pub type OpenSource<'s> = &'s (dyn Fn() -> Result<Box<dyn FrameSource>, VideoErr
 /// At most this many warnings per manifest; the rest are counted.
 const MAX_WARNINGS: usize = 20;
 
-fn ms(t: Instant) -> f64 {
+pub(crate) fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
@@ -127,7 +126,7 @@ impl Miner<'_> {
         };
         let mut decoded = 0usize;
         let (scanner, result) = scan_video(scanner, open, ahead, &mut |step| {
-            pass.step(step, &mut decoded, &mut manifest)
+            pass.step(step, &mut decoded, &mut manifest).transpose()
         });
         match result {
             Some(Ok(Ok(()))) => {}
@@ -250,21 +249,21 @@ struct VideoPass<'a> {
 impl VideoPass<'_> {
     /// Takes one step of decoding ([`scan_video`] gives them in order): holds a grid frame;
     /// whenever the plan closes a segment, reconstructs its pairs (their frames have all
-    /// arrived) and writes the frames no later pair can use. `Some` at the end:
-    /// `Ok(Err(e))` when the video could not be opened or its first frame decoded (the video
-    /// fails; nothing was written), `Err` on an output error.
+    /// arrived) and writes the frames no later pair can use. `Ok(Some)` at the end:
+    /// `Err(e)` inside when the video could not be opened or its first frame decoded (the
+    /// video fails; nothing was written); `Err` on an output error.
     fn step(
         &mut self,
         step: Scanned,
         decoded: &mut usize,
         manifest: &mut VideoManifest,
-    ) -> Option<Result<Result<(), VideoError>, MineError>> {
+    ) -> Result<Option<Result<(), VideoError>>, MineError> {
         let (closed, eof) = match step {
             Scanned::Opened(size) => {
                 (manifest.stats.width, manifest.stats.height) = (size.width, size.height);
-                return None;
+                return Ok(None);
             }
-            Scanned::OpenFailed(e) => return Some(Ok(Err(e))),
+            Scanned::OpenFailed(e) => return Ok(Some(Err(e))),
             Scanned::Frame {
                 held,
                 closed,
@@ -274,9 +273,7 @@ impl VideoPass<'_> {
             } => {
                 self.later = Some(later);
                 if *decoded == 0 {
-                    if let Err(e) = self.start_output() {
-                        return Some(Err(e));
-                    }
+                    self.start_output()?;
                 }
                 *decoded += 1;
                 if let Some(frame) = held {
@@ -287,7 +284,7 @@ impl VideoPass<'_> {
                 timings.decode += decode_ms;
                 (closed, false)
             }
-            Scanned::End { error: Some(e), .. } if *decoded == 0 => return Some(Ok(Err(e))),
+            Scanned::End { error: Some(e), .. } if *decoded == 0 => return Ok(Some(Err(e))),
             Scanned::End { closed, error } => {
                 if let Some(e) = error {
                     let text = format!("decoding stopped after {decoded} frames: {e}");
@@ -296,20 +293,14 @@ impl VideoPass<'_> {
                 (closed, true)
             }
         };
-        let segment = || -> Result<(), MineError> {
-            if !closed.is_empty() {
-                let ready = self.screen(&closed, manifest);
-                self.extract(&ready, manifest);
-                self.reconstruct(&ready, manifest)?;
-                self.planned.extend(closed);
-            }
-            self.write_done(eof, manifest)
-        };
-        match segment() {
-            Err(e) => Some(Err(e)),
-            Ok(()) if eof => Some(Ok(Ok(()))),
-            Ok(()) => None,
+        if !closed.is_empty() {
+            let ready = self.screen(&closed, manifest);
+            self.extract(&ready, manifest);
+            self.reconstruct(&ready, manifest)?;
+            self.planned.extend(closed);
         }
+        self.write_done(eof, manifest)?;
+        Ok(eof.then_some(Ok(())))
     }
 
     /// The video gives frames: its earlier output goes, and its records file is started.

@@ -240,15 +240,19 @@ mod tests {
     use super::*;
     use crate::shipped::SHIPPED_MODEL_JSON;
 
-    fn cues(seed: u32, n: usize) -> RecordCues {
-        // A small deterministic generator: no dependency on rand's algorithms.
-        let mut state = seed.wrapping_mul(2_654_435_761).wrapping_add(1);
-        let mut next = move || {
+    /// A small deterministic generator (xorshift32): no dependency on rand's algorithms.
+    fn xorshift(mut state: u32) -> impl FnMut() -> u32 {
+        move || {
             state ^= state << 13;
             state ^= state >> 17;
             state ^= state << 5;
-            (state % 20_000) as f32 / 10_000.0 - 1.0
-        };
+            state
+        }
+    }
+
+    fn cues(seed: u32, n: usize) -> RecordCues {
+        let mut bits = xorshift(seed.wrapping_mul(2_654_435_761).wrapping_add(1));
+        let mut next = move || (bits() % 20_000) as f32 / 10_000.0 - 1.0;
         RecordCues {
             points: (0..n).map(|_| std::array::from_fn(|_| next())).collect(),
             recon: std::array::from_fn(|_| next()),
@@ -259,13 +263,8 @@ mod tests {
     /// (in k order, no FMA) for every shape: full tiles, column tails and row tails.
     #[test]
     fn tiled_layer_matches_the_plain_sum_bit_for_bit() {
-        let mut state = 0x9E37_79B9u32;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            (state % 20_000) as f32 / 7_000.0 - 1.4
-        };
+        let mut bits = xorshift(0x9E37_79B9);
+        let mut next = move || (bits() % 20_000) as f32 / 7_000.0 - 1.4;
         for (rows, d_in, d_out) in [
             (9, 6, 64),
             (4, 64, 128),
