@@ -21,6 +21,8 @@ mod flow;
 mod gray_image;
 mod matching;
 mod options;
+#[cfg(any(feature = "opencv", test))]
+mod sift_descriptor;
 
 pub use error::FeatureError;
 pub use features::{normalize_descriptor, Features, Keypoint, DESCRIPTOR_LEN, DESCRIPTOR_STEPS};
@@ -30,7 +32,7 @@ pub use flow::{
 };
 pub use gray_image::GrayImage;
 pub use matching::{match_features, FeatureMatch};
-pub use options::{Backend, CapOrder, MatchOptions, SiftOptions, CAP_REFERENCE_PIXELS};
+pub use options::{Backend, CapOrder, DescriptorCode, MatchOptions, SiftOptions, CAP_REFERENCE_PIXELS};
 
 /// Extracts SIFT features of `image` with `backend`.
 pub fn extract_features(image: &GrayImage, options: &SiftOptions, backend: Backend) -> Result<Features, FeatureError> {

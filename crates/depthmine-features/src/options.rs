@@ -41,6 +41,18 @@ impl Backend {
     }
 }
 
+/// Which code computes the descriptors of OpenCV's keypoints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DescriptorCode {
+    /// depthmine's kernel (`sift_descriptor`): OpenCV's algorithm on the same scale space,
+    /// the same bits on every CPU, a fraction of the time (the default).
+    #[default]
+    Depthmine,
+    /// OpenCV's `calcSIFTDescriptor` (inside `detectAndCompute`).
+    OpenCv,
+}
+
 /// Which keypoints a cap keeps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -94,6 +106,10 @@ pub struct SiftOptions {
     /// (2966 vs 2969 on rubberwhale). Default true. (kornia has no run-time dispatch.)
     #[serde(default = "portable_by_default")]
     pub portable_simd: bool,
+    /// Who describes OpenCV's keypoints. Default [`DescriptorCode::Depthmine`]. (kornia
+    /// describes its own.)
+    #[serde(default)]
+    pub descriptor_code: DescriptorCode,
 }
 
 fn portable_by_default() -> bool {
@@ -113,6 +129,7 @@ impl Default for SiftOptions {
             sigma: 1.6,
             root_sift: true,
             portable_simd: true,
+            descriptor_code: DescriptorCode::Depthmine,
         }
     }
 }

@@ -1,7 +1,7 @@
 //! Feature-extraction and matching flags shared by `match` and `reconstruct`.
 
 use clap::{Args, ValueEnum};
-use depthmine_features::{Backend, CapOrder, MatchOptions, SiftOptions};
+use depthmine_features::{Backend, CapOrder, DescriptorCode, MatchOptions, SiftOptions};
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum BackendArg {
@@ -53,6 +53,11 @@ pub struct FeatureArgs {
     /// (and so every output) then differ between machines.
     #[arg(long)]
     pub native_simd: bool,
+    /// Describe keypoints with OpenCV's own descriptor code instead of depthmine's kernel
+    /// (the same algorithm on the same scale space, values within a unit or two of 0..255;
+    /// depthmine's is ~2.5× faster and the same bits on every CPU).
+    #[arg(long)]
+    pub opencv_descriptor: bool,
     /// Lowe's ratio test.
     #[arg(long, default_value_t = MatchOptions::default().ratio)]
     pub ratio: f32,
@@ -86,6 +91,11 @@ impl FeatureArgs {
             edge_threshold: self.edge_threshold,
             root_sift: !self.no_root_sift,
             portable_simd: !self.native_simd,
+            descriptor_code: if self.opencv_descriptor {
+                DescriptorCode::OpenCv
+            } else {
+                DescriptorCode::Depthmine
+            },
             ..SiftOptions::default()
         }
     }
