@@ -209,10 +209,14 @@ def part_correct(args, cli, result, lines):
     for name in ("motorcycle", "cones"):
         a, b = PAIRS[name]
         disp = read_pfm(DATA / "stereo" / name / "disp0.pfm")
-        mfile = OUT / f"features_{name}_matches.json"
-        subprocess.check_call([str(cli), "match", str(a), str(b), "--out", str(mfile)])
-        m = np.array(json.loads(mfile.read_text())["matches"], dtype=float).reshape(-1, 4)
-        rows = {"depthmine default (ratio + mutual + max distance)": (m[:, :2], m[:, 2:])}
+        rows = {}
+        # depthmine's own SIFT code (the default) and OpenCV's, on the same pair.
+        for label, flags in (("depthmine default (ratio + mutual + max distance)", []),
+                             ("depthmine `--sift-code opencv`", ["--sift-code", "opencv"])):
+            mfile = OUT / f"features_{name}_matches.json"
+            subprocess.check_call([str(cli), "match", str(a), str(b), "--out", str(mfile), *flags])
+            m = np.array(json.loads(mfile.read_text())["matches"], dtype=float).reshape(-1, 4)
+            rows[label] = (m[:, :2], m[:, 2:])
         for mutual in (False, True):
             x1, x2, _ = cv2_matches(a, b, mutual)
             rows["cv2.SIFT (our parameters) + BFMatcher ratio" + (" + mutual" if mutual else "")] = (x1, x2)

@@ -23,6 +23,8 @@ mod matching;
 mod options;
 #[cfg(any(feature = "opencv", test))]
 mod sift_descriptor;
+#[cfg(any(feature = "opencv", test))]
+mod sift_detect;
 
 pub use error::FeatureError;
 pub use features::{normalize_descriptor, Features, Keypoint, DESCRIPTOR_LEN, DESCRIPTOR_STEPS};
@@ -32,7 +34,7 @@ pub use flow::{
 };
 pub use gray_image::GrayImage;
 pub use matching::{match_features, FeatureMatch};
-pub use options::{Backend, CapOrder, DescriptorCode, MatchOptions, SiftOptions, CAP_REFERENCE_PIXELS};
+pub use options::{Backend, CapOrder, MatchOptions, SiftCode, SiftOptions, CAP_REFERENCE_PIXELS};
 
 /// Extracts SIFT features of `image` with `backend`.
 pub fn extract_features(image: &GrayImage, options: &SiftOptions, backend: Backend) -> Result<Features, FeatureError> {

@@ -41,15 +41,19 @@ impl Backend {
     }
 }
 
-/// Which code computes the descriptors of OpenCV's keypoints.
+/// Which code runs SIFT's stages on the scale space OpenCV builds (the `opencv` backend).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
-pub enum DescriptorCode {
-    /// depthmine's kernel (`sift_descriptor`): OpenCV's algorithm on the same scale space,
-    /// the same bits on every CPU, a fraction of the time (the default).
+pub enum SiftCode {
+    /// depthmine's detector (`sift_detect`) and descriptor (`sift_descriptor`): OpenCV 4.6's
+    /// algorithms on one scale space built with OpenCV's `resize` and `GaussianBlur`, the
+    /// same bits on every CPU (the default). ~97 % of the keypoints are OpenCV's to the bit,
+    /// the rest differ in the last bits of an orientation.
     #[default]
     Depthmine,
-    /// OpenCV's `calcSIFTDescriptor` (inside `detectAndCompute`).
+    /// OpenCV's `detect`, then depthmine's descriptor on a scale space rebuilt for it.
+    OpenCvDetector,
+    /// OpenCV's `detectAndCompute`.
     OpenCv,
 }
 
@@ -106,10 +110,10 @@ pub struct SiftOptions {
     /// (2966 vs 2969 on rubberwhale). Default true. (kornia has no run-time dispatch.)
     #[serde(default = "portable_by_default")]
     pub portable_simd: bool,
-    /// Who describes OpenCV's keypoints. Default [`DescriptorCode::Depthmine`]. (kornia
-    /// describes its own.)
+    /// Whose code detects and describes (the `opencv` backend). Default
+    /// [`SiftCode::Depthmine`]. (kornia runs its own.)
     #[serde(default)]
-    pub descriptor_code: DescriptorCode,
+    pub sift_code: SiftCode,
 }
 
 fn portable_by_default() -> bool {
@@ -129,7 +133,7 @@ impl Default for SiftOptions {
             sigma: 1.6,
             root_sift: true,
             portable_simd: true,
-            descriptor_code: DescriptorCode::Depthmine,
+            sift_code: SiftCode::Depthmine,
         }
     }
 }

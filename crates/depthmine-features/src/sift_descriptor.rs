@@ -150,7 +150,7 @@ impl RowBuffers {
 }
 
 /// Round half to even, as OpenCV's `cvRound`.
-fn round_to_i32(v: f32) -> i32 {
+pub(crate) fn round_to_i32(v: f32) -> i32 {
     v.round_ties_even() as i32
 }
 
@@ -311,16 +311,16 @@ fn scatter(hist: &mut [f32; HIST_CAPACITY], rows: &RowBuffers, len: usize) {
     let (v4, v5, v6, v7) = (&v4[..len], &v5[..len], &v6[..len], &v7[..len]);
     for (k, &at) in rows.index[..len].iter().enumerate() {
         let at = at as usize & MASK;
-        // Each orientation pair is adjacent: one two-lane load, add and store.
-        let mut add_pair = |base: usize, a: f32, b: f32| {
-            let h = &mut hist[base..base + 2];
-            h[0] += a;
-            h[1] += b;
-        };
-        add_pair(at, v0[k], v1[k]);
-        add_pair(at + HIST_ROW, v2[k], v3[k]);
-        add_pair(at + ROW_STEP, v4[k], v5[k]);
-        add_pair(at + ROW_STEP + HIST_ROW, v6[k], v7[k]);
+        // Scalar adds: two-lane adds of overlapping pairs (a sample's o0 + 1 is the next one's
+        // o0) defeat store-to-load forwarding and measured slower.
+        hist[at] += v0[k];
+        hist[at + 1] += v1[k];
+        hist[at + HIST_ROW] += v2[k];
+        hist[at + HIST_ROW + 1] += v3[k];
+        hist[at + ROW_STEP] += v4[k];
+        hist[at + ROW_STEP + 1] += v5[k];
+        hist[at + ROW_STEP + HIST_ROW] += v6[k];
+        hist[at + ROW_STEP + HIST_ROW + 1] += v7[k];
     }
 }
 
@@ -351,14 +351,14 @@ fn finish(hist: &mut [f32], out: &mut [f32]) {
 /// A whole number in [0, 2²³) as an integer, by the bits of `v + 2²³` (its mantissa is then
 /// `v`): Rust's saturating float-to-int cast costs several instructions per lane.
 #[inline(always)]
-fn small_whole_to_u32(v: f32) -> u32 {
+pub(crate) fn small_whole_to_u32(v: f32) -> u32 {
     const TWO_23: f32 = 8_388_608.0;
     (v + TWO_23).to_bits() - TWO_23.to_bits()
 }
 
 /// OpenCV's `fastAtan2` (its polynomial, < 0.01° error): the angle of (x, y) in degrees, [0, 360).
 #[inline(always)]
-fn fast_atan2_deg(y: f32, x: f32) -> f32 {
+pub(crate) fn fast_atan2_deg(y: f32, x: f32) -> f32 {
     const DEG: f32 = 180.0 / std::f32::consts::PI;
     const P1: f32 = 0.999_787_84 * DEG;
     const P3: f32 = -0.325_808_4 * DEG;
@@ -379,7 +379,7 @@ fn fast_atan2_deg(y: f32, x: f32) -> f32 {
 
 /// eˣ for x in [−88, 0] to ~1 ulp (Cephes' `expf` polynomial), without a library call.
 #[inline(always)]
-fn exp_neg(x: f32) -> f32 {
+pub(crate) fn exp_neg(x: f32) -> f32 {
     const LOG2E: f32 = std::f32::consts::LOG2_E;
     const LN2_HI: f32 = 0.693_359_4;
     const LN2_LO: f32 = -2.121_944_4e-4;

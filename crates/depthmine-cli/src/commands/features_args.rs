@@ -1,7 +1,7 @@
 //! Feature-extraction and matching flags shared by `match` and `reconstruct`.
 
 use clap::{Args, ValueEnum};
-use depthmine_features::{Backend, CapOrder, DescriptorCode, MatchOptions, SiftOptions};
+use depthmine_features::{Backend, CapOrder, MatchOptions, SiftCode, SiftOptions};
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum BackendArg {
@@ -18,6 +18,17 @@ pub enum CapOrderArg {
     LargestScales,
     /// Keep the strongest DoG responses.
     Strongest,
+}
+
+/// Whose code runs SIFT on OpenCV's scale space.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum SiftCodeArg {
+    /// depthmine's detector and descriptor.
+    Depthmine,
+    /// OpenCV's detector, depthmine's descriptor.
+    OpencvDetector,
+    /// OpenCV's detectAndCompute.
+    Opencv,
 }
 
 #[derive(Debug, Args)]
@@ -53,11 +64,11 @@ pub struct FeatureArgs {
     /// (and so every output) then differ between machines.
     #[arg(long)]
     pub native_simd: bool,
-    /// Describe keypoints with OpenCV's own descriptor code instead of depthmine's kernel
-    /// (the same algorithm on the same scale space, values within a unit or two of 0..255;
-    /// depthmine's is ~2.5× faster and the same bits on every CPU).
-    #[arg(long)]
-    pub opencv_descriptor: bool,
+    /// Whose code detects and describes on OpenCV's scale space: depthmine's (OpenCV 4.6's
+    /// algorithms, ~0.8× the time, the same bits on every CPU), OpenCV's detector with
+    /// depthmine's descriptor, or OpenCV's detectAndCompute.
+    #[arg(long, value_enum, default_value_t = SiftCodeArg::Depthmine)]
+    pub sift_code: SiftCodeArg,
     /// Lowe's ratio test.
     #[arg(long, default_value_t = MatchOptions::default().ratio)]
     pub ratio: f32,
@@ -91,10 +102,10 @@ impl FeatureArgs {
             edge_threshold: self.edge_threshold,
             root_sift: !self.no_root_sift,
             portable_simd: !self.native_simd,
-            descriptor_code: if self.opencv_descriptor {
-                DescriptorCode::OpenCv
-            } else {
-                DescriptorCode::Depthmine
+            sift_code: match self.sift_code {
+                SiftCodeArg::Depthmine => SiftCode::Depthmine,
+                SiftCodeArg::OpencvDetector => SiftCode::OpenCvDetector,
+                SiftCodeArg::Opencv => SiftCode::OpenCv,
             },
             ..SiftOptions::default()
         }

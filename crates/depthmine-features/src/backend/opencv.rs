@@ -11,8 +11,9 @@ use rayon::prelude::*;
 use crate::error::FeatureError;
 use crate::features::{Keypoint, DESCRIPTOR_LEN};
 use crate::gray_image::GrayImage;
-use crate::options::{DescriptorCode, SiftOptions};
+use crate::options::{SiftCode, SiftOptions};
 use crate::sift_descriptor::{describe, LevelKeypoint, ScaleLevel};
+use crate::sift_detect::{detect, DetectParams, DetectedKeypoint};
 
 fn cv_err(e: opencv::Error) -> FeatureError {
     FeatureError::Backend {
@@ -63,19 +64,44 @@ pub fn detect_and_compute(image: &GrayImage, options: &SiftOptions) -> Result<(V
         options.sigma,
     )
     .map_err(cv_err)?;
-    let mut keypoints = Vector::<KeyPoint>::new();
-    let mut descriptors = Mat::default();
-    let described;
-    let data: &[f32] = match options.descriptor_code {
-        DescriptorCode::OpenCv => {
+    let (keypoints, data) = match options.sift_code {
+        SiftCode::OpenCv => {
+            let mut keypoints = Vector::<KeyPoint>::new();
+            let mut descriptors = Mat::default();
             sift.detect_and_compute(&mat, &no_array(), &mut keypoints, &mut descriptors, false)
                 .map_err(cv_err)?;
-            descriptors.data_typed::<f32>().map_err(cv_err)?
+            let data = if keypoints.is_empty() {
+                Vec::new()
+            } else {
+                descriptors.data_typed::<f32>().map_err(cv_err)?.to_vec()
+            };
+            (from_opencv(&keypoints), data)
         }
-        DescriptorCode::Depthmine => {
+        SiftCode::OpenCvDetector => {
+            let mut keypoints = Vector::<KeyPoint>::new();
             sift.detect(&mat, &mut keypoints, &no_array()).map_err(cv_err)?;
-            described = describe_keypoints(&mat, &keypoints, options)?;
-            &described
+            let keypoints = from_opencv(&keypoints);
+            let octaves = keypoints
+                .iter()
+                .map(|k| unpack_octave(k.octave).0 + 2)
+                .max()
+                .unwrap_or(0);
+            let pyramid = gaussian_pyramid(&mat, octaves.max(0) as usize, options)?;
+            let data = describe_keypoints(&levels_of(&pyramid)?, &keypoints, options)?;
+            (keypoints, data)
+        }
+        SiftCode::Depthmine => {
+            let pyramid = gaussian_pyramid(&mat, octave_count(input.width, input.height), options)?;
+            let levels = levels_of(&pyramid)?;
+            let params = DetectParams {
+                octave_layers: options.octave_layers,
+                contrast_threshold: options.contrast_threshold as f32,
+                edge_threshold: options.edge_threshold as f32,
+                sigma: options.sigma as f32,
+            };
+            let keypoints = detect(&levels, &params);
+            let data = describe_keypoints(&levels, &keypoints, options)?;
+            (keypoints, data)
         }
     };
     let n = keypoints.len();
@@ -93,18 +119,15 @@ pub fn detect_and_compute(image: &GrayImage, options: &SiftOptions) -> Result<(V
     let shift = 0.25 * scale;
     let kps = keypoints
         .iter()
-        .map(|k| {
-            let p = k.pt();
-            Keypoint {
-                x: p.x * scale - shift + (scale - 1.0) * 0.5,
-                y: p.y * scale - shift + (scale - 1.0) * 0.5,
-                size: k.size() * scale,
-                angle_rad: k.angle().to_radians(),
-                response: k.response(),
-            }
+        .map(|k| Keypoint {
+            x: k.x * scale - shift + (scale - 1.0) * 0.5,
+            y: k.y * scale - shift + (scale - 1.0) * 0.5,
+            size: k.size * scale,
+            angle_rad: k.angle.to_radians(),
+            response: k.response,
         })
         .collect();
-    Ok((kps, data.to_vec()))
+    Ok((kps, data))
 }
 
 /// Keypoints per rayon task when describing.
@@ -178,43 +201,30 @@ fn unpack_octave(packed: i32) -> (i32, usize, f32) {
     (octave, layer, scale)
 }
 
-/// Descriptors of OpenCV's `keypoints` of `image`, computed by depthmine's kernel on the scale
-/// space OpenCV detected them in (rebuilt here: OpenCV keeps it to itself).
-fn describe_keypoints(
-    image: &impl MatTraitConst,
-    keypoints: &Vector<KeyPoint>,
-    options: &SiftOptions,
-) -> Result<Vec<f32>, FeatureError> {
-    let layers = options.octave_layers;
-    let mut located = Vec::with_capacity(keypoints.len());
-    let mut octaves = 0usize;
-    for kp in keypoints.iter() {
-        let (octave, layer, scale) = unpack_octave(kp.octave());
-        if octave < -1 || layer > layers + 2 {
-            return Err(FeatureError::Backend {
-                backend: "opencv",
-                message: format!("keypoint of octave {octave}, layer {layer}"),
-            });
-        }
-        let o = (octave + 1) as usize;
-        octaves = octaves.max(o + 1);
-        let angle = 360.0 - kp.angle();
-        let angle = if (angle - 360.0).abs() < f32::EPSILON {
-            0.0
-        } else {
-            angle
-        };
-        let p = kp.pt();
-        located.push(LevelKeypoint {
-            level: o * (layers + 3) + layer,
-            x: p.x * scale,
-            y: p.y * scale,
-            angle_deg: angle,
-            scale_px: kp.size() * scale * 0.5,
-        });
-    }
-    let pyramid = gaussian_pyramid(image, octaves, options)?;
-    let levels = pyramid
+/// OpenCV's keypoints as plain values.
+fn from_opencv(keypoints: &Vector<KeyPoint>) -> Vec<DetectedKeypoint> {
+    keypoints
+        .iter()
+        .map(|k| DetectedKeypoint {
+            x: k.pt().x,
+            y: k.pt().y,
+            size: k.size(),
+            angle: k.angle(),
+            response: k.response(),
+            octave: k.octave(),
+        })
+        .collect()
+}
+
+/// The number of octaves `cv::SIFT` builds for a `width × height` input it doubles first.
+fn octave_count(width: u32, height: u32) -> usize {
+    let side = f64::from(width.min(height) * 2);
+    ((side.ln() / 2f64.ln() - 2.0).round_ties_even() as i64 + 1).max(1) as usize
+}
+
+/// The pyramid's images as slices.
+fn levels_of(pyramid: &[Mat]) -> Result<Vec<ScaleLevel<'_>>, FeatureError> {
+    pyramid
         .iter()
         .map(|m| {
             Ok(ScaleLevel {
@@ -223,10 +233,154 @@ fn describe_keypoints(
                 height: m.rows() as usize,
             })
         })
-        .collect::<Result<Vec<_>, FeatureError>>()?;
+        .collect()
+}
+
+/// Descriptors of `keypoints` (OpenCV's packing of octave and layer) on the scale space
+/// `levels` they were detected in, by depthmine's kernel.
+fn describe_keypoints(
+    levels: &[ScaleLevel<'_>],
+    keypoints: &[DetectedKeypoint],
+    options: &SiftOptions,
+) -> Result<Vec<f32>, FeatureError> {
+    let layers = options.octave_layers;
+    let mut located = Vec::with_capacity(keypoints.len());
+    for kp in keypoints {
+        let (octave, layer, scale) = unpack_octave(kp.octave);
+        let level = ((octave + 1) as usize) * (layers + 3) + layer;
+        if octave < -1 || layer > layers + 2 || level >= levels.len() {
+            return Err(FeatureError::Backend {
+                backend: "opencv",
+                message: format!("keypoint of octave {octave}, layer {layer}"),
+            });
+        }
+        let angle = 360.0 - kp.angle;
+        let angle = if (angle - 360.0).abs() < f32::EPSILON {
+            0.0
+        } else {
+            angle
+        };
+        located.push(LevelKeypoint {
+            level,
+            x: kp.x * scale,
+            y: kp.y * scale,
+            angle_deg: angle,
+            scale_px: kp.size * scale * 0.5,
+        });
+    }
     let mut out = vec![0f32; located.len() * DESCRIPTOR_LEN];
     out.par_chunks_mut(DESCRIBE_CHUNK * DESCRIPTOR_LEN)
         .zip(located.par_chunks(DESCRIBE_CHUNK))
-        .for_each(|(dst, chunk)| describe(&levels, chunk, dst));
+        .for_each(|(dst, chunk)| describe(levels, chunk, dst));
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A seeded texture of blobs and edges at several scales, 8-bit.
+    fn texture(width: u32, height: u32, seed: u64) -> GrayImage {
+        let mut s = seed | 1;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let blobs: Vec<(f32, f32, f32, f32)> = (0..300)
+            .map(|_| {
+                (
+                    next() * width as f32,
+                    next() * height as f32,
+                    1.5 + next() * 10.0,
+                    next() * 2.0 - 1.0,
+                )
+            })
+            .collect();
+        let pixels: Vec<u8> = (0..width * height)
+            .map(|k| {
+                let (x, y) = ((k % width) as f32, (k / width) as f32);
+                let v: f32 = blobs
+                    .iter()
+                    .map(|&(bx, by, r, a)| a * (-((x - bx).powi(2) + (y - by).powi(2)) / (2.0 * r * r)).exp())
+                    .sum();
+                (128.0 + 90.0 * v.tanh()).round().clamp(0.0, 255.0) as u8
+            })
+            .collect();
+        GrayImage::from_luma8(width, height, &pixels, "texture").expect("a valid image")
+    }
+
+    fn run(image: &GrayImage, code: SiftCode, first_octave: i32) -> (Vec<Keypoint>, Vec<f32>) {
+        let options = SiftOptions {
+            sift_code: code,
+            first_octave,
+            ..SiftOptions::default()
+        };
+        let (mut kps, raw) = detect_and_compute(image, &options).expect("SIFT runs");
+        // Pair keypoints with their descriptors, in one order for both codes.
+        let mut rows: Vec<(Keypoint, Vec<f32>)> = kps
+            .drain(..)
+            .zip(raw.chunks(DESCRIPTOR_LEN).map(<[f32]>::to_vec))
+            .collect();
+        rows.sort_by(|a, b| {
+            (a.0.y, a.0.x, a.0.size, a.0.angle_rad)
+                .partial_cmp(&(b.0.y, b.0.x, b.0.size, b.0.angle_rad))
+                .expect("finite")
+        });
+        let kps = rows.iter().map(|r| r.0).collect();
+        (kps, rows.into_iter().flat_map(|r| r.1).collect())
+    }
+
+    #[test]
+    fn depthmine_sift_finds_opencvs_keypoints_and_descriptors() {
+        for (first_octave, seed) in [(0, 3), (-1, 5)] {
+            let image = texture(384, 288, seed);
+            let (ours, ours_desc) = run(&image, SiftCode::Depthmine, first_octave);
+            let (theirs, theirs_desc) = run(&image, SiftCode::OpenCv, first_octave);
+            assert!(theirs.len() > 100, "a textured image has keypoints: {}", theirs.len());
+            let same: Vec<(usize, usize)> = ours
+                .iter()
+                .enumerate()
+                .filter_map(|(i, k)| theirs.iter().position(|t| t == k).map(|j| (i, j)))
+                .collect();
+            // Positions, scales and responses are OpenCV's to the bit; an orientation may
+            // differ in its last bits (the weights' exponential), which moves the keypoint's
+            // angle but not its location.
+            let located = ours
+                .iter()
+                .filter(|k| {
+                    theirs
+                        .iter()
+                        .any(|t| t.x == k.x && t.y == k.y && t.size == k.size && t.response == k.response)
+                })
+                .count();
+            assert_eq!(ours.len(), theirs.len(), "first octave {first_octave}");
+            assert!(
+                located == ours.len(),
+                "{located} of {} located as OpenCV does",
+                ours.len()
+            );
+            assert!(
+                same.len() * 100 >= theirs.len() * 90,
+                "{} of {} identical",
+                same.len(),
+                theirs.len()
+            );
+            for (i, j) in same {
+                let a = &ours_desc[i * DESCRIPTOR_LEN..][..DESCRIPTOR_LEN];
+                let b = &theirs_desc[j * DESCRIPTOR_LEN..][..DESCRIPTOR_LEN];
+                let worst = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0f32, f32::max);
+                assert!(worst <= 3.0, "descriptor values differ by {worst} of 255");
+            }
+        }
+    }
+
+    #[test]
+    fn the_octave_count_is_opencvs() {
+        // cvRound(log2(min side of the doubled image) − 2) + 1.
+        assert_eq!(octave_count(320, 180), 7);
+        assert_eq!(octave_count(640, 480), 9);
+        assert_eq!(octave_count(16, 16), 4);
+    }
 }
