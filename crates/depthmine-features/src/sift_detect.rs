@@ -168,14 +168,78 @@ fn scan_row<'a>(
             && [c[0], c[2], n[0], n[1], n[2], p[0], p[1], p[2]].into_iter().all(row3)
     };
     let border = BORDER as usize;
-    for (x, &v) in c[1].iter().enumerate().take(w - border).skip(border) {
-        if v.abs() <= threshold || !is_extremum(x, v) {
+    let mut candidates = Vec::new();
+    same_layer_candidates(c, border, w - border, threshold, &mut candidates);
+    for x in candidates {
+        let x = x as usize;
+        if !is_extremum(x, c[1][x]) {
             continue;
         }
         let Some(kp) = refine(dog, o, layer, r, x as i32, params) else {
             continue;
         };
         orient(gauss, &kp, params, out);
+    }
+}
+
+/// The columns in `from..to` of the middle row of `rows` whose value passes the threshold and
+/// is an extremum of its eight neighbours in the same layer: a branch-free pass over the row
+/// (vectorised, AVX2 where the CPU has it), since a compare-and-branch per pixel is a coin
+/// flip the branch predictor keeps losing. Only these get the full 26-neighbour test.
+fn same_layer_candidates(rows: [&[f32]; 3], from: usize, to: usize, threshold: f32, out: &mut Vec<u32>) {
+    pulp::Arch::new().dispatch(SameLayer {
+        rows,
+        from,
+        to,
+        threshold,
+        out,
+    });
+}
+
+struct SameLayer<'a, 'b> {
+    rows: [&'a [f32]; 3],
+    from: usize,
+    to: usize,
+    threshold: f32,
+    out: &'b mut Vec<u32>,
+}
+
+impl pulp::WithSimd for SameLayer<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let Self {
+            rows: [above, here, below],
+            from,
+            to,
+            threshold,
+            out,
+        } = self;
+        if to <= from {
+            return;
+        }
+        let max = |a: f32, b: f32| if a > b { a } else { b };
+        let min = |a: f32, b: f32| if a < b { a } else { b };
+        let mut flags = vec![0u8; to - from];
+        for (k, flag) in flags.iter_mut().enumerate() {
+            let x = from + k;
+            let v = here[x];
+            let (a0, a1, a2) = (above[x - 1], above[x], above[x + 1]);
+            let (b0, b1, b2) = (below[x - 1], below[x], below[x + 1]);
+            let (h0, h2) = (here[x - 1], here[x + 1]);
+            let hi = max(max(max(a0, a1), max(a2, h0)), max(max(h2, b0), max(b1, b2)));
+            let lo = min(min(min(a0, a1), min(a2, h0)), min(min(h2, b0), min(b1, b2)));
+            let keep = (v > threshold && v >= hi) | (v < -threshold && v <= lo);
+            *flag = u8::from(keep);
+        }
+        out.extend(
+            flags
+                .iter()
+                .enumerate()
+                .filter(|(_, &f)| f != 0)
+                .map(|(k, _)| (from + k) as u32),
+        );
     }
 }
 

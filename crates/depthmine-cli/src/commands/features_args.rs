@@ -65,7 +65,7 @@ pub struct FeatureArgs {
     #[arg(long)]
     pub native_simd: bool,
     /// Whose code detects and describes on OpenCV's scale space: depthmine's (OpenCV 4.6's
-    /// algorithms, ~0.8× the time, the same bits on every CPU), OpenCV's detector with
+    /// algorithms, ~0.7× the time, the same bits on every CPU), OpenCV's detector with
     /// depthmine's descriptor, or OpenCV's detectAndCompute.
     #[arg(long, value_enum, default_value_t = SiftCodeArg::Depthmine)]
     pub sift_code: SiftCodeArg,
