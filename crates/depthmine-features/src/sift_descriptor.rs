@@ -45,6 +45,20 @@ pub struct ScaleLevel<'a> {
     pub height: usize,
 }
 
+impl<'a> ScaleLevel<'a> {
+    /// Row `r` (within the level).
+    #[inline(always)]
+    pub fn row(&self, r: i32) -> &'a [f32] {
+        &self.pixels[r as usize * self.width..][..self.width]
+    }
+
+    /// The intensity at row `r`, column `c` (within the level).
+    #[inline(always)]
+    pub fn at(&self, r: i32, c: i32) -> f32 {
+        self.pixels[r as usize * self.width + c as usize]
+    }
+}
+
 /// A keypoint in the pixels of its level.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LevelKeypoint {
@@ -100,9 +114,9 @@ impl pulp::WithSimd for Describe<'_, '_> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) {
-        let mut rows = RowBuffers::new();
+        let (mut rows, mut column_weights) = (RowBuffers::new(), Vec::new());
         for (kp, out) in self.keypoints.iter().zip(self.out.chunks_exact_mut(DESCRIPTOR_LEN)) {
-            describe_one(self.levels[kp.level], kp, &mut rows, out);
+            describe_one(self.levels[kp.level], kp, &mut rows, &mut column_weights, out);
         }
     }
 }
@@ -118,8 +132,6 @@ struct RowBuffers {
     index: Vec<u32>,
     /// The sample's eight trilinear votes.
     votes: [Vec<f32>; 8],
-    /// The column factor of the window weight, per window column.
-    column_weight: Vec<f32>,
 }
 
 impl RowBuffers {
@@ -131,7 +143,6 @@ impl RowBuffers {
             c_rot: Vec::new(),
             index: Vec::new(),
             votes: Default::default(),
-            column_weight: Vec::new(),
         }
     }
 
@@ -146,6 +157,18 @@ impl RowBuffers {
                 v.resize(len, 0.0);
             }
         }
+    }
+}
+
+/// `360 − angle_deg`, with 360 itself taken as 0: how OpenCV turns a histogram direction into
+/// `KeyPoint::angle`, and `KeyPoint::angle` into the descriptor's orientation.
+#[inline(always)]
+pub(crate) fn opposite_angle_deg(angle_deg: f32) -> f32 {
+    let flipped = 360.0 - angle_deg;
+    if (flipped - 360.0).abs() < f32::EPSILON {
+        0.0
+    } else {
+        flipped
     }
 }
 
@@ -174,7 +197,13 @@ fn narrow(a: f32, b: f32, lo: f32, hi: f32, j_min: i32, j_max: i32) -> Option<(i
 }
 
 #[inline(always)]
-fn describe_one(level: ScaleLevel<'_>, kp: &LevelKeypoint, rows: &mut RowBuffers, out: &mut [f32]) {
+fn describe_one(
+    level: ScaleLevel<'_>,
+    kp: &LevelKeypoint,
+    rows: &mut RowBuffers,
+    column_weights: &mut Vec<f32>,
+    out: &mut [f32],
+) {
     let (cols, nrows) = (level.width as i32, level.height as i32);
     let (px, py) = (round_to_i32(kp.x), round_to_i32(kp.y));
     let angle_rad = kp.angle_deg * std::f32::consts::PI / 180.0;
@@ -189,7 +218,6 @@ fn describe_one(level: ScaleLevel<'_>, kp: &LevelKeypoint, rows: &mut RowBuffers
     // The window weight exp(−(c_rot² + r_rot²)/8) depends on the distance from the keypoint
     // alone, (i² + j²)/hist_width², so it splits into a row and a column factor.
     let weight_scale = exp_scale / (hist_width * hist_width);
-    let mut column_weights = std::mem::take(&mut rows.column_weight);
     column_weights.clear();
     column_weights.extend((-radius..=radius).map(|j| exp_neg((j * j) as f32 * weight_scale)));
 
@@ -211,19 +239,17 @@ fn describe_one(level: ScaleLevel<'_>, kp: &LevelKeypoint, rows: &mut RowBuffers
         };
         let len = (j1 - j0 + 1) as usize;
         rows.reserve(len);
-        let row = |rr: i32| &level.pixels[rr as usize * level.width..(rr as usize + 1) * level.width];
         let c0 = (px + j0) as usize;
         // The row segment with one pixel either side, and the rows above and below.
-        let here = &row(r)[c0 - 1..c0 + len + 1];
-        let above = &row(r - 1)[c0..c0 + len];
-        let below = &row(r + 1)[c0..c0 + len];
+        let here = &level.row(r)[c0 - 1..c0 + len + 1];
+        let above = &level.row(r - 1)[c0..c0 + len];
+        let below = &level.row(r + 1)[c0..c0 + len];
         gradients_and_coordinates(here, above, below, j0, fi, cos_t, sin_t, rows, len);
         let row_weight = exp_neg((i * i) as f32 * weight_scale);
         let column_weight = &column_weights[(j0 + radius) as usize..][..len];
         votes(rows, column_weight, len, kp.angle_deg, row_weight, bins_per_deg);
         scatter(&mut hist, rows, len);
     }
-    rows.column_weight = column_weights;
     finish(&mut hist, out);
 }
 
@@ -397,10 +423,11 @@ pub(crate) fn exp_neg(x: f32) -> f32 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn xorshift(state: &mut u64) -> f32 {
+    /// A seeded uniform number in [0, 1) (xorshift64).
+    pub(crate) fn xorshift(state: &mut u64) -> f32 {
         *state ^= *state << 13;
         *state ^= *state >> 7;
         *state ^= *state << 17;
@@ -445,7 +472,7 @@ mod tests {
         cos_t /= hist_width;
         sin_t /= hist_width;
         let mut hist = [0f32; HIST_LEN];
-        let at = |r: i32, c: i32| level.pixels[r as usize * level.width + c as usize];
+        let at = |r: i32, c: i32| level.at(r, c);
         for i in -radius..=radius {
             for j in -radius..=radius {
                 let c_rot = j as f32 * cos_t - i as f32 * sin_t;

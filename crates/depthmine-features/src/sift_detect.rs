@@ -11,7 +11,9 @@
 
 use rayon::prelude::*;
 
-use crate::sift_descriptor::{exp_neg, fast_atan2_deg, round_to_i32, small_whole_to_u32, ScaleLevel};
+use crate::sift_descriptor::{
+    exp_neg, fast_atan2_deg, opposite_angle_deg, round_to_i32, small_whole_to_u32, ScaleLevel,
+};
 
 /// Pixels at the border of each DoG level where no extremum is looked for.
 const BORDER: i32 = 5;
@@ -153,11 +155,7 @@ fn scan_row<'a>(
     let idx = o * per_dog + layer;
     let (prev, cur, next) = (dog[idx - 1], dog[idx], dog[idx + 1]);
     let w = cur.width;
-    fn row<'p>(l: &ScaleLevel<'p>, rr: i32) -> &'p [f32] {
-        let start = rr as usize * l.width;
-        &l.pixels[start..start + l.width]
-    }
-    let rows3 = |l: ScaleLevel<'a>| [row(&l, r - 1), row(&l, r), row(&l, r + 1)];
+    let rows3 = |l: ScaleLevel<'a>| [l.row(r - 1), l.row(r), l.row(r + 1)];
     let (p, c, n) = (rows3(prev), rows3(cur), rows3(next));
     // Same layer first: most pixels fail on their own neighbours.
     let is_extremum = |x: usize, v: f32| {
@@ -276,7 +274,7 @@ fn derivatives(dog: &[ScaleLevel<'_>], idx: usize, r: i32, c: i32) -> Derivative
     let deriv_scale = img_scale * 0.5;
     let second_deriv_scale = img_scale;
     let cross_deriv_scale = img_scale * 0.25;
-    let at = |l: ScaleLevel<'_>, rr: i32, cc: i32| l.pixels[rr as usize * l.width + cc as usize];
+    let at = |l: ScaleLevel<'_>, rr: i32, cc: i32| l.at(rr, cc);
     let v2 = at(img, r, c) * 2.0;
     Derivatives {
         gradient: [
@@ -301,7 +299,6 @@ fn refine(dog: &[ScaleLevel<'_>], o: usize, layer0: usize, r0: i32, c0: i32, par
     let img_scale = 1.0f32 / 255.0;
     let (mut layer, mut r, mut c) = (layer0 as i32, r0, c0);
     let (mut xi, mut xr, mut xc) = (0f32, 0f32, 0f32);
-    let at = |l: ScaleLevel<'_>, rr: i32, cc: i32| l.pixels[rr as usize * l.width + cc as usize];
     let mut step = 0;
     while step < MAX_STEPS {
         let img = dog[o * per_dog + layer as usize];
@@ -339,7 +336,7 @@ fn refine(dog: &[ScaleLevel<'_>], o: usize, layer0: usize, r0: i32, c0: i32, par
     let d = derivatives(dog, o * per_dog + layer as usize, r, c);
     let (d_d, dxx, dyy, dxy) = (d.gradient, d.dxx, d.dyy, d.dxy);
     let t = ((0.0 + d_d[0] * xc) + d_d[1] * xr) + d_d[2] * xi;
-    let contr = at(img, r, c) * img_scale + t * 0.5;
+    let contr = img.at(r, c) * img_scale + t * 0.5;
     if contr.abs() * (layers as f32) < params.contrast_threshold {
         return None;
     }
@@ -414,12 +411,7 @@ fn orient(gauss: &[ScaleLevel<'_>], kp: &Refined, params: &DetectParams, out: &m
             } else {
                 bin
             };
-            let angle = 360.0 - (360.0 / n as f32) * bin;
-            let angle = if (angle - 360.0).abs() < f32::EPSILON {
-                0.0
-            } else {
-                angle
-            };
+            let angle = opposite_angle_deg((360.0 / n as f32) * bin);
             // detect() with the input doubled: octave −1 and half the coordinates and size.
             out.push(DetectedKeypoint {
                 x: kp.x * 0.5,
@@ -482,9 +474,8 @@ impl pulp::WithSimd for OrientationKernel<'_> {
                 if y <= 0 || y >= rows - 1 {
                     continue;
                 }
-                let row = |rr: i32| &img.pixels[rr as usize * img.width..][..img.width];
-                let here = &row(y)[c0 - 1..c0 + len + 1];
-                let (above, below) = (&row(y - 1)[c0..c0 + len], &row(y + 1)[c0..c0 + len]);
+                let here = &img.row(y)[c0 - 1..c0 + len + 1];
+                let (above, below) = (&img.row(y - 1)[c0..c0 + len], &img.row(y + 1)[c0..c0 + len]);
                 let row_weight = exp_neg((i * i) as f32 * expf_scale);
                 for k in 0..len {
                     let dx = here[k + 2] - here[k];

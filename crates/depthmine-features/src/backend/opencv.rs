@@ -12,7 +12,7 @@ use crate::error::FeatureError;
 use crate::features::{Keypoint, DESCRIPTOR_LEN};
 use crate::gray_image::GrayImage;
 use crate::options::{SiftCode, SiftOptions};
-use crate::sift_descriptor::{describe, LevelKeypoint, ScaleLevel};
+use crate::sift_descriptor::{describe, opposite_angle_deg, LevelKeypoint, ScaleLevel};
 use crate::sift_detect::{detect, DetectParams, DetectedKeypoint};
 
 fn cv_err(e: opencv::Error) -> FeatureError {
@@ -56,19 +56,23 @@ pub fn detect_and_compute(image: &GrayImage, options: &SiftOptions) -> Result<(V
     };
     let bytes = input.to_u8();
     let mat = Mat::new_rows_cols_with_data(input.height as i32, input.width as i32, &bytes).map_err(cv_err)?;
-    let mut sift = SIFT::create(
-        0,
-        options.octave_layers as i32,
-        options.contrast_threshold,
-        options.edge_threshold,
-        options.sigma,
-    )
-    .map_err(cv_err)?;
+    // OpenCV's SIFT object only where OpenCV runs a stage.
+    let opencv_sift = || {
+        SIFT::create(
+            0,
+            options.octave_layers as i32,
+            options.contrast_threshold,
+            options.edge_threshold,
+            options.sigma,
+        )
+        .map_err(cv_err)
+    };
     let (keypoints, data) = match options.sift_code {
         SiftCode::OpenCv => {
             let mut keypoints = Vector::<KeyPoint>::new();
             let mut descriptors = Mat::default();
-            sift.detect_and_compute(&mat, &no_array(), &mut keypoints, &mut descriptors, false)
+            opencv_sift()?
+                .detect_and_compute(&mat, &no_array(), &mut keypoints, &mut descriptors, false)
                 .map_err(cv_err)?;
             let data = if keypoints.is_empty() {
                 Vec::new()
@@ -79,7 +83,9 @@ pub fn detect_and_compute(image: &GrayImage, options: &SiftOptions) -> Result<(V
         }
         SiftCode::OpenCvDetector => {
             let mut keypoints = Vector::<KeyPoint>::new();
-            sift.detect(&mat, &mut keypoints, &no_array()).map_err(cv_err)?;
+            opencv_sift()?
+                .detect(&mat, &mut keypoints, &no_array())
+                .map_err(cv_err)?;
             let keypoints = from_opencv(&keypoints);
             let octaves = keypoints
                 .iter()
@@ -254,17 +260,11 @@ fn describe_keypoints(
                 message: format!("keypoint of octave {octave}, layer {layer}"),
             });
         }
-        let angle = 360.0 - kp.angle;
-        let angle = if (angle - 360.0).abs() < f32::EPSILON {
-            0.0
-        } else {
-            angle
-        };
         located.push(LevelKeypoint {
             level,
             x: kp.x * scale,
             y: kp.y * scale,
-            angle_deg: angle,
+            angle_deg: opposite_angle_deg(kp.angle),
             scale_px: kp.size * scale * 0.5,
         });
     }
@@ -282,12 +282,7 @@ mod tests {
     /// A seeded texture of blobs and edges at several scales, 8-bit.
     fn texture(width: u32, height: u32, seed: u64) -> GrayImage {
         let mut s = seed | 1;
-        let mut next = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut next = || crate::sift_descriptor::tests::xorshift(&mut s);
         let blobs: Vec<(f32, f32, f32, f32)> = (0..300)
             .map(|_| {
                 (
