@@ -20,12 +20,18 @@ With --ablate-row-channel every model is also trained without the network's row-
 (`depth train --no-row-channel`, the published hourglass), interleaved with the default one so both
 meet the same machine, and the table gets a column for it.
 
+With --pretrain M a network is first trained for M minutes per seed on renders (the synthetic
+Table 1's training clips, seeds 7000…, mined with the default τ: our own pipeline's labels, no real
+data) and every model is also trained from that network's weights (`depth train --init`),
+interleaved with the one from scratch; the table gets a column for it and a row for the pretrained
+network alone, so what the real videos add to it is measured on the same test frames.
+
 With --mine-flags=FLAGS every mining run gets FLAGS too (e.g. --mine-flags=--pose-refinement; the "="
 keeps argparse from reading a flag as an option), and --tag T
 writes to bench/out/table1_real_T.* so that two variants can be run back to back.
 
 Usage: python3 bench/table1/real.py [--minutes 3] [--seeds 0,1] [--ablate-row-channel] [--sets YT,YT_UF]
-       [--mine-flags FLAGS] [--tag T]
+       [--pretrain 6 [--pretrain-clips 40]] [--mine-flags FLAGS] [--tag T]
 Results: bench/out/table1_real[_T].{md,json}.
 """
 import argparse
@@ -80,19 +86,45 @@ def real_test_frames(data):
     return [(r, d) for r, d in frames if d is not None and r.exists()]
 
 
-def table(rows, test_name, rules, args, seconds):
-    ablate = args.ablate_row_channel
-    md = [f"| Training set (real videos) | images | WHDR {test_name} |"
-          + (" without the row channel |" if ablate else ""), "|---|---|---|" + ("---|" if ablate else "")]
+def table(rows, test_name, rules, args, seconds, pretrained=None):
+    extra = ([("whdr_no_row", " without the row channel |")] if args.ablate_row_channel else []) + (
+        [("whdr_pre", " fine-tuned from the renders' network |")] if args.pretrain else [])
+    md = [f"| Training set (real videos) | images | WHDR {test_name} |" + "".join(c[1] for c in extra),
+          "|---|---|---|" + "---|" * len(extra)]
     for r in rows:
         md.append(f"| {r['training_set']} | {r['images']} | {synthetic.cell(r['whdr'])} |"
-                  + (f" {synthetic.cell(r['whdr_no_row'])} |" if ablate else ""))
+                  + "".join(f" {synthetic.cell(r[key])} |" for key, _ in extra))
+    if pretrained:
+        md.append(f"| renders only ({pretrained['images']} mined synthetic images, {args.pretrain} min; no real video) "
+                  f"| 0 | {synthetic.cell(pretrained['whdr'])} |" + " — |" * len(extra))
     for rule, v in rules.items():
-        md.append(f"| rule: {rule.replace('_', ' ')} | — | {v:.2f} % |" + (" — |" if ablate else ""))
+        md.append(f"| rule: {rule.replace('_', ' ')} | — | {v:.2f} % |" + " — |" * len(extra))
     md += ["", f"Mean (min–max) over training seeds {args.seeds}; {args.minutes} min of training per model on this "
                f"machine; run of {seconds:.0f} s."
            + (f" Every mining run with `{args.mine_flags}`." if args.mine_flags else "")]
     return "\n".join(md)
+
+
+def pretrain(binary, args, seeds, test_index, out):
+    """Renders the synthetic Table 1's training clips (shared with bench/table1/run.py), mines
+    them with the default τ and trains one network per seed on them for --pretrain minutes.
+    Returns the row of those networks alone on the test frames and {seed: model file in out}."""
+    work = OUT / "table1"
+    seqs = [work / "clips" / f"train{7000 + i}" for i in range(args.pretrain_clips)]
+    for i, seq in enumerate(seqs):
+        synthetic.synth(binary, seq, 7000 + i, synthetic.SCENARIOS[i % len(synthetic.SCENARIOS)], 60)
+    index = synthetic.mine(binary, seqs, work / "YT_pretrain", 0)
+    row, models = {"images": synthetic.count_lines(index), "whdr": [], "runs": []}, {}
+    for seed in seeds:
+        models[seed] = out / f"model_pretrain_seed{seed}.dmd"
+        subprocess.check_call([str(binary), "depth", "train", "--train", str(index), "--out", str(models[seed]),
+                               "--minutes", str(args.pretrain), "--seed", str(seed), "--no-progress"])
+        r = json.loads(subprocess.check_output([str(binary), "depth", "eval", "--model", str(models[seed]), "--test",
+                                                str(test_index), "--json"]))
+        row["whdr"].append(r["whdr"])
+        row["runs"].append({"seed": seed, **r})
+        print(json.dumps({"pretrained": seed, "images": row["images"], "whdr": r["whdr"]}), flush=True)
+    return row, models
 
 
 def main():
@@ -101,6 +133,9 @@ def main():
     ap.add_argument("--seeds", default="0,1")
     ap.add_argument("--ablate-row-channel", action="store_true",
                     help="also train every model without the row-coordinate input, interleaved")
+    ap.add_argument("--pretrain", type=float, default=0.0,
+                    help="minutes of training on mined renders first; every model is also fine-tuned from it")
+    ap.add_argument("--pretrain-clips", type=int, default=40, help="rendered training clips for --pretrain")
     ap.add_argument("--sets", default=",".join(SETS), help="training sets to train and test (all are mined)")
     ap.add_argument("--mine-flags", default="", help="more flags for every mining run, e.g. --pose-refinement")
     ap.add_argument("--tag", default="", help="suffix of the output names")
@@ -145,6 +180,10 @@ def main():
     print(f"test set: {test_frames} frames, up to 300 GT pairs each", flush=True)
     rows, rules = [], {}
     variants = synthetic.training_variants(args.ablate_row_channel)
+    pretrained, init = None, {}
+    if args.pretrain:
+        variants.append(("_pre", None))  # flags per seed: --init that seed's pretrained model
+        pretrained, init = pretrain(binary, args, seeds, test_index, work)
     for name in names:
         if counts[name] == 0:
             rows.append({"training_set": name, "images": 0, "runs": [],
@@ -156,6 +195,7 @@ def main():
                      else sets[name])
             for tag, flags in variants:
                 model = work / f"model_{name}_seed{seed}{tag}.dmd"
+                flags = ["--init", str(init[seed])] if flags is None else flags
                 subprocess.check_call([str(binary), "depth", "train", "--train", str(index), "--out", str(model),
                                        "--minutes", str(args.minutes), "--seed", str(seed), "--no-progress", *flags])
                 r = json.loads(subprocess.check_output([str(binary), "depth", "eval", "--model", str(model), "--test",
@@ -167,12 +207,12 @@ def main():
                       flush=True)
         rows.append(row)
     seconds = time.time() - t0
-    text = table(rows, test_name, rules, args, seconds)
+    text = table(rows, test_name, rules, args, seconds, pretrained)
     print(text)
     (OUT / f"table1_real{suffix}.md").write_text(text + "\n")
     (OUT / f"table1_real{suffix}.json").write_text(json.dumps(
         {"args": vars(args), "seconds": seconds, "counts": counts, "pycolmap": col_counts,
-         "test": {"frames": test_frames}, "rows": rows, "rules": rules}, indent=1))
+         "test": {"frames": test_frames}, "rows": rows, "pretrained": pretrained, "rules": rules}, indent=1))
 
 
 if __name__ == "__main__":

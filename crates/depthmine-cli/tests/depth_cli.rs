@@ -1,5 +1,5 @@
 //! `depthmine depth train | eval | predict` on small datasets written in the YouTube3D and DIW
-//! formats, resume, and bad input.
+//! formats, resume, fine-tuning from another model, and bad input.
 
 mod common;
 use common::{depthmine, ok, s, tmp_dir};
@@ -76,7 +76,7 @@ fn write_datasets(dir: &Path, n: usize) -> (PathBuf, PathBuf) {
 }
 
 #[test]
-fn train_eval_predict_resume_and_bad_input() {
+fn train_eval_predict_resume_init_and_bad_input() {
     let dir = tmp_dir("all");
     let (index, diw) = write_datasets(&dir, 24);
     let model = dir.join("model.dmd");
@@ -108,12 +108,12 @@ fn train_eval_predict_resume_and_bad_input() {
     let text = ok(&train("6", &[]));
     assert!(text.contains("best validation WHDR"), "{text}");
     assert!(model.is_file() && model.with_extension("last").is_file());
-    let whdr = |test: &Path| -> f64 {
+    let whdr_of = |model: &Path, test: &Path| -> f64 {
         let v: serde_json::Value = serde_json::from_str(&ok(&depthmine(&[
             "depth",
             "eval",
             "--model",
-            s(&model),
+            s(model),
             "--test",
             s(test),
             "--json",
@@ -127,6 +127,7 @@ fn train_eval_predict_resume_and_bad_input() {
         assert!((20.0..80.0).contains(&rule("random")), "{v}");
         v["whdr"].as_f64().expect("whdr")
     };
+    let whdr = |test: &Path| whdr_of(&model, test);
     let (on_index, on_diw) = (whdr(&index), whdr(&diw));
     println!("WHDR: {on_index:.1} % on the YouTube3D index, {on_diw:.1} % on the DIW CSV");
     assert!(
@@ -152,6 +153,51 @@ fn train_eval_predict_resume_and_bad_input() {
         "--no-progress",
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    // --init starts from another model's weights: at learning rate 0 the fine-tuned copy scores
+    // exactly as its source (a fresh network would be near 50 %), and its file names the source.
+    let tuned = dir.join("tuned.dmd");
+    let init = |extra: &[&str]| {
+        let mut a = vec![
+            "depth",
+            "train",
+            "--train",
+            s(&index),
+            "--out",
+            s(&tuned),
+            "--size",
+            "32x48",
+            "--depth",
+            "2",
+            "--epochs",
+            "1",
+            "--learning-rate",
+            "0",
+            "--init",
+            s(&model),
+            "--no-progress",
+        ];
+        a.extend(extra);
+        depthmine(&a)
+    };
+    ok(&init(&["--width", "8"]));
+    let source = whdr(&index);
+    assert_eq!(
+        whdr_of(&tuned, &index),
+        source,
+        "the weights came from {}",
+        model.display()
+    );
+    let bytes = std::fs::read(&tuned).expect("model");
+    let header = String::from_utf8_lossy(&bytes)
+        .lines()
+        .nth(1)
+        .expect("header line")
+        .to_owned();
+    let header: serde_json::Value = serde_json::from_str(&header).expect("header json");
+    assert_eq!(header["training"]["init"].as_str(), Some(s(&model)), "{header}");
+    // Another network than the source's, or --init with --resume: refused.
+    assert_eq!(init(&["--width", "16"]).status.code(), Some(2));
+    assert_eq!(init(&["--width", "8", "--resume"]).status.code(), Some(2));
     let png = dir.join("depth.png");
     ok(&depthmine(&[
         "depth",

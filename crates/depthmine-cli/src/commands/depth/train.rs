@@ -1,12 +1,12 @@
 //! `depthmine depth train`.
 
 use std::collections::BTreeSet;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use clap::Args;
 use depthmine_depth::{
-    device_named, load_model, save_model, train, DepthTrainOptions, HourglassConfig, InputSize, Sample,
+    device_named, load_model, save_model, train, DepthModel, DepthTrainOptions, HourglassConfig, InputSize, Sample,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -55,6 +55,11 @@ pub struct DepthTrainArgs {
     /// Continue from the weights in MODEL.last (or OUT) instead of a fresh network.
     #[arg(long)]
     pub resume: bool,
+    /// Start from the weights of this model file instead of a fresh network (fine-tuning, e.g.
+    /// of a network trained on mined renders first); its network and size must be the ones asked
+    /// for. The optimiser starts afresh.
+    #[arg(long, value_name = "MODEL", conflicts_with = "resume")]
+    pub init: Option<PathBuf>,
     #[arg(long)]
     pub no_progress: bool,
 }
@@ -105,9 +110,8 @@ pub fn run(args: &DepthTrainArgs) -> Result<ExitStatus> {
     };
     options.validate().map_err(|e| CliError::bad_input(e.into()))?;
     let device = device_named(&args.device, true).map_err(|e| CliError::bad_input(e.into()))?;
-    let last = args.out.with_extension("last");
-    let start = if args.resume {
-        let from = if last.is_file() { &last } else { &args.out };
+    // The weights to start from, refused when their network or size is not the one asked for.
+    let start_model = |from: &Path| -> Result<DepthModel> {
         let m = load_model(from, &device).map_err(|e| CliError::bad_input(e.into()))?;
         if m.config != options.network || m.size != options.size {
             return Err(CliError::bad_input(anyhow::anyhow!(
@@ -120,9 +124,13 @@ pub fn run(args: &DepthTrainArgs) -> Result<ExitStatus> {
             ))
             .into());
         }
-        Some(m)
+        Ok(m)
+    };
+    let last = args.out.with_extension("last");
+    let start = if args.resume {
+        Some(start_model(if last.is_file() { &last } else { &args.out })?)
     } else {
-        None
+        args.init.as_deref().map(start_model).transpose()?
     };
     let bar = if args.no_progress {
         ProgressBar::hidden()
@@ -166,7 +174,12 @@ pub fn run(args: &DepthTrainArgs) -> Result<ExitStatus> {
     if let Some(e) = checkpoint_error {
         return Err(e.into());
     }
-    save_model(&trained.model, &args.out)?;
+    let mut model = trained.model;
+    if let (Some(from), Some(training)) = (&args.init, model.training.as_object_mut()) {
+        // Provenance: which weights the fine-tuning started from.
+        training.insert("init".into(), serde_json::json!(from.display().to_string()));
+    }
+    save_model(&model, &args.out)?;
     let best = trained
         .history
         .iter()
