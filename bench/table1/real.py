@@ -5,9 +5,10 @@ network when the training videos are real?
 1. Mines every real video in ../shared/data/video (driving, a street, a hotel walk, a room, an
    object arc, handheld and in-car clips) six ways: YT (the default τ), YT-top30 (the relative
    rule `--keep-top-fraction 0.3 --rank-per shot`, no τ), YT-top30-fused (the same ranked by
-   score and agreement, `--rank-by fused`), YT_UF (`--no-filter`), YT_UF-random
-   (random subsets of YT_UF with YT-top30's image count, one per training seed) and YT_Col (the
-   pairs planned in YT_UF reconstructed by pycolmap, then `mine --reconstructions --no-filter`).
+   score and agreement, `--rank-by fused`), YT_UF (`--no-filter`), YT_UF-random (random subsets
+   of YT_UF with YT-top30's image count, or --random-like SET's, one per training seed) and YT_Col
+   (the pairs planned in YT_UF reconstructed by pycolmap, then `mine --reconstructions
+   --no-filter`).
 2. Tests on every real RGB-D frame here (NYU, ICL-NUIM, TUM fr1/desk, TUM fr2, the TUM pairs,
    SUN3D): 300 point pairs per frame drawn from GT depth (ratio ≥ 1.02). None of these frames,
    and none of their scenes, is in a training video.
@@ -31,7 +32,7 @@ keeps argparse from reading a flag as an option), and --tag T
 writes to bench/out/table1_real_T.* so that two variants can be run back to back.
 
 Usage: python3 bench/table1/real.py [--minutes 3] [--seeds 0,1] [--ablate-row-channel] [--sets YT,YT_UF]
-       [--pretrain 6 [--pretrain-clips 40]] [--mine-flags FLAGS] [--tag T]
+       [--pretrain 6 [--pretrain-clips 40]] [--random-like YT] [--mine-flags FLAGS] [--tag T]
 Results: bench/out/table1_real[_T].{md,json}.
 """
 import argparse
@@ -136,6 +137,8 @@ def main():
     ap.add_argument("--pretrain", type=float, default=0.0,
                     help="minutes of training on mined renders first; every model is also fine-tuned from it")
     ap.add_argument("--pretrain-clips", type=int, default=40, help="rendered training clips for --pretrain")
+    ap.add_argument("--random-like", default="YT-top30", choices=[s for s in SETS if s != "YT_UF-random"],
+                    help="YT_UF-random takes this set's image count (YT: the paper's size-matched comparison)")
     ap.add_argument("--sets", default=",".join(SETS), help="training sets to train and test (all are mined)")
     ap.add_argument("--mine-flags", default="", help="more flags for every mining run, e.g. --pose-refinement")
     ap.add_argument("--tag", default="", help="suffix of the output names")
@@ -168,7 +171,7 @@ def main():
     sets["YT_Col"] = synthetic.mine(binary, videos, work / "YT_Col", 0, "--no-filter", "--reconstructions", col_records,
                                     *extra)
     counts = {k: synthetic.count_lines(v) for k, v in sets.items()}
-    counts["YT_UF-random"] = min(counts["YT-top30"], counts["YT_UF"])
+    counts["YT_UF-random"] = min(counts[args.random_like], counts["YT_UF"])
     print(f"mined ({time.time() - t0:.0f} s): {counts}; pycolmap: {col_counts}", flush=True)
     test_name = "real RGB-D (NYU, ICL, TUM fr1/fr2/pairs, SUN3D)"
     frames = real_test_frames(data)
