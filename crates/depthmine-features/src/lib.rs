@@ -18,6 +18,8 @@ mod backend;
 mod error;
 mod features;
 mod flow;
+#[cfg(any(feature = "opencv", test))]
+mod gaussian_blur;
 mod gray_image;
 mod matching;
 mod options;

@@ -27,12 +27,19 @@ const HIST_LEN: usize = (CELLS + 2) * (CELLS + 2) * HIST_ROW;
 const HIST_CAPACITY: usize = 512 + (CELLS + 3) * HIST_ROW + 2;
 const INDEX_MASK: usize = 511;
 const _: () = assert!(HIST_LEN <= INDEX_MASK);
+/// Histogram copies a row's samples vote into in turn (see [`scatter`]).
+const COPIES: usize = 4;
+type Histograms = [[f32; HIST_CAPACITY]; COPIES];
 /// Cell width in units of the keypoint's scale.
 const CELL_SCALE: f32 = 3.0;
 /// Entries are clipped at this share of the norm (Lowe's 0.2).
 const MAGNITUDE_CLIP: f32 = 0.2;
 /// The clipped vector is scaled to this norm before rounding (OpenCV's `SIFT_INT_DESCR_FCTR`).
 const INTEGER_SCALE: f32 = 512.0;
+/// A window row's arithmetic runs over its length rounded up to this many samples, the
+/// extra ones with zero gradient: rows are 10–40 samples long, and the compiler's loop
+/// remainder (up to 7 samples one at a time) otherwise costs as much as the vector body.
+pub(crate) const LANES: usize = 8;
 
 /// One level of a Gaussian scale space: row-major intensities (OpenCV's 0..255 scale).
 #[derive(Debug, Clone, Copy)]
@@ -220,8 +227,9 @@ fn describe_one(
     let weight_scale = exp_scale / (hist_width * hist_width);
     column_weights.clear();
     column_weights.extend((-radius..=radius).map(|j| exp_neg((j * j) as f32 * weight_scale)));
+    column_weights.extend([0.0; LANES]);
 
-    let mut hist = [0f32; HIST_CAPACITY];
+    let mut hist: Histograms = [[0f32; HIST_CAPACITY]; COPIES];
     for i in -radius..=radius {
         let r = py + i;
         if r <= 0 || r >= nrows - 1 {
@@ -238,22 +246,30 @@ fn describe_one(
             continue;
         };
         let len = (j1 - j0 + 1) as usize;
-        rows.reserve(len);
+        let padded = len.next_multiple_of(LANES);
+        rows.reserve(padded);
         let c0 = (px + j0) as usize;
         // The row segment with one pixel either side, and the rows above and below.
         let here = &level.row(r)[c0 - 1..c0 + len + 1];
         let above = &level.row(r - 1)[c0..c0 + len];
         let below = &level.row(r + 1)[c0..c0 + len];
-        gradients_and_coordinates(here, above, below, j0, fi, cos_t, sin_t, rows, len);
+        gradients_and_coordinates(here, above, below, j0, fi, cos_t, sin_t, rows, len, padded);
         let row_weight = exp_neg((i * i) as f32 * weight_scale);
-        let column_weight = &column_weights[(j0 + radius) as usize..][..len];
-        votes(rows, column_weight, len, kp.angle_deg, row_weight, bins_per_deg);
+        let column_weight = &column_weights[(j0 + radius) as usize..][..padded];
+        votes(rows, column_weight, padded, kp.angle_deg, row_weight, bins_per_deg);
         scatter(&mut hist, rows, len);
     }
-    finish(&mut hist, out);
+    let (first, rest) = hist.split_first_mut().expect("at least one histogram");
+    for copy in rest.iter() {
+        for (a, b) in first.iter_mut().zip(copy) {
+            *a += *b;
+        }
+    }
+    finish(first, out);
 }
 
-/// Pass 1 over a row: central-difference gradients and rotated window coordinates.
+/// Pass 1 over a row: central-difference gradients of its `len` samples (zero up to
+/// `padded`) and rotated window coordinates of all `padded`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn gradients_and_coordinates(
@@ -266,15 +282,18 @@ fn gradients_and_coordinates(
     sin_t: f32,
     rows: &mut RowBuffers,
     len: usize,
+    padded: usize,
 ) {
-    let (dx, dy) = (&mut rows.dx[..len], &mut rows.dy[..len]);
-    for (k, d) in dx.iter_mut().enumerate() {
+    let (dx, dy) = (&mut rows.dx[..padded], &mut rows.dy[..padded]);
+    for (k, d) in dx[..len].iter_mut().enumerate() {
         *d = here[k + 2] - here[k];
     }
-    for ((d, a), b) in dy.iter_mut().zip(above).zip(below) {
+    for ((d, a), b) in dy[..len].iter_mut().zip(above).zip(below) {
         *d = a - b;
     }
-    let (c_rot, r_rot) = (&mut rows.c_rot[..len], &mut rows.r_rot[..len]);
+    dx[len..].fill(0.0);
+    dy[len..].fill(0.0);
+    let (c_rot, r_rot) = (&mut rows.c_rot[..padded], &mut rows.r_rot[..padded]);
     let (i_sin, i_cos) = (fi * sin_t, fi * cos_t);
     for (k, (c, r)) in c_rot.iter_mut().zip(r_rot.iter_mut()).enumerate() {
         let fj = (j0 + k as i32) as f32;
@@ -283,8 +302,8 @@ fn gradients_and_coordinates(
     }
 }
 
-/// Pass 2 over a row: each sample's weighted magnitude, bins and eight trilinear votes
-/// (samples outside the window vote 0 into cell (0, 0)).
+/// Pass 2 over a row (`len` a multiple of [`LANES`]): each sample's weighted magnitude, bins
+/// and eight trilinear votes (samples outside the window vote 0 into cell (0, 0)).
 #[inline(always)]
 fn votes(rows: &mut RowBuffers, column_weight: &[f32], len: usize, angle_deg: f32, row_weight: f32, bins_per_deg: f32) {
     let half = (CELLS / 2) as f32;
@@ -327,9 +346,12 @@ fn votes(rows: &mut RowBuffers, column_weight: &[f32], len: usize, angle_deg: f3
     }
 }
 
-/// Pass 3 over a row: the votes into the histogram, in sample order (as OpenCV adds them).
+/// Pass 3 over a row: the votes into the histogram copies, sample `k` into copy `k % COPIES`
+/// in sample order. Neighbouring samples mostly vote into the same bins, so one histogram
+/// would chain every add on the previous one through memory; the copies are summed in
+/// [`finish`], in a fixed order.
 #[inline(always)]
-fn scatter(hist: &mut [f32; HIST_CAPACITY], rows: &RowBuffers, len: usize) {
+fn scatter(hist: &mut Histograms, rows: &RowBuffers, len: usize) {
     const ROW_STEP: usize = (CELLS + 2) * HIST_ROW;
     const MASK: usize = INDEX_MASK;
     let [v0, v1, v2, v3, v4, v5, v6, v7] = &rows.votes;
@@ -337,8 +359,7 @@ fn scatter(hist: &mut [f32; HIST_CAPACITY], rows: &RowBuffers, len: usize) {
     let (v4, v5, v6, v7) = (&v4[..len], &v5[..len], &v6[..len], &v7[..len]);
     for (k, &at) in rows.index[..len].iter().enumerate() {
         let at = at as usize & MASK;
-        // Scalar adds: two-lane adds of overlapping pairs (a sample's o0 + 1 is the next one's
-        // o0) defeat store-to-load forwarding and measured slower.
+        let hist = &mut hist[k % COPIES];
         hist[at] += v0[k];
         hist[at + 1] += v1[k];
         hist[at + HIST_ROW] += v2[k];

@@ -12,7 +12,7 @@
 use rayon::prelude::*;
 
 use crate::sift_descriptor::{
-    exp_neg, fast_atan2_deg, opposite_angle_deg, round_to_i32, small_whole_to_u32, ScaleLevel,
+    exp_neg, fast_atan2_deg, opposite_angle_deg, round_to_i32, small_whole_to_u32, ScaleLevel, LANES,
 };
 
 /// Pixels at the border of each DoG level where no extremum is looked for.
@@ -466,8 +466,13 @@ impl pulp::WithSimd for OrientationKernel<'_> {
         let (j0, j1) = ((-radius).max(1 - x0), radius.min(cols - 2 - x0));
         if j0 <= j1 {
             let len = (j1 - j0 + 1) as usize;
-            let column_weight: Vec<f32> = (j0..=j1).map(|j| exp_neg((j * j) as f32 * expf_scale)).collect();
-            let (mut value, mut bin) = (vec![0f32; len], vec![0u32; len]);
+            // The arithmetic runs over the row rounded up to whole vectors, the extra samples
+            // with zero gradient and weight (the loop remainder would cost as much as the rest).
+            let padded = len.next_multiple_of(LANES);
+            let mut column_weight: Vec<f32> = (j0..=j1).map(|j| exp_neg((j * j) as f32 * expf_scale)).collect();
+            column_weight.resize(padded, 0.0);
+            let (mut value, mut bin) = (vec![0f32; padded], vec![0u32; padded]);
+            let (mut dx, mut dy) = (vec![0f32; padded], vec![0f32; padded]);
             let c0 = (x0 + j0) as usize;
             for i in -radius..=radius {
                 let y = y0 + i;
@@ -477,9 +482,14 @@ impl pulp::WithSimd for OrientationKernel<'_> {
                 let here = &img.row(y)[c0 - 1..c0 + len + 1];
                 let (above, below) = (&img.row(y - 1)[c0..c0 + len], &img.row(y + 1)[c0..c0 + len]);
                 let row_weight = exp_neg((i * i) as f32 * expf_scale);
-                for k in 0..len {
-                    let dx = here[k + 2] - here[k];
-                    let dy = above[k] - below[k];
+                for (k, d) in dx[..len].iter_mut().enumerate() {
+                    *d = here[k + 2] - here[k];
+                }
+                for ((d, a), b) in dy[..len].iter_mut().zip(above).zip(below) {
+                    *d = a - b;
+                }
+                for k in 0..padded {
+                    let (dx, dy) = (dx[k], dy[k]);
                     let ori = fast_atan2_deg(dy, dx);
                     let b = ((n as f32 / 360.0) * ori).round_ties_even();
                     let b = if b >= n as f32 { b - n as f32 } else { b };
@@ -487,7 +497,7 @@ impl pulp::WithSimd for OrientationKernel<'_> {
                     bin[k] = small_whole_to_u32(b);
                     value[k] = (row_weight * column_weight[k]) * (dx * dx + dy * dy).sqrt();
                 }
-                for (&b, &v) in bin.iter().zip(&value) {
+                for (&b, &v) in bin[..len].iter().zip(&value[..len]) {
                     temp[2 + (b as usize).min(n - 1)] += v;
                 }
             }

@@ -16,6 +16,7 @@
 mod error;
 mod frame;
 mod image_folder;
+mod preview;
 mod shots;
 mod source;
 mod video_file;

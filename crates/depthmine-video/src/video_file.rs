@@ -1,5 +1,6 @@
 //! A video file decoded in process by FFmpeg (ffmpeg-next), one frame at a time, converted
-//! to RGB8 at the working size by swscale.
+//! to RGB8 at the working size by swscale (half-size previews of 4:2:0 frames by
+//! [`crate::preview`]).
 
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -11,6 +12,7 @@ use ffmpeg_next as ffmpeg;
 
 use crate::error::VideoError;
 use crate::frame::{Frame, FrameSize};
+use crate::preview::{half_size_rgb, Yuv420};
 use crate::source::{check_size, FrameSource, ScannedFrame, VideoOptions};
 
 /// The demuxers opened by default: video containers and raw video streams, none of which
@@ -171,6 +173,21 @@ impl VideoFile {
     /// Converts the decoded frame `next_index` to RGB8 at the working size, or at the preview
     /// size (rebuilding the scaler when the stream changes format or size mid-way).
     fn convert(&mut self, decoded: &Video, preview: bool) -> Result<Frame, VideoError> {
+        if preview {
+            if let Some(planes) = half_size_planes(decoded, self.size) {
+                return Ok(Frame {
+                    index: self.next_index,
+                    size: preview_size(self.size),
+                    rgb: half_size_rgb(&planes),
+                    time_s: decoded.timestamp().map(|t| t as f64 * self.time_base),
+                });
+            }
+        }
+        self.scale(decoded, preview)
+    }
+
+    /// [`Self::convert`] by swscale.
+    fn scale(&mut self, decoded: &Video, preview: bool) -> Result<Frame, VideoError> {
         let size = if preview { preview_size(self.size) } else { self.size };
         let key = (decoded.format(), decoded.width(), decoded.height());
         let cached = if preview {
@@ -216,6 +233,34 @@ impl VideoFile {
             time_s,
         })
     }
+}
+
+/// The 4:2:0 planes of `decoded` when its preview can be taken from them directly: the
+/// frame is at the working size, which is even, and the preview is half of it each way.
+fn half_size_planes(decoded: &Video, size: FrameSize) -> Option<Yuv420<'_>> {
+    let full_range = match decoded.format() {
+        Pixel::YUV420P => false,
+        // swscale takes the range from the format alone, so the same here.
+        Pixel::YUVJ420P => true,
+        _ => return None,
+    };
+    let (w, h) = (decoded.width(), decoded.height());
+    let half = preview_size(size);
+    if (w, h) != (size.width, size.height) || (half.width * 2, half.height * 2) != (w, h) {
+        return None;
+    }
+    let planes = Yuv420 {
+        y: decoded.data(0),
+        y_stride: decoded.stride(0),
+        u: decoded.data(1),
+        u_stride: decoded.stride(1),
+        v: decoded.data(2),
+        v_stride: decoded.stride(2),
+        width: w as usize,
+        height: h as usize,
+        full_range,
+    };
+    planes.is_consistent().then_some(planes)
 }
 
 /// The size of [`FrameSource::next_preview`]'s frames: half the working size each way,
@@ -267,5 +312,68 @@ impl FrameSource for VideoFile {
         let more = self.decode_next()?.is_some();
         self.next_index += usize::from(more);
         Ok(more)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The direct half-size previews of 4:2:0 frames against swscale's area-scaled ones, on
+    /// the real clips here (skipped when absent).
+    #[test]
+    fn direct_previews_are_swscales_to_a_few_levels() {
+        let Some(dir) = depthmine_groundtruth::locate_shared_data(Path::new(env!("CARGO_MANIFEST_DIR"))) else {
+            eprintln!("skipped: shared/data not found (set DEPTHMINE_SHARED_DATA)");
+            return;
+        };
+        let native = VideoOptions {
+            max_long_side: None,
+            ..VideoOptions::default()
+        };
+        for (name, options) in [
+            ("bikes.mp4", VideoOptions::default()),
+            ("carphone_pristine.mp4", VideoOptions::default()),
+            ("apple.mp4", native),
+        ] {
+            let mut src = VideoFile::open(&dir.join("video").join(name), &options).expect("opens");
+            let (mut histogram, mut count) = ([0u64; 256], 0u64);
+            let mut signed = 0i64;
+            for _ in 0..12 {
+                let decoded = src.decode_next().expect("decodes").expect("a frame");
+                let planes = half_size_planes(&decoded, src.size).expect("4:2:0 at the working size");
+                let direct = half_size_rgb(&planes);
+                let scaled = src.scale(&decoded, true).expect("scales");
+                assert_eq!(direct.len(), scaled.rgb.len(), "{name}");
+                for (a, b) in direct.iter().zip(&scaled.rgb) {
+                    signed += i64::from(*a) - i64::from(*b);
+                    histogram[usize::from(a.abs_diff(*b))] += 1;
+                }
+                count += direct.len() as u64;
+                src.next_index += 1;
+            }
+            let mean = histogram
+                .iter()
+                .enumerate()
+                .map(|(d, &n)| d as f64 * n as f64)
+                .sum::<f64>()
+                / count as f64;
+            let within_4 = histogram[..=4].iter().sum::<u64>() as f64 / count as f64;
+            // swscale's exact path gives 1–2 levels below the BT.601 matrix (measured on flat
+            // frames: a grey of luma 126 comes out 126 instead of 128), so the direct preview is
+            // brighter by about that, never darker on average.
+            let bias = signed as f64 / count as f64;
+            assert!(
+                mean < 2.0 && (0.0..2.0).contains(&bias),
+                "{name}: mean difference {mean}, bias {bias}"
+            );
+            // (bikes and apple: 99.9 % within 4 levels; the small, sharp carphone frames 96.3 %,
+            // where swscale's chroma, sited half a pixel off, is interpolated across edges.)
+            assert!(within_4 > 0.95, "{name}: {within_4} of the values within 4 levels");
+        }
+        // A frame that is not at the working size takes swscale's path.
+        let mut src = VideoFile::open(&dir.join("video").join("apple.mp4"), &VideoOptions::default()).expect("opens");
+        let decoded = src.decode_next().expect("decodes").expect("a frame");
+        assert!(half_size_planes(&decoded, src.size).is_none());
     }
 }

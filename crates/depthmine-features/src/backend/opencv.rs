@@ -2,7 +2,7 @@
 
 use std::sync::Mutex;
 
-use opencv::core::{no_array, KeyPoint, Mat, Size, Vector, BORDER_DEFAULT, CV_32F};
+use opencv::core::{no_array, KeyPoint, Mat, Scalar, Size, Vector, CV_32F};
 use opencv::features2d::SIFT;
 use opencv::imgproc;
 use opencv::prelude::*;
@@ -10,6 +10,7 @@ use rayon::prelude::*;
 
 use crate::error::FeatureError;
 use crate::features::{Keypoint, DESCRIPTOR_LEN};
+use crate::gaussian_blur::gaussian_blur;
 use crate::gray_image::GrayImage;
 use crate::options::{SiftCode, SiftOptions};
 use crate::sift_descriptor::{describe, opposite_angle_deg, LevelKeypoint, ScaleLevel};
@@ -141,7 +142,7 @@ const DESCRIBE_CHUNK: usize = 32;
 
 /// The Gaussian scale space `cv::SIFT` builds for `image` (which it upsamples 2× first), as its
 /// `createInitialImage` and `buildGaussianPyramid` do in OpenCV 4.6: `octaves × (layers + 3)`
-/// float images, octave −1 first.
+/// float images, octave −1 first. The blurs are [`gaussian_blur`]'s (OpenCV's bits).
 fn gaussian_pyramid(
     image: &impl MatTraitConst,
     octaves: usize,
@@ -157,9 +158,6 @@ fn gaussian_pyramid(
     let size = Size::new(gray.cols() * 2, gray.rows() * 2);
     imgproc::resize(&gray, &mut doubled, size, 0.0, 0.0, imgproc::INTER_LINEAR).map_err(cv_err)?;
     let mut base = Mat::default();
-    let blur = |src: &Mat, dst: &mut Mat, s: f64| {
-        imgproc::gaussian_blur(src, dst, Size::new(0, 0), s, s, BORDER_DEFAULT).map_err(cv_err)
-    };
     blur(&doubled, &mut base, f64::from(initial))?;
     // Blur from one layer to the next, so that layer i has σ·k^i in all.
     let k = 2f64.powf(1.0 / layers as f64);
@@ -191,6 +189,25 @@ fn gaussian_pyramid(
         }
     }
     Ok(pyramid)
+}
+
+/// `cv::GaussianBlur(src, dst, Size(0, 0), sigma, sigma)` of a float image, by
+/// [`gaussian_blur`] with OpenCV's own kernel (the same bits as OpenCV's portable build).
+fn blur(src: &Mat, dst: &mut Mat, sigma: f64) -> Result<(), FeatureError> {
+    // OpenCV's kernel size for float images: ±4σ, odd.
+    let ksize = ((sigma * 4.0 * 2.0 + 1.0).round_ties_even() as i32) | 1;
+    let kernel = imgproc::get_gaussian_kernel(ksize, sigma, CV_32F).map_err(cv_err)?;
+    let kernel = kernel.data_typed::<f32>().map_err(cv_err)?;
+    let (rows, cols) = (src.rows(), src.cols());
+    *dst = Mat::new_rows_cols_with_default(rows, cols, CV_32F, Scalar::all(0.0)).map_err(cv_err)?;
+    gaussian_blur(
+        src.data_typed::<f32>().map_err(cv_err)?,
+        cols as usize,
+        rows as usize,
+        kernel,
+        dst.data_typed_mut::<f32>().map_err(cv_err)?,
+    );
+    Ok(())
 }
 
 /// OpenCV's packed `KeyPoint::octave`: the octave (−1 = the doubled image), the layer, and the
@@ -304,6 +321,60 @@ mod tests {
             })
             .collect();
         GrayImage::from_luma8(width, height, &pixels, "texture").expect("a valid image")
+    }
+
+    #[test]
+    fn the_pyramid_blur_gives_opencvs_bits() {
+        set_portable_simd(true).expect("portable OpenCV");
+        // The pyramid's sigmas (initial blur, then layer to layer), on images as large as a
+        // frame and smaller than the kernel.
+        let sigmas = [
+            1.249_f64,
+            1.226_273_5,
+            1.545_007_7,
+            1.946_587_8,
+            2.452_547,
+            3.090_015_5,
+            0.7,
+        ];
+        let frame = texture(640, 360, 3).to_u8();
+        for (w, h) in [(640usize, 360usize), (37, 23), (9, 5), (1, 6), (16, 2), (7, 1)] {
+            // The top-left corner of the frame's texture.
+            let bytes: Vec<u8> = frame
+                .chunks_exact(640)
+                .take(h)
+                .flat_map(|row| row[..w].to_vec())
+                .collect();
+            let mat = Mat::new_rows_cols_with_data(h as i32, w as i32, &bytes).expect("a Mat");
+            let mut gray = Mat::default();
+            mat.convert_to(&mut gray, CV_32F, 1.0, 0.0).expect("converts");
+            for &sigma in &sigmas {
+                let mut theirs = Mat::default();
+                imgproc::gaussian_blur(
+                    &gray,
+                    &mut theirs,
+                    Size::new(0, 0),
+                    sigma,
+                    sigma,
+                    opencv::core::BORDER_DEFAULT,
+                )
+                .expect("OpenCV blurs");
+                let mut ours = Mat::default();
+                blur(&gray, &mut ours, sigma).expect("blurs");
+                let (a, b) = (
+                    ours.data_typed::<f32>().expect("f32"),
+                    theirs.data_typed::<f32>().expect("f32"),
+                );
+                assert_eq!(a.len(), b.len());
+                let differing = a.iter().zip(b).filter(|(x, y)| x.to_bits() != y.to_bits()).count();
+                assert_eq!(
+                    differing,
+                    0,
+                    "{w}×{h}, σ {sigma}: {differing} of {} values differ",
+                    a.len()
+                );
+            }
+        }
     }
 
     fn run(image: &GrayImage, code: SiftCode, first_octave: i32) -> (Vec<Keypoint>, Vec<f32>) {
