@@ -156,7 +156,7 @@ fn train_eval_predict_resume_init_and_bad_input() {
     // --init starts from another model's weights: at learning rate 0 the fine-tuned copy scores
     // exactly as its source (a fresh network would be near 50 %), and its file names the source.
     let tuned = dir.join("tuned.dmd");
-    let init = |extra: &[&str]| {
+    let tune = |extra: &[&str]| {
         let mut a = vec![
             "depth",
             "train",
@@ -168,16 +168,17 @@ fn train_eval_predict_resume_init_and_bad_input() {
             "32x48",
             "--depth",
             "2",
-            "--epochs",
-            "1",
             "--learning-rate",
             "0",
-            "--init",
-            s(&model),
             "--no-progress",
         ];
         a.extend(extra);
         depthmine(&a)
+    };
+    let init = |extra: &[&str]| {
+        let mut a = vec!["--epochs", "1", "--init", s(&model)];
+        a.extend(extra);
+        tune(&a)
     };
     ok(&init(&["--width", "8"]));
     let source = whdr(&index);
@@ -187,14 +188,33 @@ fn train_eval_predict_resume_init_and_bad_input() {
         "the weights came from {}",
         model.display()
     );
-    let bytes = std::fs::read(&tuned).expect("model");
-    let header = String::from_utf8_lossy(&bytes)
-        .lines()
-        .nth(1)
-        .expect("header line")
-        .to_owned();
-    let header: serde_json::Value = serde_json::from_str(&header).expect("header json");
-    assert_eq!(header["training"]["init"].as_str(), Some(s(&model)), "{header}");
+    let header_of = |path: &Path| -> serde_json::Value {
+        let bytes = std::fs::read(path).expect("model");
+        let line = String::from_utf8_lossy(&bytes)
+            .lines()
+            .nth(1)
+            .expect("header line")
+            .to_owned();
+        serde_json::from_str(&line).expect("header json")
+    };
+    // The final file and the epoch checkpoint both name the source, and a resumed
+    // fine-tuning keeps it.
+    for path in [tuned.clone(), tuned.with_extension("last")] {
+        let header = header_of(&path);
+        assert_eq!(
+            header["training"]["init"].as_str(),
+            Some(s(&model)),
+            "{}: {header}",
+            path.display()
+        );
+    }
+    ok(&tune(&["--width", "8", "--epochs", "2", "--resume"]));
+    let header = header_of(&tuned);
+    assert_eq!(
+        header["training"]["init"].as_str(),
+        Some(s(&model)),
+        "resumed: {header}"
+    );
     // Another network than the source's, or --init with --resume: refused.
     assert_eq!(init(&["--width", "16"]).status.code(), Some(2));
     assert_eq!(init(&["--width", "8", "--resume"]).status.code(), Some(2));

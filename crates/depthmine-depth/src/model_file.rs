@@ -103,8 +103,34 @@ impl ModuleMapper for Fill<'_> {
     }
 }
 
+/// `training` with `notes` set in it (a non-object `training` is kept under `"training"`).
+fn noted(training: &serde_json::Value, notes: &[(&str, serde_json::Value)]) -> serde_json::Value {
+    if notes.is_empty() {
+        return training.clone();
+    }
+    let mut object = match training {
+        serde_json::Value::Object(map) => map.clone(),
+        serde_json::Value::Null => serde_json::Map::new(),
+        other => serde_json::Map::from_iter([("training".to_string(), other.clone())]),
+    };
+    for (key, value) in notes {
+        object.insert((*key).to_string(), value.clone());
+    }
+    serde_json::Value::Object(object)
+}
+
 /// Writes `model` to `path` (atomically).
 pub fn save_model(model: &DepthModel, path: &Path) -> Result<(), DepthError> {
+    save_model_noting(model, &[], path)
+}
+
+/// [`save_model`] with `notes` added to (or replacing entries of) the header's training
+/// object, e.g. the weights a fine-tuning started from; the model itself is not changed.
+pub fn save_model_noting(
+    model: &DepthModel,
+    notes: &[(&str, serde_json::Value)],
+    path: &Path,
+) -> Result<(), DepthError> {
     let mut c = Collect {
         shapes: Vec::new(),
         data: Vec::new(),
@@ -120,7 +146,7 @@ pub fn save_model(model: &DepthModel, path: &Path) -> Result<(), DepthError> {
         height: model.size.height,
         width: model.size.width,
         shapes: c.shapes,
-        training: model.training.clone(),
+        training: noted(&model.training, notes),
     };
     let mut bytes = format!("{MAGIC}\n").into_bytes();
     bytes.extend(
@@ -303,6 +329,42 @@ mod tests {
 
     /// Model files written before the row channel existed have no `row_channel` in their
     /// header: they are the published network, and load as one.
+    #[test]
+    fn notes_go_into_the_saved_training_object_only() {
+        let dir = std::env::temp_dir().join(format!("depthmine-model-file-notes-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let device = crate::cpu_device(false);
+        let config = HourglassConfig {
+            width: 4,
+            depth: 1,
+            row_channel: true,
+        };
+        let model = DepthModel {
+            net: Hourglass::new(&config, &device),
+            config,
+            size: InputSize { width: 16, height: 16 },
+            training: serde_json::json!({"epochs": 3, "init": "old.dmd"}),
+        };
+        let path = dir.join("noted.dmd");
+        save_model_noting(&model, &[("init", serde_json::json!("source.dmd"))], &path).expect("save");
+        let loaded = load_model(&path, &device).expect("load");
+        assert_eq!(loaded.training, serde_json::json!({"epochs": 3, "init": "source.dmd"}));
+        assert_eq!(model.training["init"], "old.dmd", "the model itself is unchanged");
+        // No notes: the training object as it is; a missing one becomes an object of the notes.
+        save_model_noting(&model, &[], &path).expect("save");
+        assert_eq!(load_model(&path, &device).expect("load").training, model.training);
+        let bare = DepthModel {
+            training: serde_json::Value::Null,
+            ..model
+        };
+        save_model_noting(&bare, &[("init", serde_json::json!("s"))], &path).expect("save");
+        assert_eq!(
+            load_model(&path, &device).expect("load").training,
+            serde_json::json!({"init": "s"})
+        );
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
     #[test]
     fn a_header_without_the_row_channel_is_the_published_network() {
         let dir = std::env::temp_dir().join(format!("depthmine-model-file-row-{}", std::process::id()));

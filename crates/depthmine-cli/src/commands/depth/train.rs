@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use clap::Args;
 use depthmine_depth::{
-    device_named, load_model, save_model, train, DepthModel, DepthTrainOptions, HourglassConfig, InputSize, Sample,
+    device_named, load_model, save_model_noting, train, DepthModel, DepthTrainOptions, HourglassConfig, InputSize,
+    Sample,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -132,6 +133,14 @@ pub fn run(args: &DepthTrainArgs) -> Result<ExitStatus> {
     } else {
         args.init.as_deref().map(start_model).transpose()?
     };
+    // Provenance: the weights a fine-tuning started from, in every file it writes (the
+    // checkpoints too) and kept when it is resumed.
+    let init_source: Option<serde_json::Value> = match (&args.init, &start) {
+        (Some(from), _) => Some(serde_json::json!(from.display().to_string())),
+        (None, Some(resumed)) if args.resume => resumed.training.get("init").cloned(),
+        _ => None,
+    };
+    let notes: Vec<(&str, serde_json::Value)> = init_source.into_iter().map(|v| ("init", v)).collect();
     let bar = if args.no_progress {
         ProgressBar::hidden()
     } else {
@@ -161,7 +170,7 @@ pub fn run(args: &DepthTrainArgs) -> Result<ExitStatus> {
                     epoch.mean_loss
                 );
             }
-            if let Err(e) = save_model(model, &last) {
+            if let Err(e) = save_model_noting(model, &notes, &last) {
                 checkpoint_error.get_or_insert(e);
             }
         },
@@ -174,12 +183,7 @@ pub fn run(args: &DepthTrainArgs) -> Result<ExitStatus> {
     if let Some(e) = checkpoint_error {
         return Err(e.into());
     }
-    let mut model = trained.model;
-    if let (Some(from), Some(training)) = (&args.init, model.training.as_object_mut()) {
-        // Provenance: which weights the fine-tuning started from.
-        training.insert("init".into(), serde_json::json!(from.display().to_string()));
-    }
-    save_model(&model, &args.out)?;
+    save_model_noting(&trained.model, &notes, &args.out)?;
     let best = trained
         .history
         .iter()
