@@ -24,21 +24,33 @@ fn reflect_101(mut index: i64, len: usize) -> usize {
 }
 
 /// Blurs the row-major `width × height` image `src` into `out` by the separable symmetric
-/// `kernel` (odd length, centre in the middle) along rows, then columns.
+/// `kernel` (odd length, centre in the middle) along rows, then columns; `scratch` holds the
+/// row pass (kept by the caller, so that a pyramid allocates it once).
 ///
 /// # Panics
 /// If `kernel` has even length, or `src` or `out` is not `width × height` long.
-pub(crate) fn gaussian_blur(src: &[f32], width: usize, height: usize, kernel: &[f32], out: &mut [f32]) {
+pub(crate) fn gaussian_blur(
+    src: &[f32],
+    width: usize,
+    height: usize,
+    kernel: &[f32],
+    out: &mut [f32],
+    scratch: &mut Vec<f32>,
+) {
     assert!(kernel.len() % 2 == 1, "odd kernel");
     assert!(src.len() == width * height && out.len() == width * height, "image size");
     if width == 0 || height == 0 {
         return;
+    }
+    if scratch.len() < width * height {
+        scratch.resize(width * height, 0.0);
     }
     pulp::Arch::new().dispatch(Blur {
         src,
         width,
         height,
         kernel,
+        rows: &mut scratch[..width * height],
         out,
     });
 }
@@ -48,6 +60,7 @@ struct Blur<'a> {
     width: usize,
     height: usize,
     kernel: &'a [f32],
+    rows: &'a mut [f32],
     out: &'a mut [f32],
 }
 
@@ -61,6 +74,7 @@ impl pulp::WithSimd for Blur<'_> {
             width,
             height,
             kernel,
+            rows,
             out,
         } = self;
         // OpenCV blurs a one-pixel-wide (or -high) image only along its length.
@@ -72,7 +86,6 @@ impl pulp::WithSimd for Blur<'_> {
         let radius = row_kernel.len() / 2;
         // Rows first, every source row once (OpenCV filters each source row into a ring of
         // rows and reads the column borders from it: the same values).
-        let mut rows = vec![0f32; width * height];
         let mut padded = vec![0f32; width + 2 * radius];
         for (y, dst) in rows.chunks_exact_mut(width).enumerate() {
             let row = &src[y * width..][..width];
@@ -83,6 +96,7 @@ impl pulp::WithSimd for Blur<'_> {
             row_pass(&padded, row_kernel, dst);
         }
         let centre = &column_kernel[column_kernel.len() / 2..];
+        let rows = &*rows;
         let mut taps: Vec<(&[f32], &[f32])> = Vec::with_capacity(centre.len());
         for (y, dst) in out.chunks_exact_mut(width).enumerate() {
             let row = |offset: i64| &rows[reflect_101(y as i64 + offset, height) * width..][..width];
@@ -174,13 +188,14 @@ mod tests {
             .collect();
         let kernel: Vec<f32> = (0..17).map(|i| 1.0 / (1.0 + (i as f32 - 8.0).powi(2))).collect();
         let mut dispatched = vec![0f32; w * h];
-        gaussian_blur(&src, w, h, &kernel, &mut dispatched);
+        gaussian_blur(&src, w, h, &kernel, &mut dispatched, &mut Vec::new());
         let mut scalar = vec![1f32; w * h];
         Blur {
             src: &src,
             width: w,
             height: h,
             kernel: &kernel,
+            rows: &mut vec![0f32; w * h],
             out: &mut scalar,
         }
         .with_simd(pulp::Scalar::new());
@@ -193,12 +208,13 @@ mod tests {
         let (w, h) = (9, 7);
         let flat = vec![10.0f32; w * h];
         let mut out = vec![0f32; w * h];
-        gaussian_blur(&flat, w, h, &kernel, &mut out);
+        let mut scratch = Vec::new();
+        gaussian_blur(&flat, w, h, &kernel, &mut out, &mut scratch);
         assert!(out.iter().all(|&v| (v - 10.0).abs() < 1e-5));
         // An impulse away from the borders spreads into the kernel's outer product.
         let mut impulse = vec![0f32; w * h];
         impulse[3 * w + 4] = 1.0;
-        gaussian_blur(&impulse, w, h, &kernel, &mut out);
+        gaussian_blur(&impulse, w, h, &kernel, &mut out, &mut scratch);
         for (i, &ky) in kernel.iter().enumerate() {
             for (j, &kx) in kernel.iter().enumerate() {
                 let v = out[(1 + i) * w + 2 + j];

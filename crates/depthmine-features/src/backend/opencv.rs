@@ -158,7 +158,9 @@ fn gaussian_pyramid(
     let size = Size::new(gray.cols() * 2, gray.rows() * 2);
     imgproc::resize(&gray, &mut doubled, size, 0.0, 0.0, imgproc::INTER_LINEAR).map_err(cv_err)?;
     let mut base = Mat::default();
-    blur(&doubled, &mut base, f64::from(initial))?;
+    // The row pass's buffer, shared by every blur of the pyramid.
+    let mut scratch = Vec::new();
+    blur(&doubled, &mut base, f64::from(initial), &mut scratch)?;
     // Blur from one layer to the next, so that layer i has σ·k^i in all.
     let k = 2f64.powf(1.0 / layers as f64);
     let step: Vec<f64> = (0..layers + 3)
@@ -183,7 +185,7 @@ fn gaussian_pyramid(
                 let half = Size::new(src.cols() / 2, src.rows() / 2);
                 imgproc::resize(src, &mut dst, half, 0.0, 0.0, imgproc::INTER_NEAREST).map_err(cv_err)?;
             } else {
-                blur(&pyramid[o * (layers + 3) + i - 1], &mut dst, s)?;
+                blur(&pyramid[o * (layers + 3) + i - 1], &mut dst, s, &mut scratch)?;
             }
             pyramid.push(dst);
         }
@@ -193,7 +195,7 @@ fn gaussian_pyramid(
 
 /// `cv::GaussianBlur(src, dst, Size(0, 0), sigma, sigma)` of a float image, by
 /// [`gaussian_blur`] with OpenCV's own kernel (the same bits as OpenCV's portable build).
-fn blur(src: &Mat, dst: &mut Mat, sigma: f64) -> Result<(), FeatureError> {
+fn blur(src: &Mat, dst: &mut Mat, sigma: f64, scratch: &mut Vec<f32>) -> Result<(), FeatureError> {
     // OpenCV's kernel size for float images: ±4σ, odd.
     let ksize = ((sigma * 4.0 * 2.0 + 1.0).round_ties_even() as i32) | 1;
     let kernel = imgproc::get_gaussian_kernel(ksize, sigma, CV_32F).map_err(cv_err)?;
@@ -206,6 +208,7 @@ fn blur(src: &Mat, dst: &mut Mat, sigma: f64) -> Result<(), FeatureError> {
         rows as usize,
         kernel,
         dst.data_typed_mut::<f32>().map_err(cv_err)?,
+        scratch,
     );
     Ok(())
 }
@@ -338,6 +341,8 @@ mod tests {
             0.7,
         ];
         let frame = texture(640, 360, 3).to_u8();
+        // One row-pass buffer for every size, as in a pyramid.
+        let mut scratch = Vec::new();
         for (w, h) in [(640usize, 360usize), (37, 23), (9, 5), (1, 6), (16, 2), (7, 1)] {
             // The top-left corner of the frame's texture.
             let bytes: Vec<u8> = frame
@@ -360,7 +365,7 @@ mod tests {
                 )
                 .expect("OpenCV blurs");
                 let mut ours = Mat::default();
-                blur(&gray, &mut ours, sigma).expect("blurs");
+                blur(&gray, &mut ours, sigma, &mut scratch).expect("blurs");
                 let (a, b) = (
                     ours.data_typed::<f32>().expect("f32"),
                     theirs.data_typed::<f32>().expect("f32"),
