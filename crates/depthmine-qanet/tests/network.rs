@@ -40,9 +40,12 @@ fn toy_record(rng: &mut ChaCha8Rng, q: f64) -> ReconstructionRecord {
     }
 }
 
-/// Held by every test that trains: burn-flex's RNG is one per process (`Backend::seed` sets
-/// it), so two trainings running in parallel test threads would draw from each other's stream
-/// and a seeded training would not repeat.
+/// Held by every test that draws from burn-flex's RNG (a training, or a fresh network's
+/// initial weights): it is one per process (`Backend::seed` sets it), so a test creating a
+/// network in a parallel test thread between a training's seed and its network's
+/// initialisation would change that training's weights, and a seeded training would not
+/// repeat (seen once in CI: the two identical trainings of the pseudo-label test gave gap
+/// shares 0.894 and 0.884).
 fn training_lock() -> std::sync::MutexGuard<'static, ()> {
     static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
     LOCK.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
@@ -60,6 +63,7 @@ fn toy_set(seed: u64, n: usize) -> Vec<(RecordCues, f32)> {
 
 #[test]
 fn score_ignores_point_order_and_padding() {
+    let _rng = training_lock();
     let device = default_device(false);
     let model = depthmine_qanet::QaNet::new(&device);
     let mut rng = ChaCha8Rng::seed_from_u64(5);
@@ -155,6 +159,7 @@ fn training_learns_to_rank() {
 
 #[test]
 fn cpu_scoring_equals_the_burn_network() {
+    let _rng = training_lock();
     let device = default_device(false);
     let model = depthmine_qanet::shipped_model(&device).expect("shipped model");
     let mut rng = ChaCha8Rng::seed_from_u64(11);
