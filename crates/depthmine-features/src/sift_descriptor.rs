@@ -285,12 +285,7 @@ fn gradients_and_coordinates(
     padded: usize,
 ) {
     let (dx, dy) = (&mut rows.dx[..padded], &mut rows.dy[..padded]);
-    for (k, d) in dx[..len].iter_mut().enumerate() {
-        *d = here[k + 2] - here[k];
-    }
-    for ((d, a), b) in dy[..len].iter_mut().zip(above).zip(below) {
-        *d = a - b;
-    }
+    row_gradients(here, above, below, &mut dx[..len], &mut dy[..len]);
     dx[len..].fill(0.0);
     dy[len..].fill(0.0);
     let (c_rot, r_rot) = (&mut rows.c_rot[..padded], &mut rows.r_rot[..padded]);
@@ -299,6 +294,18 @@ fn gradients_and_coordinates(
         let fj = (j0 + k as i32) as f32;
         *c = fj * cos_t - i_sin;
         *r = fj * sin_t + i_cos;
+    }
+}
+
+/// Central differences along a window row: `dx[k] = here[k + 2] − here[k]` (`here` has one
+/// pixel more either side) and `dy[k] = above[k] − below[k]`, for `k < dx.len()`.
+#[inline(always)]
+pub(crate) fn row_gradients(here: &[f32], above: &[f32], below: &[f32], dx: &mut [f32], dy: &mut [f32]) {
+    for (k, d) in dx.iter_mut().enumerate() {
+        *d = here[k + 2] - here[k];
+    }
+    for ((d, a), b) in dy.iter_mut().zip(above).zip(below) {
+        *d = a - b;
     }
 }
 
@@ -348,8 +355,8 @@ fn votes(rows: &mut RowBuffers, column_weight: &[f32], len: usize, angle_deg: f3
 
 /// Pass 3 over a row: the votes into the histogram copies, sample `k` into copy `k % COPIES`
 /// in sample order. Neighbouring samples mostly vote into the same bins, so one histogram
-/// would chain every add on the previous one through memory; the copies are summed in
-/// [`finish`], in a fixed order.
+/// would chain every add on the previous one through memory; the copies are summed at the
+/// end of [`describe_one`], in a fixed order.
 #[inline(always)]
 fn scatter(hist: &mut Histograms, rows: &RowBuffers, len: usize) {
     const ROW_STEP: usize = (CELLS + 2) * HIST_ROW;

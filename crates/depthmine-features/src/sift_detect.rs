@@ -12,7 +12,7 @@
 use rayon::prelude::*;
 
 use crate::sift_descriptor::{
-    exp_neg, fast_atan2_deg, opposite_angle_deg, round_to_i32, small_whole_to_u32, ScaleLevel, LANES,
+    exp_neg, fast_atan2_deg, opposite_angle_deg, round_to_i32, row_gradients, small_whole_to_u32, ScaleLevel, LANES,
 };
 
 /// Pixels at the border of each DoG level where no extremum is looked for.
@@ -482,12 +482,7 @@ impl pulp::WithSimd for OrientationKernel<'_> {
                 let here = &img.row(y)[c0 - 1..c0 + len + 1];
                 let (above, below) = (&img.row(y - 1)[c0..c0 + len], &img.row(y + 1)[c0..c0 + len]);
                 let row_weight = exp_neg((i * i) as f32 * expf_scale);
-                for (k, d) in dx[..len].iter_mut().enumerate() {
-                    *d = here[k + 2] - here[k];
-                }
-                for ((d, a), b) in dy[..len].iter_mut().zip(above).zip(below) {
-                    *d = a - b;
-                }
+                row_gradients(here, above, below, &mut dx[..len], &mut dy[..len]);
                 for k in 0..padded {
                     let (dx, dy) = (dx[k], dy[k]);
                     let ori = fast_atan2_deg(dy, dx);

@@ -179,11 +179,16 @@ impl VideoFile {
                     index: self.next_index,
                     size: preview_size(self.size),
                     rgb: half_size_rgb(&planes),
-                    time_s: decoded.timestamp().map(|t| t as f64 * self.time_base),
+                    time_s: self.time_s(decoded),
                 });
             }
         }
         self.scale(decoded, preview)
+    }
+
+    /// The presentation time of `decoded`, seconds.
+    fn time_s(&self, decoded: &Video) -> Option<f64> {
+        decoded.timestamp().map(|t| t as f64 * self.time_base)
     }
 
     /// [`Self::convert`] by swscale.
@@ -225,7 +230,7 @@ impl VideoFile {
         for y in 0..h {
             packed.extend_from_slice(&data[y * stride..y * stride + w * 3]);
         }
-        let time_s = decoded.timestamp().map(|t| t as f64 * self.time_base);
+        let time_s = self.time_s(decoded);
         Ok(Frame {
             index: self.next_index,
             size,

@@ -137,7 +137,8 @@ pub fn run(args: &DepthTrainArgs) -> Result<ExitStatus> {
     // checkpoints too) and kept when it is resumed.
     let init_source: Option<serde_json::Value> = match (&args.init, &start) {
         (Some(from), _) => Some(serde_json::json!(from.display().to_string())),
-        (None, Some(resumed)) if args.resume => resumed.training.get("init").cloned(),
+        // Without --init a start model is a resumed one.
+        (None, Some(resumed)) => resumed.training.get("init").cloned(),
         _ => None,
     };
     let notes: Vec<(&str, serde_json::Value)> = init_source.into_iter().map(|v| ("init", v)).collect();
