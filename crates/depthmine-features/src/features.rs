@@ -63,16 +63,21 @@ impl Features {
         cap: usize,
         order: CapOrder,
     ) -> Self {
-        let mut rows: Vec<(Keypoint, [f32; DESCRIPTOR_LEN])> = keypoints
-            .into_iter()
-            .zip(raw.chunks_exact(DESCRIPTOR_LEN))
-            .filter_map(|(kp, d)| {
-                let mut desc = [0f32; DESCRIPTOR_LEN];
-                desc.copy_from_slice(d);
-                normalize_descriptor(&mut desc, root_sift).then_some((kp, desc))
-            })
-            .filter(|(kp, _)| kp.x.is_finite() && kp.y.is_finite())
-            .collect();
+        // Sized up front, as are the two vectors built from it below: a frame's features are
+        // held while its pairs need them, and a vector grown by doubling holds up to twice its
+        // contents.
+        let mut rows: Vec<(Keypoint, [f32; DESCRIPTOR_LEN])> = Vec::with_capacity(keypoints.len());
+        rows.extend(
+            keypoints
+                .into_iter()
+                .zip(raw.chunks_exact(DESCRIPTOR_LEN))
+                .filter_map(|(kp, d)| {
+                    let mut desc = [0f32; DESCRIPTOR_LEN];
+                    desc.copy_from_slice(d);
+                    normalize_descriptor(&mut desc, root_sift).then_some((kp, desc))
+                })
+                .filter(|(kp, _)| kp.x.is_finite() && kp.y.is_finite()),
+        );
         if rows.len() > cap {
             // Ties fall back to the position, so the kept set does not depend on the order the
             // backend listed keypoints in.
@@ -98,11 +103,14 @@ impl Features {
                 .then(a.0.angle_rad.total_cmp(&b.0.angle_rad))
         });
         rows.dedup_by(|a, b| a.0 == b.0 && a.1 == b.1);
-        let descriptors = rows.iter().flat_map(|(_, d)| d.iter().copied()).collect();
+        let mut descriptors = Vec::with_capacity(rows.len() * DESCRIPTOR_LEN);
+        for (_, d) in &rows {
+            descriptors.extend_from_slice(d);
+        }
         Self {
             width,
             height,
-            keypoints: rows.into_iter().map(|(k, _)| k).collect(),
+            keypoints: rows.iter().map(|(k, _)| *k).collect(),
             descriptors,
         }
     }

@@ -102,14 +102,24 @@ impl pulp::WithSimd for ReduceBlock<'_> {
         let mut cols = Vec::with_capacity(self.dots.len() / rows.max(1));
         for (j, column) in self.dots.chunks_exact(rows).enumerate() {
             let jj = j as u32;
-            for r in 0..rows {
-                let d = column[r];
-                let better = d > best[r];
-                second[r] = if better { best[r] } else { second[r].max(d) };
-                best_idx[r] = if better { jj } else { best_idx[r] };
-                best[r] = if better { d } else { best[r] };
+            // Zipped slices of one length, every value read and written back whatever the
+            // comparison says: no bounds check, branch or masked store is left in the loop, so
+            // it vectorises into plain loads, compares, blends and stores.
+            let lanes = column
+                .iter()
+                .zip(best.iter_mut())
+                .zip(second.iter_mut())
+                .zip(best_idx.iter_mut());
+            for (((&d, b), s), i) in lanes {
+                let (old_best, old_second, old_index) = (*b, *s, *i);
+                let better = d > old_best;
+                // Dots are finite, so this is `old_second.max(d)`.
+                let runner_up = if d > old_second { d } else { old_second };
+                *s = blend(better, old_best, runner_up);
+                *i = if better { jj } else { old_index };
+                *b = blend(better, d, old_best);
             }
-            let max = column.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            let max = column_max(column);
             let arg = column.iter().position(|&d| d == max).unwrap_or(0);
             cols.push((start + arg, max));
         }
@@ -123,6 +133,36 @@ impl pulp::WithSimd for ReduceBlock<'_> {
             cols,
         }
     }
+}
+
+/// `if take_a { a } else { b }` as a bit mask, so the compiler cannot turn it into a store
+/// that only some lanes make (a masked store is microcoded, and slow, on some CPUs).
+#[inline(always)]
+fn blend(take_a: bool, a: f32, b: f32) -> f32 {
+    let mask = 0u32.wrapping_sub(u32::from(take_a));
+    f32::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
+}
+
+/// Lanes of [`column_max`].
+const MAX_LANES: usize = 8;
+
+/// The largest dot of a column. In [`MAX_LANES`] running maxima, so it vectorises: a fold
+/// over one float chains every comparison on the one before. Dots are finite, so the order in
+/// which they are compared does not change the maximum.
+#[inline(always)]
+fn column_max(column: &[f32]) -> f32 {
+    let mut lanes = [f32::NEG_INFINITY; MAX_LANES];
+    let chunks = column.chunks_exact(MAX_LANES);
+    let tail = chunks.remainder();
+    for chunk in chunks {
+        for (m, &d) in lanes.iter_mut().zip(chunk) {
+            *m = if d > *m { d } else { *m };
+        }
+    }
+    lanes
+        .iter()
+        .chain(tail)
+        .fold(f32::NEG_INFINITY, |m, &d| if d > m { d } else { m })
 }
 
 fn distance_of_dot(dot: f32) -> f32 {
@@ -269,6 +309,23 @@ mod tests {
             assert_eq!(got, want, "mutual_check {mutual_check}");
             assert!(got.len() >= 150);
         }
+    }
+
+    #[test]
+    fn the_lane_wise_column_maximum_is_the_maximum() {
+        for len in [1, 7, 8, 9, 31, 256] {
+            for seed in 0..4 {
+                let column: Vec<f32> = (0..len).map(|k| pseudo_random(seed * 1000 + k)[0]).collect();
+                let want = column.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                assert_eq!(
+                    column_max(&column).to_bits(),
+                    want.to_bits(),
+                    "{len} values, seed {seed}"
+                );
+            }
+        }
+        assert_eq!(blend(true, 1.5, -2.0), 1.5);
+        assert_eq!(blend(false, 1.5, -2.0), -2.0);
     }
 
     #[test]

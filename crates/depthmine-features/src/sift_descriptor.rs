@@ -135,11 +135,22 @@ struct RowBuffers {
     dy: Vec<f32>,
     r_rot: Vec<f32>,
     c_rot: Vec<f32>,
+    /// Window weight of each sample (row factor × column factor).
+    weight: Vec<f32>,
     /// Histogram index of the (row, column, orientation) corner below each sample.
     index: Vec<u32>,
     /// The sample's eight trilinear votes.
     votes: [Vec<f32>; 8],
+    /// The batch's rows: where each starts in the buffers, and its samples.
+    segments: Vec<(usize, usize)>,
+    /// Samples in the batch, each row rounded up to [`LANES`].
+    batch_len: usize,
 }
+
+/// Window rows are gathered into a batch of about this many samples before the votes are
+/// computed: a row alone is 10–40 samples (2–5 vectors), too short a loop for the CPU to
+/// overlap one vector's square root, division and arctangent with the next.
+const BATCH_SAMPLES: usize = 512;
 
 impl RowBuffers {
     fn new() -> Self {
@@ -148,15 +159,24 @@ impl RowBuffers {
             dy: Vec::new(),
             r_rot: Vec::new(),
             c_rot: Vec::new(),
+            weight: Vec::new(),
             index: Vec::new(),
             votes: Default::default(),
+            segments: Vec::new(),
+            batch_len: 0,
         }
     }
 
     /// Makes room for `len` samples (the contents are overwritten before use).
     fn reserve(&mut self, len: usize) {
         if self.dx.len() < len {
-            for v in [&mut self.dx, &mut self.dy, &mut self.r_rot, &mut self.c_rot] {
+            for v in [
+                &mut self.dx,
+                &mut self.dy,
+                &mut self.r_rot,
+                &mut self.c_rot,
+                &mut self.weight,
+            ] {
                 v.resize(len, 0.0);
             }
             self.index.resize(len, 0);
@@ -247,18 +267,26 @@ fn describe_one(
         };
         let len = (j1 - j0 + 1) as usize;
         let padded = len.next_multiple_of(LANES);
-        rows.reserve(padded);
+        let at = rows.batch_len;
+        rows.reserve(at + padded);
         let c0 = (px + j0) as usize;
         // The row segment with one pixel either side, and the rows above and below.
         let here = &level.row(r)[c0 - 1..c0 + len + 1];
         let above = &level.row(r - 1)[c0..c0 + len];
         let below = &level.row(r + 1)[c0..c0 + len];
-        gradients_and_coordinates(here, above, below, j0, fi, cos_t, sin_t, rows, len, padded);
+        gradients_and_coordinates(here, above, below, j0, fi, cos_t, sin_t, rows, at, len, padded);
         let row_weight = exp_neg((i * i) as f32 * weight_scale);
         let column_weight = &column_weights[(j0 + radius) as usize..][..padded];
-        votes(rows, column_weight, padded, kp.angle_deg, row_weight, bins_per_deg);
-        scatter(&mut hist, rows, len);
+        for (w, &c) in rows.weight[at..at + padded].iter_mut().zip(column_weight) {
+            *w = row_weight * c;
+        }
+        rows.segments.push((at, len));
+        rows.batch_len = at + padded;
+        if rows.batch_len >= BATCH_SAMPLES {
+            vote_batch(&mut hist, rows, kp.angle_deg, bins_per_deg);
+        }
     }
+    vote_batch(&mut hist, rows, kp.angle_deg, bins_per_deg);
     let (first, rest) = hist.split_first_mut().expect("at least one histogram");
     for copy in rest.iter() {
         for (a, b) in first.iter_mut().zip(copy) {
@@ -268,8 +296,8 @@ fn describe_one(
     finish(first, out);
 }
 
-/// Pass 1 over a row: central-difference gradients of its `len` samples (zero up to
-/// `padded`) and rotated window coordinates of all `padded`.
+/// Pass 1 over a row, into the batch from `at`: central-difference gradients of its `len`
+/// samples (zero up to `padded`) and rotated window coordinates of all `padded`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn gradients_and_coordinates(
@@ -281,14 +309,15 @@ fn gradients_and_coordinates(
     cos_t: f32,
     sin_t: f32,
     rows: &mut RowBuffers,
+    at: usize,
     len: usize,
     padded: usize,
 ) {
-    let (dx, dy) = (&mut rows.dx[..padded], &mut rows.dy[..padded]);
+    let (dx, dy) = (&mut rows.dx[at..at + padded], &mut rows.dy[at..at + padded]);
     row_gradients(here, above, below, &mut dx[..len], &mut dy[..len]);
     dx[len..].fill(0.0);
     dy[len..].fill(0.0);
-    let (c_rot, r_rot) = (&mut rows.c_rot[..padded], &mut rows.r_rot[..padded]);
+    let (c_rot, r_rot) = (&mut rows.c_rot[at..at + padded], &mut rows.r_rot[at..at + padded]);
     let (i_sin, i_cos) = (fi * sin_t, fi * cos_t);
     for (k, (c, r)) in c_rot.iter_mut().zip(r_rot.iter_mut()).enumerate() {
         let fj = (j0 + k as i32) as f32;
@@ -309,21 +338,22 @@ pub(crate) fn row_gradients(here: &[f32], above: &[f32], below: &[f32], dx: &mut
     }
 }
 
-/// Pass 2 over a row (`len` a multiple of [`LANES`]): each sample's weighted magnitude, bins
-/// and eight trilinear votes (samples outside the window vote 0 into cell (0, 0)).
+/// Pass 2 over the batch's first `len` samples: each sample's weighted magnitude, bins and
+/// eight trilinear votes (samples outside the window vote 0 into cell (0, 0)).
 #[inline(always)]
-fn votes(rows: &mut RowBuffers, column_weight: &[f32], len: usize, angle_deg: f32, row_weight: f32, bins_per_deg: f32) {
+fn votes(rows: &mut RowBuffers, len: usize, angle_deg: f32, bins_per_deg: f32) {
     let half = (CELLS / 2) as f32;
     let [v0, v1, v2, v3, v4, v5, v6, v7] = &mut rows.votes;
     let (v0, v1, v2, v3) = (&mut v0[..len], &mut v1[..len], &mut v2[..len], &mut v3[..len]);
     let (v4, v5, v6, v7) = (&mut v4[..len], &mut v5[..len], &mut v6[..len], &mut v7[..len]);
     let (dx, dy, c_rot, r_rot) = (&rows.dx[..len], &rows.dy[..len], &rows.c_rot[..len], &rows.r_rot[..len]);
+    let window_weight = &rows.weight[..len];
     let index = &mut rows.index[..len];
     for k in 0..len {
         let rbin = (r_rot[k] + half) - 0.5;
         let cbin = (c_rot[k] + half) - 0.5;
         let inside = rbin > -1.0 && rbin < CELLS as f32 && cbin > -1.0 && cbin < CELLS as f32;
-        let weight = row_weight * column_weight[k];
+        let weight = window_weight[k];
         let magnitude = (dx[k] * dx[k] + dy[k] * dy[k]).sqrt();
         let mag = if inside { magnitude * weight } else { 0.0 };
         let rbin = if inside { rbin } else { 0.0 };
@@ -353,18 +383,19 @@ fn votes(rows: &mut RowBuffers, column_weight: &[f32], len: usize, angle_deg: f3
     }
 }
 
-/// Pass 3 over a row: the votes into the histogram copies, sample `k` into copy `k % COPIES`
+/// Pass 3 over one row of the batch (`len` samples from `from`): the votes into the histogram copies, sample `k` into copy `k % COPIES`
 /// in sample order. Neighbouring samples mostly vote into the same bins, so one histogram
 /// would chain every add on the previous one through memory; the copies are summed at the
 /// end of [`describe_one`], in a fixed order.
 #[inline(always)]
-fn scatter(hist: &mut Histograms, rows: &RowBuffers, len: usize) {
+fn scatter(hist: &mut Histograms, rows: &RowBuffers, from: usize, len: usize) {
     const ROW_STEP: usize = (CELLS + 2) * HIST_ROW;
     const MASK: usize = INDEX_MASK;
+    let r = from..from + len;
     let [v0, v1, v2, v3, v4, v5, v6, v7] = &rows.votes;
-    let (v0, v1, v2, v3) = (&v0[..len], &v1[..len], &v2[..len], &v3[..len]);
-    let (v4, v5, v6, v7) = (&v4[..len], &v5[..len], &v6[..len], &v7[..len]);
-    for (k, &at) in rows.index[..len].iter().enumerate() {
+    let (v0, v1, v2, v3) = (&v0[r.clone()], &v1[r.clone()], &v2[r.clone()], &v3[r.clone()]);
+    let (v4, v5, v6, v7) = (&v4[r.clone()], &v5[r.clone()], &v6[r.clone()], &v7[r.clone()]);
+    for (k, &at) in rows.index[r].iter().enumerate() {
         let at = at as usize & MASK;
         let hist = &mut hist[k % COPIES];
         hist[at] += v0[k];
@@ -376,6 +407,19 @@ fn scatter(hist: &mut Histograms, rows: &RowBuffers, len: usize) {
         hist[at + ROW_STEP + HIST_ROW] += v6[k];
         hist[at + ROW_STEP + HIST_ROW + 1] += v7[k];
     }
+}
+
+/// Passes 2 and 3 over the rows gathered so far, which then leave the batch. Each row is
+/// scattered on its own, its sample `k` into copy `k % COPIES`, as if it had been alone.
+#[inline(always)]
+fn vote_batch(hist: &mut Histograms, rows: &mut RowBuffers, angle_deg: f32, bins_per_deg: f32) {
+    let len = rows.batch_len;
+    votes(rows, len, angle_deg, bins_per_deg);
+    for &(from, len) in &rows.segments {
+        scatter(hist, rows, from, len);
+    }
+    rows.segments.clear();
+    rows.batch_len = 0;
 }
 
 /// Folds the wrap-around bins, clips at 0.2 of the norm and scales to integers 0..=255.

@@ -64,14 +64,21 @@ impl DenseLayer {
     }
 
     fn apply(&self, x: &Rows, relu: bool) -> Rows {
-        let mut y = Rows::zeros(x.len(), self.d_out);
+        let mut y = Rows::zeros(0, self.d_out);
+        self.apply_to(x, &mut y, relu);
+        y
+    }
+
+    /// [`Self::apply`] into `y`, reusing its memory (every output is overwritten).
+    fn apply_to(&self, x: &Rows, y: &mut Rows, relu: bool) {
+        y.cols = self.d_out;
+        y.data.resize(x.len() * self.d_out, 0.0);
         pulp::Arch::new().dispatch(LayerKernel {
             layer: self,
             x,
-            y: &mut y,
+            y,
             relu,
         });
-        y
     }
 
     /// `y = x·W + b` (then ReLU): tiles of [`TILE_ROWS`] rows × [`TILE_COLS`] outputs are
@@ -178,6 +185,60 @@ fn mlp(layers: &[DenseLayer], mut x: Rows, relu_last: bool) -> Rows {
     x
 }
 
+/// Point rows taken through every layer of the point MLP at a time: a block's activations
+/// stay in cache, and scoring a chunk holds [`POINT_BLOCK`] rows per layer instead of all of
+/// its points (~25 MiB at a thousand points per record). Each row's outputs are the same
+/// bits either way: a row is computed on its own.
+const POINT_BLOCK: usize = 256;
+
+/// Reusable buffers of the blocked point MLP.
+struct PointScratch {
+    x: Rows,
+    a: Rows,
+    b: Rows,
+}
+
+impl PointScratch {
+    fn new() -> Self {
+        Self {
+            x: Rows::zeros(0, POINT_DIM),
+            a: Rows::zeros(0, 0),
+            b: Rows::zeros(0, 0),
+        }
+    }
+}
+
+/// Max-pools the point MLP's output over `rows` (standardised point cues) into `pooled`, which
+/// the caller set to −∞.
+fn pool_points(
+    layers: &[DenseLayer],
+    mut rows: impl Iterator<Item = [f32; POINT_DIM]>,
+    scratch: &mut PointScratch,
+    pooled: &mut [f32],
+) {
+    loop {
+        let x = &mut scratch.x;
+        x.data.clear();
+        for p in rows.by_ref().take(POINT_BLOCK) {
+            x.data.extend_from_slice(&p);
+        }
+        if x.data.is_empty() {
+            return;
+        }
+        let (mut from, mut to) = (&mut scratch.a, &mut scratch.b);
+        for (k, l) in layers.iter().enumerate() {
+            l.apply_to(if k == 0 { &scratch.x } else { from }, to, true);
+            std::mem::swap(&mut from, &mut to);
+        }
+        let features: &Rows = if layers.is_empty() { &scratch.x } else { from };
+        for r in 0..features.len() {
+            for (m, &v) in pooled.iter_mut().zip(features.row(r)) {
+                *m = m.max(v);
+            }
+        }
+    }
+}
+
 /// Records per stacked batch (bounds memory; the result does not depend on it).
 const CHUNK: usize = 64;
 
@@ -187,38 +248,21 @@ impl CpuQaNet {
         let (pmask, rmask) = ablation.masks();
         let s = standardization;
         let mut out = Vec::with_capacity(cues.len());
+        let width = self.point.last().map_or(POINT_DIM, |l| l.d_out);
+        let recon_width = self.recon.last().map_or(0, |l| l.d_out);
+        let mut scratch = PointScratch::new();
         for chunk in cues.chunks(CHUNK) {
-            let total: usize = chunk.iter().map(|c| c.points.len().max(1)).sum();
-            // A record without points takes one (unused) row; it pools to −1, as burn's masked
-            // padding does.
-            let mut x = Rows::zeros(total, POINT_DIM);
-            let mut row = 0;
-            for c in chunk {
-                for p in &c.points {
-                    x.row_mut(row).copy_from_slice(&s.point(p, &pmask));
-                    row += 1;
-                }
-                row += usize::from(c.points.is_empty());
-            }
-            let features = mlp(&self.point, x, true);
-            let width = features.cols;
-            let recon_width = self.recon.last().map_or(0, |l| l.d_out);
             let mut joined = Rows::zeros(chunk.len(), width + recon_width);
-            let mut start = 0;
             for (i, c) in chunk.iter().enumerate() {
-                let n = c.points.len().max(1);
                 let pooled = &mut joined.row_mut(i)[..width];
                 if c.points.is_empty() {
+                    // A record without points pools to −1, as burn's masked padding does.
                     pooled.fill(-1.0);
                 } else {
                     pooled.fill(f32::NEG_INFINITY);
-                    for r in start..start + n {
-                        for (m, &v) in pooled.iter_mut().zip(features.row(r)) {
-                            *m = m.max(v);
-                        }
-                    }
+                    let rows = c.points.iter().map(|p| s.point(p, &pmask));
+                    pool_points(&self.point, rows, &mut scratch, pooled);
                 }
-                start += n;
             }
             let mut r = Rows::zeros(chunk.len(), RECON_DIM);
             for (i, c) in chunk.iter().enumerate() {
@@ -316,5 +360,45 @@ mod tests {
         let reversed: Vec<RecordCues> = all.iter().rev().cloned().collect();
         let back = model.cpu.score(&reversed, st, ab);
         assert!(back.iter().rev().zip(&batch).all(|(a, b)| a.to_bits() == b.to_bits()));
+    }
+
+    /// The point MLP taken a block of rows at a time pools to the bits of the whole point
+    /// matrix through each layer in turn, for records shorter than, as long as and longer than
+    /// a block.
+    #[test]
+    fn blocked_point_pooling_is_the_whole_matrix_pooled() {
+        let model = crate::model_file::from_json(SHIPPED_MODEL_JSON, "shipped", &crate::default_device(false))
+            .expect("shipped model");
+        let (pmask, _) = model.ablation.masks();
+        let mut scratch = PointScratch::new();
+        for (k, n) in [1, POINT_BLOCK - 1, POINT_BLOCK, POINT_BLOCK + 1, 3 * POINT_BLOCK + 17]
+            .into_iter()
+            .enumerate()
+        {
+            let c = cues(100 + k as u32, n);
+            let rows: Vec<[f32; POINT_DIM]> = c
+                .points
+                .iter()
+                .map(|p| model.standardization.point(p, &pmask))
+                .collect();
+            let whole = Rows {
+                cols: POINT_DIM,
+                data: rows.iter().flatten().copied().collect(),
+            };
+            let features = mlp(&model.cpu.point, whole, true);
+            let mut want = vec![f32::NEG_INFINITY; features.cols];
+            for r in 0..features.len() {
+                for (m, &v) in want.iter_mut().zip(features.row(r)) {
+                    *m = m.max(v);
+                }
+            }
+            let mut got = vec![f32::NEG_INFINITY; features.cols];
+            pool_points(&model.cpu.point, rows.into_iter(), &mut scratch, &mut got);
+            assert!(
+                got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{n} points"
+            );
+            assert!(got.iter().all(|v| v.is_finite()), "every output pooled ({n} points)");
+        }
     }
 }
