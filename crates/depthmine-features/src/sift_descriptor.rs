@@ -342,13 +342,50 @@ pub(crate) fn row_gradients(here: &[f32], above: &[f32], below: &[f32], dx: &mut
 /// eight trilinear votes (samples outside the window vote 0 into cell (0, 0)).
 #[inline(always)]
 fn votes(rows: &mut RowBuffers, len: usize, angle_deg: f32, bins_per_deg: f32) {
-    let half = (CELLS / 2) as f32;
     let [v0, v1, v2, v3, v4, v5, v6, v7] = &mut rows.votes;
-    let (v0, v1, v2, v3) = (&mut v0[..len], &mut v1[..len], &mut v2[..len], &mut v3[..len]);
-    let (v4, v5, v6, v7) = (&mut v4[..len], &mut v5[..len], &mut v6[..len], &mut v7[..len]);
-    let (dx, dy, c_rot, r_rot) = (&rows.dx[..len], &rows.dy[..len], &rows.c_rot[..len], &rows.r_rot[..len]);
-    let window_weight = &rows.weight[..len];
-    let index = &mut rows.index[..len];
+    vote_samples(
+        [
+            &rows.dx[..len],
+            &rows.dy[..len],
+            &rows.c_rot[..len],
+            &rows.r_rot[..len],
+            &rows.weight[..len],
+        ],
+        &mut v0[..len],
+        &mut v1[..len],
+        &mut v2[..len],
+        &mut v3[..len],
+        &mut v4[..len],
+        &mut v5[..len],
+        &mut v6[..len],
+        &mut v7[..len],
+        &mut rows.index[..len],
+        angle_deg,
+        bins_per_deg,
+    );
+}
+
+/// [`votes`] on the buffers as separate slices: as arguments the compiler knows the outputs
+/// overlap nothing, so it neither checks for overlap before the vector loop nor reloads an
+/// output it has just written.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn vote_samples(
+    [dx, dy, c_rot, r_rot, window_weight]: [&[f32]; 5],
+    v0: &mut [f32],
+    v1: &mut [f32],
+    v2: &mut [f32],
+    v3: &mut [f32],
+    v4: &mut [f32],
+    v5: &mut [f32],
+    v6: &mut [f32],
+    v7: &mut [f32],
+    index: &mut [u32],
+    angle_deg: f32,
+    bins_per_deg: f32,
+) {
+    let half = (CELLS / 2) as f32;
+    let len = index.len();
     for k in 0..len {
         let rbin = (r_rot[k] + half) - 0.5;
         let cbin = (c_rot[k] + half) - 0.5;

@@ -116,9 +116,9 @@ pub fn detect(gauss: &[ScaleLevel<'_>], params: &DetectParams) -> Vec<DetectedKe
     let mut found: Vec<DetectedKeypoint> = tasks
         .par_iter()
         .flat_map_iter(|&(o, layer, r0, r1)| {
-            let mut out = Vec::new();
+            let (mut out, mut scratch) = (Vec::new(), Scratch::default());
             for r in r0..r1 {
-                scan_row(gauss, &dog, o, layer, r, threshold, params, &mut out);
+                scan_row(gauss, &dog, o, layer, r, threshold, params, &mut scratch, &mut out);
             }
             out
         })
@@ -139,6 +139,15 @@ pub fn detect(gauss: &[ScaleLevel<'_>], params: &DetectParams) -> Vec<DetectedKe
     found
 }
 
+/// Buffers a detection task reuses from row to row (their contents never carry over): the
+/// candidates of a row. (Not the orientation histogram's sample rows: in reused vectors the
+/// compiler can no longer tell them apart and their loop stops vectorising, 25 % more
+/// detection time.)
+#[derive(Default)]
+struct Scratch {
+    candidates: Vec<u32>,
+}
+
 /// The extrema of DoG row `r` of octave `o`, layer `layer`, refined and oriented into `out`.
 #[allow(clippy::too_many_arguments)]
 fn scan_row<'a>(
@@ -149,6 +158,7 @@ fn scan_row<'a>(
     r: i32,
     threshold: f32,
     params: &DetectParams,
+    scratch: &mut Scratch,
     out: &mut Vec<DetectedKeypoint>,
 ) {
     let per_dog = params.octave_layers + 2;
@@ -166,9 +176,10 @@ fn scan_row<'a>(
             && [c[0], c[2], n[0], n[1], n[2], p[0], p[1], p[2]].into_iter().all(row3)
     };
     let border = BORDER as usize;
-    let mut candidates = Vec::new();
-    same_layer_candidates(c, border, w - border, threshold, &mut candidates);
-    for x in candidates {
+    let candidates = &mut scratch.candidates;
+    candidates.clear();
+    same_layer_candidates(c, border, w - border, threshold, candidates);
+    for &x in candidates.iter() {
         let x = x as usize;
         if !is_extremum(x, c[1][x]) {
             continue;
@@ -193,6 +204,9 @@ fn same_layer_candidates(rows: [&[f32]; 3], from: usize, to: usize, threshold: f
         out,
     });
 }
+
+/// Pixels of a row flagged at a time by [`same_layer_candidates`].
+const FLAG_CHUNK: usize = 256;
 
 struct SameLayer<'a, 'b> {
     rows: [&'a [f32]; 3],
@@ -219,25 +233,32 @@ impl pulp::WithSimd for SameLayer<'_, '_> {
         }
         let max = |a: f32, b: f32| if a > b { a } else { b };
         let min = |a: f32, b: f32| if a < b { a } else { b };
-        let mut flags = vec![0u8; to - from];
-        for (k, flag) in flags.iter_mut().enumerate() {
-            let x = from + k;
-            let v = here[x];
-            let (a0, a1, a2) = (above[x - 1], above[x], above[x + 1]);
-            let (b0, b1, b2) = (below[x - 1], below[x], below[x + 1]);
-            let (h0, h2) = (here[x - 1], here[x + 1]);
-            let hi = max(max(max(a0, a1), max(a2, h0)), max(max(h2, b0), max(b1, b2)));
-            let lo = min(min(min(a0, a1), min(a2, h0)), min(min(h2, b0), min(b1, b2)));
-            let keep = (v > threshold && v >= hi) | (v < -threshold && v <= lo);
-            *flag = u8::from(keep);
+        // The flags of a stretch of the row on the stack, not a vector per row.
+        let mut flags = [0u8; FLAG_CHUNK];
+        let mut start = from;
+        while start < to {
+            let end = (start + FLAG_CHUNK).min(to);
+            let flags = &mut flags[..end - start];
+            for (k, flag) in flags.iter_mut().enumerate() {
+                let x = start + k;
+                let v = here[x];
+                let (a0, a1, a2) = (above[x - 1], above[x], above[x + 1]);
+                let (b0, b1, b2) = (below[x - 1], below[x], below[x + 1]);
+                let (h0, h2) = (here[x - 1], here[x + 1]);
+                let hi = max(max(max(a0, a1), max(a2, h0)), max(max(h2, b0), max(b1, b2)));
+                let lo = min(min(min(a0, a1), min(a2, h0)), min(min(h2, b0), min(b1, b2)));
+                let keep = (v > threshold && v >= hi) | (v < -threshold && v <= lo);
+                *flag = u8::from(keep);
+            }
+            out.extend(
+                flags
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, &f)| f != 0)
+                    .map(|(k, _)| (start + k) as u32),
+            );
+            start = end;
         }
-        out.extend(
-            flags
-                .iter()
-                .enumerate()
-                .filter(|(_, &f)| f != 0)
-                .map(|(k, _)| (from + k) as u32),
-        );
     }
 }
 
