@@ -420,10 +420,10 @@ fn vote_samples(
     }
 }
 
-/// Pass 3 over one row of the batch (`len` samples from `from`): the votes into the histogram copies, sample `k` into copy `k % COPIES`
-/// in sample order. Neighbouring samples mostly vote into the same bins, so one histogram
-/// would chain every add on the previous one through memory; the copies are summed at the
-/// end of [`describe_one`], in a fixed order.
+/// Pass 3 over one row of the batch (`len` samples from `from`): the votes into the histogram
+/// copies, sample `k` into copy `k % COPIES` in sample order. Neighbouring samples mostly vote
+/// into the same bins, so one histogram would chain every add on the previous one through
+/// memory; the copies are summed at the end of [`describe_one`], in a fixed order.
 #[inline(always)]
 fn scatter(hist: &mut Histograms, rows: &RowBuffers, from: usize, len: usize) {
     const ROW_STEP: usize = (CELLS + 2) * HIST_ROW;

@@ -116,9 +116,10 @@ pub fn detect(gauss: &[ScaleLevel<'_>], params: &DetectParams) -> Vec<DetectedKe
     let mut found: Vec<DetectedKeypoint> = tasks
         .par_iter()
         .flat_map_iter(|&(o, layer, r0, r1)| {
-            let (mut out, mut scratch) = (Vec::new(), Scratch::default());
+            // One candidate buffer per task, reused from row to row.
+            let (mut out, mut candidates) = (Vec::new(), Vec::new());
             for r in r0..r1 {
-                scan_row(gauss, &dog, o, layer, r, threshold, params, &mut scratch, &mut out);
+                scan_row(gauss, &dog, o, layer, r, threshold, params, &mut candidates, &mut out);
             }
             out
         })
@@ -139,16 +140,8 @@ pub fn detect(gauss: &[ScaleLevel<'_>], params: &DetectParams) -> Vec<DetectedKe
     found
 }
 
-/// Buffers a detection task reuses from row to row (their contents never carry over): the
-/// candidates of a row. (Not the orientation histogram's sample rows: in reused vectors the
-/// compiler can no longer tell them apart and their loop stops vectorising, 25 % more
-/// detection time.)
-#[derive(Default)]
-struct Scratch {
-    candidates: Vec<u32>,
-}
-
-/// The extrema of DoG row `r` of octave `o`, layer `layer`, refined and oriented into `out`.
+/// The extrema of DoG row `r` of octave `o`, layer `layer`, refined and oriented into `out`
+/// (`candidates` is a buffer; what it holds on entry is discarded).
 #[allow(clippy::too_many_arguments)]
 fn scan_row<'a>(
     gauss: &[ScaleLevel<'_>],
@@ -158,7 +151,7 @@ fn scan_row<'a>(
     r: i32,
     threshold: f32,
     params: &DetectParams,
-    scratch: &mut Scratch,
+    candidates: &mut Vec<u32>,
     out: &mut Vec<DetectedKeypoint>,
 ) {
     let per_dog = params.octave_layers + 2;
@@ -176,7 +169,6 @@ fn scan_row<'a>(
             && [c[0], c[2], n[0], n[1], n[2], p[0], p[1], p[2]].into_iter().all(row3)
     };
     let border = BORDER as usize;
-    let candidates = &mut scratch.candidates;
     candidates.clear();
     same_layer_candidates(c, border, w - border, threshold, candidates);
     for &x in candidates.iter() {
@@ -492,6 +484,8 @@ impl pulp::WithSimd for OrientationKernel<'_> {
             let padded = len.next_multiple_of(LANES);
             let mut column_weight: Vec<f32> = (j0..=j1).map(|j| exp_neg((j * j) as f32 * expf_scale)).collect();
             column_weight.resize(padded, 0.0);
+            // Fresh per keypoint, not reused: in reused vectors the compiler can no longer tell
+            // these apart and the loop below loses its vector code (25 % more detection time).
             let (mut value, mut bin) = (vec![0f32; padded], vec![0u32; padded]);
             let (mut dx, mut dy) = (vec![0f32; padded], vec![0f32; padded]);
             let c0 = (x0 + j0) as usize;
