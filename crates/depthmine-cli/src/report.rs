@@ -8,29 +8,31 @@ use std::fmt::Write as _;
 use anyhow::{Context, Result};
 use depthmine_dataset::manifest::{ImageRecord, StageTimings, VideoManifest, VideoStatus};
 use depthmine_dataset::{read_npy_f32, write_atomically, Layout, PairRejection};
-use depthmine_mine::{draw_pairs, encode_jpeg_rgb};
+use depthmine_mine::pairs_svg;
 
 const GALLERY: usize = 24;
-/// Widest gallery image, pixels: over twice the 280 CSS px it is shown at (sharp on high-DPI
-/// screens), and the width most mined frames have, so those are not resampled (a 640→560
-/// resize cost as much as the encoding it saved). A 1296×720 frame is shrunk 2× each way.
-const GALLERY_MAX_WIDTH: u32 = 640;
-
-/// `image` shrunk to at most [`GALLERY_MAX_WIDTH`] columns (aspect kept; image-rs's fast
-/// area-averaging `thumbnail`); narrower ones as they are.
-fn thumbnail(image: image::RgbImage) -> image::RgbImage {
-    if image.width() <= GALLERY_MAX_WIDTH {
-        return image;
-    }
-    let height = (u64::from(image.height()) * u64::from(GALLERY_MAX_WIDTH) / u64::from(image.width())).max(1) as u32;
-    image::imageops::thumbnail(&image, GALLERY_MAX_WIDTH, height)
-}
+/// The width a gallery image is shown at, CSS pixels.
+const GALLERY_WIDTH_CSS: u32 = 280;
 
 fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
+}
+
+/// A relative path as a URL path: every byte but the unreserved ones and `/` percent-encoded
+/// (video folders are named after input files, which may hold `#`, `?`, `%` or spaces).
+fn url_path(path: &str) -> String {
+    let mut url = String::with_capacity(path.len());
+    for b in path.bytes() {
+        if b.is_ascii_alphanumeric() || b"-._~/".contains(&b) {
+            url.push(char::from(b));
+        } else {
+            let _ = write!(url, "%{b:02X}");
+        }
+    }
+    url
 }
 
 fn add_timings(total: &mut StageTimings, t: &StageTimings) {
@@ -85,7 +87,7 @@ fn totals(manifests: &[VideoManifest]) -> Totals {
 const HEAD: &str = "<!doctype html><html><head><meta charset=\"utf-8\"><title>depthmine report</title><style>\
      body{font-family:sans-serif;margin:2em;max-width:1200px}table{border-collapse:collapse;margin:1em 0}\
      td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}td:first-child,th:first-child{text-align:left}\
-     .g{display:flex;flex-wrap:wrap;gap:8px}.g figure{margin:0;font-size:12px}.g img{max-width:280px}</style></head><body>";
+     .g{display:flex;flex-wrap:wrap;gap:8px}.g figure{margin:0;font-size:12px;width:280px}.g svg{display:block}</style></head><body>";
 
 /// Writes `report.html` (and its gallery images under `report/`).
 pub fn write_report(layout: &Layout, manifests: &[VideoManifest], tau: Option<f64>) -> Result<()> {
@@ -117,7 +119,9 @@ pub fn write_report(layout: &Layout, manifests: &[VideoManifest], tau: Option<f6
     inputs_section(&mut html, manifests);
     gallery_section(&mut html, layout, manifests)?;
     html.push_str("</body></html>\n");
-    Ok(write_atomically(&layout.report(), html.as_bytes())?)
+    write_atomically(&layout.report(), html.as_bytes())?;
+    remove_old_thumbnails(layout);
+    Ok(())
 }
 
 fn counts_section(html: &mut String, inputs: usize, t: &Totals) {
@@ -325,34 +329,51 @@ fn gallery_images(manifests: &[VideoManifest]) -> Vec<&ImageRecord> {
     gallery
 }
 
+/// Removes the gallery thumbnails (`report/*.jpg`) that reports of 0.6.0 and earlier wrote: the report
+/// no longer shows them. Best effort: a file that cannot be removed stays, unused.
+fn remove_old_thumbnails(layout: &Layout) {
+    let Ok(entries) = std::fs::read_dir(layout.path("report")) else {
+        return;
+    };
+    for path in entries.filter_map(|e| e.ok()).map(|e| e.path()) {
+        if path.extension().is_some_and(|e| e == "jpg") {
+            std::fs::remove_file(&path).ok();
+        }
+    }
+}
+
+/// The gallery: each image shown from the dataset itself with its pairs drawn over it in SVG
+/// (no thumbnails to decode, draw and encode: that was ~6 % of mining a 5 s clip).
 fn gallery_section(html: &mut String, layout: &Layout, manifests: &[VideoManifest]) -> Result<()> {
     html.push_str("<h2>Kept frames</h2><div class=\"g\">");
     for r in gallery_images(manifests) {
-        let rel = format!("report/{}_{:06}.jpg", r.video_id, r.frame);
-        // A gallery image that cannot be read or drawn is left out (the dataset is what counts).
-        let (Ok(img), Ok(ann)) = (
-            image::open(layout.path(&r.image_path)),
-            read_npy_f32(&layout.path(&r.annotation_path)),
+        // An image whose annotation cannot be read or drawn is left out (the dataset is what
+        // counts), as is one whose file is gone.
+        if !layout.path(&r.image_path).is_file() {
+            continue;
+        }
+        let Ok(ann) = read_npy_f32(&layout.path(&r.annotation_path)) else {
+            continue;
+        };
+        let Ok(svg) = pairs_svg(
+            &esc(&url_path(&r.image_path)),
+            r.width,
+            r.height,
+            &ann,
+            80,
+            GALLERY_WIDTH_CSS,
         ) else {
             continue;
         };
-        // Pair coordinates are fractions of the image, so they are drawn on the thumbnail.
-        let Ok(drawn) = draw_pairs(&thumbnail(img.to_rgb8()), &ann, 80) else {
-            continue;
-        };
-        if let Ok(bytes) = encode_jpeg_rgb(drawn.as_raw(), drawn.width(), drawn.height(), 85) {
-            write_atomically(&layout.path(&rel), &bytes)?;
-            let _ = write!(
-                html,
-                "<figure><img src=\"{}\"><figcaption>{} frame {} (with {}) score {:.3}, {} pairs</figcaption></figure>",
-                esc(&rel),
-                esc(&r.video_id),
-                r.frame,
-                r.paired_frame,
-                r.score,
-                r.num_pairs
-            );
-        }
+        let _ = write!(
+            html,
+            "<figure>{svg}<figcaption>{} frame {} (with {}) score {:.3}, {} pairs</figcaption></figure>",
+            esc(&r.video_id),
+            r.frame,
+            r.paired_frame,
+            r.score,
+            r.num_pairs
+        );
     }
     html.push_str("</div>");
     Ok(())
@@ -363,17 +384,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn thumbnails_shrink_wide_frames_only_and_keep_the_aspect() {
-        let wide = thumbnail(image::RgbImage::from_pixel(1296, 720, image::Rgb([10, 200, 30])));
-        assert_eq!((wide.width(), wide.height()), (640, 355));
+    fn url_paths_escape_what_a_url_reserves() {
         assert_eq!(
-            wide.get_pixel(320, 177).0,
-            [10, 200, 30],
-            "colours survive the averaging"
+            url_path("images/clip-1_a.b~/000012.jpg"),
+            "images/clip-1_a.b~/000012.jpg"
         );
-        let usual = thumbnail(image::RgbImage::new(640, 360));
-        assert_eq!((usual.width(), usual.height()), (640, 360));
-        let strip = thumbnail(image::RgbImage::new(5000, 1));
-        assert_eq!((strip.width(), strip.height()), (640, 1), "never zero rows");
+        assert_eq!(url_path("images/my clip#2?%/x.jpg"), "images/my%20clip%232%3F%25/x.jpg");
+        assert_eq!(url_path("images/é/x.jpg"), "images/%C3%A9/x.jpg");
     }
 }

@@ -245,26 +245,33 @@ fn real_clips_mine_into_a_valid_dataset() {
     assert!(out.join("report.html").is_file());
     let report = std::fs::read_to_string(out.join("report.html")).expect("report");
     assert!(
-        report.contains("τ = 5.610") && report.contains("<img src=\"report/"),
+        report.contains("τ = 5.610") && report.contains("<svg"),
         "histogram with τ and a gallery"
     );
     assert!(report.contains("pre-screen before SIFT"), "the screen's stage time");
-    // Gallery images are thumbnails that decode (shown at 280 CSS px, written at most 640 wide).
-    let mut gallery = 0;
-    for entry in std::fs::read_dir(out.join("report")).expect("report/") {
-        let path = entry.expect("entry").path();
-        if path.extension().is_some_and(|e| e == "jpg") {
-            let thumb = image::open(&path).expect("a gallery image decodes");
-            assert!(
-                thumb.width() <= 640 && thumb.width() > 0,
-                "{}: {} wide",
-                path.display(),
-                thumb.width()
-            );
-            gallery += 1;
-        }
+    // Gallery entries show the dataset's own images (no thumbnails written) with their pairs
+    // drawn over them: every href is a written image, and each entry has its points.
+    let hrefs: Vec<&str> = report
+        .split("<image href=\"")
+        .skip(1)
+        .map(|rest| &rest[..rest.find('"').expect("closing quote")])
+        .collect();
+    assert!(!hrefs.is_empty(), "a gallery entry");
+    for href in &hrefs {
+        assert!(href.starts_with("images/") && out.join(href).is_file(), "{href}");
     }
-    assert!(gallery > 0, "a gallery image is written");
+    assert!(
+        report.matches("<circle ").count() >= 2 * hrefs.len(),
+        "each gallery image has its pairs' points"
+    );
+    assert!(
+        !std::fs::read_dir(out.join("report")).expect("report/").any(|e| e
+            .expect("entry")
+            .path()
+            .extension()
+            .is_some_and(|x| x == "jpg")),
+        "no thumbnails"
+    );
     // bikes.mp4 has reconstructions sharing a frame: their agreement is in the report and the
     // summary, split at τ.
     assert!(report.contains("Cross-reconstruction agreement (no GT)") && report.contains("score &lt; τ"));

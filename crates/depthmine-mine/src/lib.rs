@@ -49,7 +49,7 @@ mod scorer;
 mod shard;
 mod video_job;
 
-pub use draw::{draw_pairs, BadAnnotation};
+pub use draw::{draw_pairs, pairs_svg, BadAnnotation};
 pub use error::MineError;
 pub use external::{ExternalRecords, InputRecords, Reconstructor};
 pub use frame_choice::{BestPerFrame, Candidate};
