@@ -149,7 +149,7 @@ pub fn normalize_descriptor(d: &mut [f32], root_sift: bool) -> bool {
         }
     }
     for v in d.iter_mut() {
-        *v = (*v * DESCRIPTOR_STEPS).round() / DESCRIPTOR_STEPS;
+        *v = crate::round::round_half_away(*v * DESCRIPTOR_STEPS) / DESCRIPTOR_STEPS;
     }
     true
 }

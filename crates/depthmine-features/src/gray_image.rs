@@ -125,7 +125,7 @@ impl GrayImage {
     pub fn to_u8(&self) -> Vec<u8> {
         self.pixels
             .iter()
-            .map(|&v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)
+            .map(|&v| crate::round::round_half_away(v.clamp(0.0, 1.0) * 255.0) as u8)
             .collect()
     }
 

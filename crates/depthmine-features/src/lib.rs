@@ -23,6 +23,7 @@ mod gaussian_blur;
 mod gray_image;
 mod matching;
 mod options;
+mod round;
 #[cfg(any(feature = "opencv", test))]
 mod sift_descriptor;
 #[cfg(any(feature = "opencv", test))]

@@ -104,3 +104,36 @@ fn bad_sizes_and_options_are_errors() {
     };
     assert!(bad.validate().is_err());
 }
+
+/// The derivatives are Scharr's at every inner pixel, as written out per index, to the bit,
+/// and 0 on the border; on sizes down to 3×3 and a level too small to have an inside.
+#[test]
+fn scharr_derivatives_match_the_formula_to_the_bit() {
+    for (w, h) in [(37usize, 11usize), (3, 3), (2, 5)] {
+        let pixels: Vec<f32> = (0..w * h).map(|i| ((i * 7919) % 251) as f32 * 0.37).collect();
+        let level = Level::new(w, h, pixels.clone());
+        let p = |x: usize, y: usize| pixels[y * w + x];
+        for y in 0..h {
+            for x in 0..w {
+                let (dx, dy) = if x == 0 || y == 0 || x + 1 >= w || y + 1 >= h {
+                    (0.0, 0.0)
+                } else {
+                    (
+                        (3.0 * (p(x + 1, y - 1) - p(x - 1, y - 1) + p(x + 1, y + 1) - p(x - 1, y + 1))
+                            + 10.0 * (p(x + 1, y) - p(x - 1, y)))
+                            / 32.0,
+                        (3.0 * (p(x - 1, y + 1) - p(x - 1, y - 1) + p(x + 1, y + 1) - p(x + 1, y - 1))
+                            + 10.0 * (p(x, y + 1) - p(x, y - 1)))
+                            / 32.0,
+                    )
+                };
+                let i = y * w + x;
+                assert_eq!(
+                    (level.dx[i].to_bits(), level.dy[i].to_bits()),
+                    (f32::to_bits(dx), f32::to_bits(dy)),
+                    "{w}×{h} at ({x}, {y})"
+                );
+            }
+        }
+    }
+}
