@@ -89,7 +89,7 @@ const HEAD: &str = "<!doctype html><html><head><meta charset=\"utf-8\"><title>de
      td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}td:first-child,th:first-child{text-align:left}\
      .g{display:flex;flex-wrap:wrap;gap:8px}.g figure{margin:0;font-size:12px;width:280px}.g svg{display:block}</style></head><body>";
 
-/// Writes `report.html` (and its gallery images under `report/`).
+/// Writes `report.html` (and its score histogram as `report/scores.png`).
 pub fn write_report(layout: &Layout, manifests: &[VideoManifest], tau: Option<f64>) -> Result<()> {
     let t = totals(manifests);
     let mut html = String::from(HEAD);
@@ -329,8 +329,8 @@ fn gallery_images(manifests: &[VideoManifest]) -> Vec<&ImageRecord> {
     gallery
 }
 
-/// Removes the gallery thumbnails (`report/*.jpg`) that reports of 0.6.0 and earlier wrote: the report
-/// no longer shows them. Best effort: a file that cannot be removed stays, unused.
+/// Removes the gallery thumbnails (`report/*.jpg`) that reports of 0.6.0 and earlier wrote:
+/// the report no longer shows them. Best effort: a file that cannot be removed stays, unused.
 fn remove_old_thumbnails(layout: &Layout) {
     let Ok(entries) = std::fs::read_dir(layout.path("report")) else {
         return;
@@ -343,13 +343,13 @@ fn remove_old_thumbnails(layout: &Layout) {
 }
 
 /// The gallery: each image shown from the dataset itself with its pairs drawn over it in SVG
-/// (no thumbnails to decode, draw and encode: that was ~6 % of mining a 5 s clip).
+/// (no thumbnails to decode, draw and encode: that was ~5 % of mining a 5 s clip).
 fn gallery_section(html: &mut String, layout: &Layout, manifests: &[VideoManifest]) -> Result<()> {
     html.push_str("<h2>Kept frames</h2><div class=\"g\">");
     for r in gallery_images(manifests) {
         // An image whose annotation cannot be read or drawn is left out (the dataset is what
-        // counts), as is one whose file is gone.
-        if !layout.path(&r.image_path).is_file() {
+        // counts), as is one whose file is gone or whose record has no size.
+        if r.width == 0 || r.height == 0 || !layout.path(&r.image_path).is_file() {
             continue;
         }
         let Ok(ann) = read_npy_f32(&layout.path(&r.annotation_path)) else {
