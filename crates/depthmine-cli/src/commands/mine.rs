@@ -106,7 +106,8 @@ pub struct MineArgs {
     pub min_flow_px: f32,
     /// Frames decoded ahead on a thread of their own while the last segment's pairs are
     /// reconstructed (with more than one job thread; 0 decodes in line). Same output; bounds the
-    /// extra memory (at 1296×720, 300 frames: ~70 MiB more peak RSS, ~20 % less wall time on 2 cores).
+    /// extra memory (a 1296×720 clip, 100 frames: ~15 MiB more peak RSS than in line, ~15 %
+    /// less wall time on 2 cores).
     #[arg(long, default_value_t = MineOptions::DEFAULT_DECODE_AHEAD_FRAMES)]
     pub decode_ahead: usize,
     /// At most this many pairs per shot (default: no cap; a shot gives one pair per
