@@ -285,8 +285,9 @@ impl MineOptions {
     /// segment. A whole segment (300, the default until 2026-12-22) overlapped no more of a
     /// long video's decoding (10-minute 720p clip, 2 cores: 60–71 s wall either way, 78 s in
     /// line) but let peak memory grow with the video's length, as the decoder's lead at the
-    /// pass's busiest moment varied: 250–260 MiB against 233–234 for the 1-minute clip
-    /// (1.07–1.11×), with 100 frames 226–227 against 218 (1.04×; `docs/benchmarks.md`).
+    /// pass's busiest moment varied: 250–260 MiB against 228–244 for the 1-minute clip
+    /// (1.07× by medians), with 100 frames 224–227 against 216–218 (1.04×;
+    /// `docs/benchmarks.md`).
     pub const DEFAULT_DECODE_AHEAD_FRAMES: usize = 100;
 
     /// The defaults with the SIFT implementation `backend`.
