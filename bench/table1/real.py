@@ -21,6 +21,10 @@ With --ablate-row-channel every model is also trained without the network's row-
 (`depth train --no-row-channel`, the published hourglass), interleaved with the default one so both
 meet the same machine, and the table gets a column for it.
 
+With --row-prior every model is also trained with its output starting as the rule "the lower
+point is closer" (`depth train --row-prior`: a learned gain on the row, the head at zero),
+interleaved with the default one, and the table gets a column for it.
+
 With --pretrain M a network is first trained for M minutes per seed on renders (the synthetic
 Table 1's training clips, seeds 7000…, mined with the default τ: our own pipeline's labels, no real
 data) and every model is also trained from that network's weights (`depth train --init`),
@@ -31,7 +35,7 @@ With --mine-flags=FLAGS every mining run gets FLAGS too (e.g. --mine-flags=--pos
 keeps argparse from reading a flag as an option), and --tag T
 writes to bench/out/table1_real_T.* so that two variants can be run back to back.
 
-Usage: python3 bench/table1/real.py [--minutes 3] [--seeds 0,1] [--ablate-row-channel] [--sets YT,YT_UF]
+Usage: python3 bench/table1/real.py [--minutes 3] [--seeds 0,1] [--ablate-row-channel] [--row-prior] [--sets YT,YT_UF]
        [--pretrain 6 [--pretrain-clips 40]] [--random-like YT] [--mine-flags FLAGS] [--tag T]
 Results: bench/out/table1_real[_T].{md,json}.
 """
@@ -89,6 +93,7 @@ def real_test_frames(data):
 
 def table(rows, test_name, rules, args, seconds, pretrained=None):
     extra = ([("whdr_no_row", " without the row channel |")] if args.ablate_row_channel else []) + (
+        [("whdr_prior", " starting as the rule (`--row-prior`) |")] if args.row_prior else []) + (
         [("whdr_pre", " fine-tuned from the renders' network |")] if args.pretrain else [])
     md = [f"| Training set (real videos) | images | WHDR {test_name} |" + "".join(c[1] for c in extra),
           "|---|---|---|" + "---|" * len(extra)]
@@ -134,6 +139,8 @@ def main():
     ap.add_argument("--seeds", default="0,1")
     ap.add_argument("--ablate-row-channel", action="store_true",
                     help="also train every model without the row-coordinate input, interleaved")
+    ap.add_argument("--row-prior", action="store_true",
+                    help="also train every model starting as the lower-is-closer rule, interleaved")
     ap.add_argument("--pretrain", type=float, default=0.0,
                     help="minutes of training on mined renders first; every model is also fine-tuned from it")
     ap.add_argument("--pretrain-clips", type=int, default=40, help="rendered training clips for --pretrain")
@@ -182,7 +189,7 @@ def main():
     test_index, test_frames = synthetic.make_test_set("real", frames, test_dir, 2)
     print(f"test set: {test_frames} frames, up to 300 GT pairs each", flush=True)
     rows, rules = [], {}
-    variants = synthetic.training_variants(args.ablate_row_channel)
+    variants = synthetic.training_variants(args.ablate_row_channel, args.row_prior)
     pretrained, init = None, {}
     if args.pretrain:
         variants.append(("_pre", None))  # flags per seed: --init that seed's pretrained model

@@ -22,6 +22,9 @@ Usage: python3 bench/table1/run.py [--clips 40] [--test-clips 8] [--frames 60] [
        python3 bench/table1/run.py --sets YT,YT_UF-random --seeds 0 --ablate-row-channel
            # each model also trained without the row-coordinate input (`depth train --no-row-channel`,
            # the published hourglass), interleaved; results in bench/out/table1-row-ablation.{md,json}
+       python3 bench/table1/run.py --sets YT,YT_UF-random --seeds 0,1 --row-prior
+           # each model also trained starting as "the lower point is closer" (`depth train --row-prior`),
+           # interleaved; results in bench/out/table1-row-prior.{md,json}
 """
 import argparse
 import csv
@@ -184,10 +187,12 @@ def cell(v):
     return f"{statistics.mean(v):.2f} % ({min(v):.2f}–{max(v):.2f})" if len(v) > 1 else f"{v[0]:.2f} %"
 
 
-def training_variants(ablate_row_channel):
+def training_variants(ablate_row_channel, row_prior=False):
     """(tag of the model file and of its row's `whdr{tag}` key, extra `depth train` flags) per model
-    trained for one set and seed: the default network, and without the row channel if asked."""
-    return [("", [])] + ([("_no_row", ["--no-row-channel"])] if ablate_row_channel else [])
+    trained for one set and seed: the default network, without the row channel and with the row
+    prior (`depth train --row-prior`) if asked."""
+    return ([("", [])] + ([("_no_row", ["--no-row-channel"])] if ablate_row_channel else [])
+            + ([("_prior", ["--row-prior"])] if row_prior else []))
 
 
 def table(rows, names, args, sessions):
@@ -195,6 +200,8 @@ def table(rows, names, args, sessions):
     columns = [(n, "whdr", f"WHDR {n}") for n in names]
     if ablate:
         columns += [(n, "whdr_no_row", f"WHDR {n} without the row channel") for n in names]
+    if getattr(args, "row_prior", False):
+        columns += [(n, "whdr_prior", f"WHDR {n} starting as the rule") for n in names]
     md = ["| Training set | paper: WHDR on DIW | images | pairs agreeing with GT | "
           + " | ".join(c[2] for c in columns) + " |",
           "|---|---|---|---|" + "---|" * len(columns)]
@@ -274,6 +281,9 @@ def main():
     ap.add_argument("--ablate-row-channel", action="store_true",
                     help="also train every model without the row-coordinate input, interleaved "
                          "(results in bench/out/table1-row-ablation.{md,json})")
+    ap.add_argument("--row-prior", action="store_true",
+                    help="also train every model starting as the lower-is-closer rule, interleaved "
+                         "(results in bench/out/table1-row-prior.{md,json})")
     args = ap.parse_args()
     seeds = [int(x) for x in args.seeds.split(",")]
     names_to_train = args.sets.split(",")
@@ -281,9 +291,10 @@ def main():
         sys.exit(f"unknown training sets in --sets {args.sets}; known: {SETS}")
     if args.append and names_to_train != SETS:
         sys.exit("--append adds seeds to every row of the last table: not with --sets")
-    if args.ablate_row_channel and (args.append or args.retable):
-        sys.exit("--ablate-row-channel writes a table of its own: not with --append or --retable")
-    stem = "table1-row-ablation" if args.ablate_row_channel else "table1"
+    if (args.ablate_row_channel or args.row_prior) and (args.append or args.retable):
+        sys.exit("--ablate-row-channel and --row-prior write a table of their own: not with --append or --retable")
+    stem = ("table1-row-ablation" if args.ablate_row_channel else "table1-row-prior" if args.row_prior
+            else "table1")
     ensure_venv()
     from colmap_pairs import reconstruct_planned_pairs
 
@@ -331,7 +342,7 @@ def main():
     names = list(tests)
     rows = []
     t = time.time()
-    variants = training_variants(args.ablate_row_channel)
+    variants = training_variants(args.ablate_row_channel, args.row_prior)
     for name in names_to_train:
         row = {"training_set": name, "images": counts[name], "runs": [],
                **{f"whdr{tag}": {n: [] for n in names} for tag, _ in variants}}

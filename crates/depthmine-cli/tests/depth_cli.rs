@@ -218,6 +218,13 @@ fn train_eval_predict_resume_init_and_bad_input() {
     // Another network than the source's, or --init with --resume: refused.
     assert_eq!(init(&["--width", "16"]).status.code(), Some(2));
     assert_eq!(init(&["--width", "8", "--resume"]).status.code(), Some(2));
+    assert_eq!(init(&["--width", "8", "--row-prior"]).status.code(), Some(2));
+    // --row-prior: untrained (learning rate 0), the network is the rule "the lower point is
+    // closer", which these toy labels are (a fresh network without it ranks near chance).
+    ok(&tune(&["--width", "8", "--epochs", "1", "--row-prior"]));
+    assert_eq!(header_of(&tuned)["config"]["row_prior"], true);
+    let untrained = whdr_of(&tuned, &index);
+    assert!(untrained < 5.0, "an untrained row-prior network scores {untrained} %");
     let png = dir.join("depth.png");
     ok(&depthmine(&[
         "depth",

@@ -28,7 +28,7 @@ pub use data::{
 };
 pub use error::DepthError;
 pub use loss::{ranking_loss, ranking_loss_reference, PairIndices};
-pub use model::{Hourglass, HourglassConfig, InputSize};
+pub use model::{Hourglass, HourglassConfig, InputSize, ROW_PRIOR_INITIAL_GAIN};
 pub use model_file::{load_model, model_from_bytes, save_model, save_model_noting, DepthModel};
 pub use rules::{rule_whdr, DepthRule};
 pub use train::{evaluate, predict, train, DepthMap, DepthTrainOptions, EpochReport, TrainedDepth};

@@ -9,10 +9,18 @@
 //! in the image is closer" only from the zero padding at the borders, yet that one cue alone
 //! beats every network trained here on the real RGB-D frames (docs/benchmarks.md, Table 1 on
 //! real footage). Only the row: the training flips are horizontal, so a column carries nothing.
+//!
+//! The row channel gives the network the means to learn that cue, not a start from it. With a
+//! few hundred mined images it does not get there, so the output may also start as the rule
+//! itself (`row_prior`): a learned gain times "higher in the image is farther" is added to the
+//! head, whose weights start at zero. The untrained network then orders every pair of points on
+//! different rows as "the lower point is closer" does, and training moves away from the rule only
+//! where the mined pairs disagree with it.
 
-use burn::module::Module;
+use burn::module::{Module, Param};
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::pool::{MaxPool2d, MaxPool2dConfig};
+use burn::nn::Initializer;
 use burn::nn::{GroupNorm, GroupNormConfig, PaddingConfig2d};
 use burn::tensor::activation::relu;
 use burn::tensor::module::interpolate;
@@ -31,7 +39,17 @@ pub struct HourglassConfig {
     /// files written before it existed say nothing and load as false.
     #[serde(default)]
     pub row_channel: bool,
+    /// The output starts as "the lower point is closer" ([`ROW_PRIOR_INITIAL_GAIN`] times
+    /// "higher is farther", a learned gain) and the head starts at zero. Default false; model
+    /// files written before it existed say nothing and load as false.
+    #[serde(default)]
+    pub row_prior: bool,
 }
+
+/// The row prior's gain before training: the output difference between the top and the bottom
+/// row. 1 keeps the ranking loss of a pair 0.3 of the height apart at ln(1 + e^−0.3) ≈ 0.55, far
+/// from saturated, so the loss can still move the gain either way.
+pub const ROW_PRIOR_INITIAL_GAIN: f32 = 1.0;
 
 impl Default for HourglassConfig {
     fn default() -> Self {
@@ -39,6 +57,7 @@ impl Default for HourglassConfig {
             width: 16,
             depth: 4,
             row_channel: true,
+            row_prior: false,
         }
     }
 }
@@ -130,6 +149,8 @@ pub struct Hourglass {
     pool: MaxPool2d,
     /// Whether [`Hourglass::forward`] appends the row channel (a constant, not a parameter).
     row_channel: bool,
+    /// The row prior's learned gain (`[1]`), when the configuration asks for it.
+    row_prior_gain: Option<Param<Tensor<1>>>,
 }
 
 /// `[batch, 1, height, width]`: each pixel centre's row, (y + 0.5) / height − 0.5.
@@ -150,22 +171,42 @@ impl Hourglass {
             down: (0..config.depth).map(|l| Block::new(c(l), c(l + 1), device)).collect(),
             bottom: Block::new(c(config.depth), c(config.depth), device),
             up: (0..config.depth).map(|l| Block::new(c(l + 1), c(l), device)).collect(),
-            head: Conv2dConfig::new([c(0), 1], [3, 3])
-                .with_padding(PaddingConfig2d::Same)
-                .init(device),
+            head: {
+                let head = Conv2dConfig::new([c(0), 1], [3, 3]).with_padding(PaddingConfig2d::Same);
+                // With the prior the untrained output is the prior alone.
+                if config.row_prior {
+                    head.with_initializer(Initializer::Zeros)
+                } else {
+                    head
+                }
+                .init(device)
+            },
             pool: MaxPool2dConfig::new([2, 2]).init(),
             row_channel: config.row_channel,
+            row_prior_gain: config.row_prior.then(|| {
+                Param::from_tensor(Tensor::<1>::from_data(
+                    TensorData::new(vec![ROW_PRIOR_INITIAL_GAIN], [1]),
+                    device,
+                ))
+            }),
         }
+    }
+
+    /// The row prior's learned gain (output difference from the top row to the bottom one), or
+    /// `None` without the prior.
+    pub fn row_prior_gain(&self) -> Option<f32> {
+        let gain = self.row_prior_gain.as_ref()?.val().into_data();
+        gain.try_to_vec::<f32>().ok()?.first().copied()
     }
 
     /// `[B, 3, H, W]` images in [0, 1] → `[B, 1, H, W]` depth-like values (larger = farther).
     pub fn forward(&self, images: Tensor<4>) -> Tensor<4> {
         // Centre the input: the network sees roughly zero-mean pixels.
         let mut x = images - 0.5;
+        let [b, _, h, w] = x.dims();
+        let rows = (self.row_channel || self.row_prior_gain.is_some()).then(|| row_coordinates(b, h, w, &x.device()));
         if self.row_channel {
-            let [b, _, h, w] = x.dims();
-            let rows = row_coordinates(b, h, w, &x.device());
-            x = Tensor::cat(vec![x, rows], 1);
+            x = Tensor::cat(vec![x, rows.clone().expect("rows")], 1);
         }
         let mut x = self.stem.forward(x);
         let mut skips = Vec::with_capacity(self.skip.len());
@@ -182,7 +223,12 @@ impl Hourglass {
             );
             x = up.forward(upsampled) + skip;
         }
-        self.head.forward(x)
+        let out = self.head.forward(x);
+        match (&self.row_prior_gain, rows) {
+            // Rows run from −0.5 (top) to 0.5 (bottom): higher in the image is farther.
+            (Some(gain), Some(rows)) => out - rows * gain.val().reshape([1, 1, 1, 1]),
+            _ => out,
+        }
     }
 }
 
@@ -212,6 +258,7 @@ mod tests {
             width: 8,
             depth: 2,
             row_channel,
+            row_prior: false,
         };
         let net = Hourglass::new(&config, &device);
         let grey = Tensor::<4>::from_data(TensorData::new(vec![0.3f32; 3 * 128 * 32], [1, 3, 128, 32]), &device);
@@ -225,5 +272,41 @@ mod tests {
         assert_eq!(a, b, "a convolution alone cannot tell these rows apart");
         let (a, b) = interior_rows(true);
         assert!((a - b).abs() > 1e-6, "rows 48 and 80 gave {a} and {b}");
+    }
+
+    #[test]
+    fn an_untrained_row_prior_network_is_the_lower_is_closer_rule() {
+        let device = crate::cpu_device(false);
+        let config = HourglassConfig {
+            width: 8,
+            depth: 2,
+            row_channel: true,
+            row_prior: true,
+        };
+        let net = Hourglass::new(&config, &device);
+        // A textured image: without the prior the network's output would vary with it.
+        let (h, w) = (32usize, 24usize);
+        let pixels: Vec<f32> = (0..3 * h * w).map(|i| ((i * 37) % 101) as f32 / 100.0).collect();
+        let out = values(net.forward(Tensor::<4>::from_data(TensorData::new(pixels, [1, 3, h, w]), &device)));
+        for y in 0..h {
+            for x in 0..w {
+                assert_eq!(out[y * w + x], out[y * w], "row {y} is not constant");
+            }
+            if y > 0 {
+                // Larger is farther: every higher row is farther than every lower one.
+                assert!(out[(y - 1) * w] > out[y * w], "row {} ≤ row {y}", y - 1);
+            }
+        }
+        // And without the prior the same network is not (rows vary along their length).
+        let plain = Hourglass::new(
+            &HourglassConfig {
+                row_prior: false,
+                ..config
+            },
+            &device,
+        );
+        let pixels: Vec<f32> = (0..3 * h * w).map(|i| ((i * 37) % 101) as f32 / 100.0).collect();
+        let out = values(plain.forward(Tensor::<4>::from_data(TensorData::new(pixels, [1, 3, h, w]), &device)));
+        assert!((0..w).any(|x| out[x] != out[0]));
     }
 }

@@ -269,13 +269,26 @@ mod tests {
         saved_model_with(dir, true)
     }
 
-    fn saved_model_with(dir: &Path, row_channel: bool) -> (std::path::PathBuf, Vec<u8>) {
-        let device = crate::cpu_device(false);
-        let config = HourglassConfig {
+    /// A fresh folder for one test (`name` keeps tests apart) and the plain CPU device.
+    fn scratch(name: &str) -> (std::path::PathBuf, Device) {
+        let dir = std::env::temp_dir().join(format!("depthmine-model-file-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        (dir, crate::cpu_device(false))
+    }
+
+    /// The smallest network (width 4, depth 1).
+    fn tiny(row_channel: bool, row_prior: bool) -> HourglassConfig {
+        HourglassConfig {
             width: 4,
             depth: 1,
             row_channel,
-        };
+            row_prior,
+        }
+    }
+
+    fn saved_model_with(dir: &Path, row_channel: bool) -> (std::path::PathBuf, Vec<u8>) {
+        let device = crate::cpu_device(false);
+        let config = tiny(row_channel, false);
         let model = DepthModel {
             net: Hourglass::new(&config, &device),
             config,
@@ -300,10 +313,8 @@ mod tests {
     /// Issue #12, finding 7: a 0×0 size panicked in `predict`, a huge one aborted in allocation.
     #[test]
     fn a_header_that_lies_is_an_error_not_a_panic() {
-        let dir = std::env::temp_dir().join(format!("depthmine-model-file-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let (dir, device) = scratch("lies");
         let (path, bytes) = saved_model(&dir);
-        let device = crate::cpu_device(false);
         assert!(load_model(&path, &device).is_ok());
         type Edit = Box<dyn Fn(&mut serde_json::Value)>;
         let cases: [(&str, Edit); 4] = [
@@ -327,18 +338,10 @@ mod tests {
         std::fs::remove_dir_all(&dir).ok();
     }
 
-    /// Model files written before the row channel existed have no `row_channel` in their
-    /// header: they are the published network, and load as one.
     #[test]
     fn notes_go_into_the_saved_training_object_only() {
-        let dir = std::env::temp_dir().join(format!("depthmine-model-file-notes-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let device = crate::cpu_device(false);
-        let config = HourglassConfig {
-            width: 4,
-            depth: 1,
-            row_channel: true,
-        };
+        let (dir, device) = scratch("notes");
+        let config = tiny(true, false);
         let model = DepthModel {
             net: Hourglass::new(&config, &device),
             config,
@@ -365,11 +368,11 @@ mod tests {
         std::fs::remove_dir_all(&dir).ok();
     }
 
+    /// Model files written before the row channel existed have no `row_channel` in their
+    /// header: they are the published network, and load as one.
     #[test]
     fn a_header_without_the_row_channel_is_the_published_network() {
-        let dir = std::env::temp_dir().join(format!("depthmine-model-file-row-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let device = crate::cpu_device(false);
+        let (dir, device) = scratch("row");
         let strip = |h: &mut serde_json::Value| {
             h["config"].as_object_mut().unwrap().remove("row_channel");
         };
@@ -384,6 +387,61 @@ mod tests {
         std::fs::write(&path, with_header(&new, strip)).unwrap();
         let e = load_model(&path, &device).expect_err("shapes differ").to_string();
         assert!(e.contains("old.dmd"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// The row prior's gain is a parameter like any other: saved, loaded, and the loaded network
+    /// computes what the saved one did.
+    #[test]
+    fn a_row_prior_model_round_trips_with_its_gain() {
+        let (dir, device) = scratch("prior");
+        let config = tiny(true, true);
+        // A gain other than the initial one, so a load that ignored it would show.
+        struct Scale;
+        impl ModuleMapper for Scale {
+            fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+                param.map(|t| if t.dims() == [1; D] { t * 3.0 } else { t })
+            }
+        }
+        let net = Hourglass::new(&config, &device).map(&mut Scale);
+        let model = DepthModel {
+            net,
+            config,
+            size: InputSize { width: 16, height: 16 },
+            training: serde_json::Value::Null,
+        };
+        let path = dir.join("prior.dmd");
+        save_model(&model, &path).expect("save");
+        let loaded = load_model(&path, &device).expect("load");
+        assert!(loaded.config.row_prior);
+        let image = Tensor::<4>::from_data(
+            TensorData::new(
+                (0..3 * 256).map(|i| (i % 7) as f32 / 7.0).collect::<Vec<f32>>(),
+                [1, 3, 16, 16],
+            ),
+            &device,
+        );
+        let out = |m: &DepthModel| m.net.forward(image.clone()).into_data().try_to_vec::<f32>().unwrap();
+        let (a, b) = (out(&model), out(&loaded));
+        assert_eq!(a, b);
+        // The head starts at zero: the output is the prior alone, 3 × the initial gain from
+        // the top row's centre to the bottom row's (15/16 of the height apart).
+        let span = a[0] - a[15 * 16];
+        let expected = 3.0 * crate::ROW_PRIOR_INITIAL_GAIN * 15.0 / 16.0;
+        assert!(
+            (span - expected).abs() < 1e-5,
+            "top − bottom {span}, expected {expected}"
+        );
+        // Without the flag the gain is one parameter too many: an error, not garbage.
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::write(
+            &path,
+            with_header(&bytes, |h| {
+                h["config"].as_object_mut().unwrap().remove("row_prior");
+            }),
+        )
+        .unwrap();
+        assert!(load_model(&path, &device).is_err());
         std::fs::remove_dir_all(&dir).ok();
     }
 }

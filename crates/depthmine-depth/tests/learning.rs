@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use depthmine_depth::{
     cpu_device, load_model, predict, save_model, train, AugmentOptions, DepthTrainOptions, HourglassConfig, InputSize,
-    PointPair, Sample,
+    PointPair, Sample, ROW_PRIOR_INITIAL_GAIN,
 };
 use image::{Rgb, RgbImage};
 use rand::{Rng, SeedableRng};
@@ -75,11 +75,21 @@ fn train_rule(dir: &Path, red_far: bool) -> (depthmine_depth::TrainedDepth, Vec<
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let train_set: Vec<Sample> = (0..48).map(|k| toy_sample(dir, k, red_far, &mut rng)).collect();
     let val: Vec<Sample> = (100..116).map(|k| toy_sample(dir, k, red_far, &mut rng)).collect();
+    train_on(train_set, val, false)
+}
+
+/// Trains the toy network (the row prior on or off) on `train_set` for 40 epochs.
+fn train_on(
+    train_set: Vec<Sample>,
+    val: Vec<Sample>,
+    row_prior: bool,
+) -> (depthmine_depth::TrainedDepth, Vec<Sample>, Vec<f64>) {
     let options = DepthTrainOptions {
         size: InputSize { width: 32, height: 32 },
         network: HourglassConfig {
             width: 8,
             depth: 2,
+            row_prior,
             ..Default::default()
         },
         epochs: 40,
@@ -151,4 +161,57 @@ fn a_few_hundred_steps_learn_either_rule_and_the_model_round_trips() {
             .to_string();
         assert!(e.contains("bad.dmd"), "{e}");
     }
+}
+
+/// The row prior is where training starts, not a constraint: on pairs that say the opposite of
+/// "the lower point is closer" (the lower point is farther, whatever the image shows), a network
+/// that starts as the rule (WHDR near 100 % on them) learns the opposite.
+#[test]
+fn a_row_prior_network_learns_a_rule_that_contradicts_it() {
+    let dir = tmp("prior");
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let sample = |k: usize, rng: &mut ChaCha8Rng| {
+        let mut s = toy_sample(&dir, k, true, rng);
+        s.pairs = (0..40)
+            .map(|_| {
+                let (y_a, y_b) = loop {
+                    let (a, b) = (rng.random_range(0.05f32..0.95), rng.random_range(0.05f32..0.95));
+                    if (a - b).abs() > 0.1 {
+                        break (a, b);
+                    }
+                };
+                PointPair {
+                    y_a,
+                    x_a: rng.random_range(0.05..0.95),
+                    y_b,
+                    x_b: rng.random_range(0.05..0.95),
+                    // +1: A is farther, here when it is the lower point.
+                    relation: if y_a > y_b { 1 } else { -1 },
+                }
+            })
+            .collect();
+        s
+    };
+    let train_set: Vec<Sample> = (0..48).map(|k| sample(k, &mut rng)).collect();
+    let val: Vec<Sample> = (100..116).map(|k| sample(k, &mut rng)).collect();
+    let rule = depthmine_depth::rule_whdr(&val, depthmine_depth::DepthRule::LowerIsCloser, 0).whdr;
+    assert!(rule > 99.0, "the pairs contradict the rule: {rule} %");
+    let (trained, _, _) = train_on(train_set, val, true);
+    let best_whdr = trained
+        .history
+        .iter()
+        .filter_map(|e| e.val_whdr)
+        .fold(f64::INFINITY, f64::min);
+    let gain = trained
+        .model
+        .net
+        .row_prior_gain()
+        .expect("a row-prior network has a gain");
+    println!("row prior against its rule: best validation WHDR {best_whdr:.1} %, gain {gain:.3}");
+    assert!(
+        best_whdr < 25.0,
+        "validation WHDR {best_whdr} must end far below the rule's {rule}"
+    );
+    // The gain is learned, and these pairs pull it down.
+    assert!(gain < ROW_PRIOR_INITIAL_GAIN, "gain {gain}");
 }

@@ -39,6 +39,11 @@ pub struct DepthTrainArgs {
     /// Leave out the row-coordinate input channel (the network of Chen et al. 2016 as published).
     #[arg(long)]
     pub no_row_channel: bool,
+    /// Start the output as the rule "the lower point is closer" (a learned gain on the row,
+    /// the head at zero), so that training moves away from the rule only where the mined pairs
+    /// disagree with it.
+    #[arg(long)]
+    pub row_prior: bool,
     #[arg(long, default_value_t = 10, conflicts_with = "minutes")]
     pub epochs: usize,
     /// Train for this long instead of a number of epochs.
@@ -97,6 +102,7 @@ pub fn run(args: &DepthTrainArgs) -> Result<ExitStatus> {
             width: args.width,
             depth: args.depth,
             row_channel: !args.no_row_channel,
+            row_prior: args.row_prior,
         },
         epochs: if args.minutes.is_some() {
             usize::MAX
