@@ -15,7 +15,9 @@
 //! itself (`row_prior`): a learned gain times "higher in the image is farther" is added to the
 //! head, whose weights start at zero. The untrained network then orders every pair of points on
 //! different rows as "the lower point is closer" does, and training moves away from the rule only
-//! where the mined pairs disagree with it.
+//! where the mined pairs disagree with it. Measured (docs/benchmarks.md, Table 1): it helps
+//! networks trained on renders and hurts those trained on the real videos here, whose mined
+//! pairs contradict the rule more often than the real test frames do, so it is off by default.
 
 use burn::module::{Module, Param};
 use burn::nn::conv::{Conv2d, Conv2dConfig};
@@ -287,7 +289,8 @@ mod tests {
         // A textured image: without the prior the network's output would vary with it.
         let (h, w) = (32usize, 24usize);
         let pixels: Vec<f32> = (0..3 * h * w).map(|i| ((i * 37) % 101) as f32 / 100.0).collect();
-        let out = values(net.forward(Tensor::<4>::from_data(TensorData::new(pixels, [1, 3, h, w]), &device)));
+        let image = Tensor::<4>::from_data(TensorData::new(pixels, [1, 3, h, w]), &device);
+        let out = values(net.forward(image.clone()));
         for y in 0..h {
             for x in 0..w {
                 assert_eq!(out[y * w + x], out[y * w], "row {y} is not constant");
@@ -305,8 +308,7 @@ mod tests {
             },
             &device,
         );
-        let pixels: Vec<f32> = (0..3 * h * w).map(|i| ((i * 37) % 101) as f32 / 100.0).collect();
-        let out = values(plain.forward(Tensor::<4>::from_data(TensorData::new(pixels, [1, 3, h, w]), &device)));
+        let out = values(plain.forward(image));
         assert!((0..w).any(|x| out[x] != out[0]));
     }
 }
