@@ -74,6 +74,7 @@ def main():
     sets = {n: rows for n, rows in sets.items() if len(rows) >= 2}
     if len(sets) < 2:
         sys.exit(f"{len(sets)} real set(s) with partnered records: nothing to leave out")
+    synthetic = per_record(cli, args.model, args.synthetic_test, args.out) if args.synthetic_test else None
     results = {}
     for label, score_of in VARIANTS.items():
         per_set, pooled_key, pooled_rows = {}, [], []
@@ -99,13 +100,13 @@ def main():
                              "gap_key": gap_share(pooled_key, q),
                              "interval_score": interval([r["qanet_score"] for r in pooled_rows], q),
                              "interval_key": interval(pooled_key, q)}
-        if args.synthetic_test:
-            rows = per_record(cli, args.model, args.synthetic_test, args.out)
+        if synthetic is not None:
             fit = Stack([r for other in sets.values() for r in other], score_of)
-            q = [r["gt_quality"] for r in rows]
+            q = [r["gt_quality"] for r in synthetic]
             per_set["synthetic test (key fitted on every real set)"] = {
-                "records": len(rows), "w": fit.w, "gap_score": gap_share([r["qanet_score"] for r in rows], q),
-                "gap_agreement": gap_share([r["agreement"] for r in rows], q), "gap_key": gap_share(fit.key(rows), q)}
+                "records": len(synthetic), "w": fit.w, "gap_score": gap_share([r["qanet_score"] for r in synthetic], q),
+                "gap_agreement": gap_share([r["agreement"] for r in synthetic], q),
+                "gap_key": gap_share(fit.key(synthetic), q)}
         results[label] = per_set
     cell = lambda v: "—" if v is None else f"{v:.3f}"  # noqa: E731
     md = [f"Leave one real set out ({args.model.name}; records with a partner): the key's standardisation and w "

@@ -58,6 +58,14 @@ def depth_files(folder, layout):
     return None
 
 
+def rule_order(ya, da, yb, db):
+    """Whether depths da and db at rows ya and yb are ordered as "the lower point is closer" says
+    (the higher point farther); None when they share a row or are < 2 % apart."""
+    if ya == yb or max(da, db) / min(da, db) < MARGIN:
+        return None
+    return (da > db) == (ya < yb)
+
+
 def tally(records, depth_of):
     import cv2
 
@@ -75,16 +83,16 @@ def tally(records, depth_of):
             if p.get("depth1") and p["depth1"] > 0 and 0 <= x < w and 0 <= y < h and gt[y, x] > 0:
                 points.append((p["y1"], p["depth1"], float(gt[y, x])))
         for (ya, da, ga), (yb, db, gb) in itertools.combinations(points, 2):
-            if ya == yb or max(da, db) / min(da, db) < MARGIN or max(ga, gb) / min(ga, gb) < MARGIN:
+            agrees, gt_agrees = rule_order(ya, da, yb, db), rule_order(ya, ga, yb, gb)
+            if agrees is None or gt_agrees is None:
                 continue
-            a_higher, a_far, a_far_gt = ya < yb, da > db, ga > gb
-            agrees = a_far == a_higher
             t["pairs"] += 1
             t["rule_contradicts_reconstruction"] += not agrees
-            t["rule_contradicts_gt"] += a_far_gt != a_higher
+            t["rule_contradicts_gt"] += not gt_agrees
             kind = "agreeing" if agrees else "contradicting"
             t[kind] += 1
-            t[kind + "_right"] += a_far == a_far_gt
+            # Reconstruction and GT order the pair alike exactly when both agree with the rule or neither does.
+            t[kind + "_right"] += agrees == gt_agrees
     return t
 
 
@@ -92,12 +100,8 @@ def rule_agreement(record):
     """Share of the record's point pairs (reconstructed depths ≥ 2 % apart, different rows) whose
     reconstructed order says the higher point is farther (0.5 without such a pair)."""
     points = [(p["y1"], p["depth1"]) for p in record["points"] if p.get("depth1") and p["depth1"] > 0]
-    n = agree = 0
-    for (ya, da), (yb, db) in itertools.combinations(points, 2):
-        if ya != yb and max(da, db) / min(da, db) >= MARGIN:
-            n += 1
-            agree += (da > db) == (ya < yb)
-    return agree / n if n else 0.5
+    orders = [o for (ya, da), (yb, db) in itertools.combinations(points, 2) if (o := rule_order(ya, da, yb, db)) is not None]
+    return sum(orders) / len(orders) if orders else 0.5
 
 
 def fmt(v):
