@@ -11,7 +11,9 @@ real data chooses anything), against the mean of its members.
 Usage: python3 bench/real/cues.py [--data target/qanet-data] [--seeds 0,1,2] [--variants full,reproj,sampson]
                                   [--out bench/out/cues]
 --data: the folder scripts/train-default-qanet.sh fills (run here when its records are missing,
-~10 min); variants: full or any of 2d, sampson, angle, focal, reproj. ~70 s of training per model.
+~10 min); variants: full, depth (full plus the depth cue beyond the paper, `qanet train
+--depth-cue`) or any of 2d, sampson, angle, focal, reproj (full without it). ~70 s of training
+per model.
 """
 import argparse
 import json
@@ -46,7 +48,7 @@ def train(cli, model, train_set, seed, variant):
     """Trains `model` unless a file of that name is there (a rerun keeps the models it has)."""
     if model.exists():
         return
-    ablate = [] if variant == "full" else ["--ablate", variant]
+    ablate = {"full": [], "depth": ["--depth-cue"]}.get(variant, ["--ablate", variant])
     r = run([cli, "-q", "qanet", "train", "--train", train_set, "--out", model, "--epochs", EPOCHS, "--seed", seed,
              "--no-progress", *ablate])
     if r.returncode != 0:
@@ -103,8 +105,8 @@ def main():
     ap.add_argument("--out", type=Path, default=OUT / "cues")
     args = ap.parse_args()
     variants = args.variants.split(",")
-    if any(v != "full" and v not in CUES for v in variants):
-        sys.exit(f"variants: full or any of {', '.join(CUES)}")
+    if any(v not in ("full", "depth") and v not in CUES for v in variants):
+        sys.exit(f"variants: full, depth or any of {', '.join(CUES)}")
     seeds = [int(s) for s in args.seeds.split(",")]
     cli = build() / "depthmine"
     args.out.mkdir(parents=True, exist_ok=True)
@@ -114,7 +116,7 @@ def main():
     shipped = ROOT / "models" / "qanet-default.json"
     results = {SHIPPED: [{name: evaluate(cli, shipped, data) for name, data in sets.items()}]}
     for variant in variants:
-        label = "full" if variant == "full" else f"-{variant}"
+        label = {"full": "full", "depth": "full + depth cue"}.get(variant, f"-{variant}")
         for seed in seeds:
             model = args.out / f"{variant}_seed{seed}.json"
             train(cli, model, recipe["train"], seed, variant)

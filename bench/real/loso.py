@@ -18,9 +18,10 @@ With --synthetic-test SET.jsonl (the shipped model's clean test set: scripts/bui
 target/qanet-data/test 40 5000 30, 4 min) the key fitted on all the real sets is also judged on
 renders, which the real-data issue asks to stay ≥ 0.9.
 
-Usage: python3 bench/real/loso.py [--model models/qanet-default.json] [--synthetic-test SET.jsonl]
+Usage: python3 bench/real/loso.py [--model models/qanet-default.json [MODEL …]] [--synthetic-test SET.jsonl]
        [--out bench/out/loso]
-Results: OUT/loso.{md,json}. Needs only the binary and ../shared/data (1 min).
+Results: OUT/loso.{md,json} (1 min); with several models (e.g. training seeds) OUT/<model>/loso.*
+for each and OUT/summary.md, the mean (min–max) over them. Needs only the binary and ../shared/data.
 """
 import argparse
 import json
@@ -33,7 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import OUT, ROOT, build  # noqa: E402
 from cues import gap_share  # noqa: E402
-from pseudo import real_set_files  # noqa: E402
+from pseudo import gap_share_rows, real_set_files  # noqa: E402
 from stack import TOP, Stack, per_record, top, within_sequence_z  # noqa: E402
 
 VARIANTS = {"score + w · agreement": lambda rows: [r["qanet_score"] for r in rows],
@@ -61,20 +62,13 @@ def mean_of(rows, kept, field):
     return statistics.fmean(v) if v else None
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--model", type=Path, default=ROOT / "models" / "qanet-default.json")
-    ap.add_argument("--synthetic-test", type=Path, help="a synthetic QANet set to judge the all-real key on")
-    ap.add_argument("--out", type=Path, default=OUT / "loso")
-    args = ap.parse_args()
-    cli = build() / "depthmine"
-    args.out.mkdir(parents=True, exist_ok=True)
-    _, files = real_set_files(cli, args.out / "real_sets")
-    sets = {n: per_record(cli, args.model, f, args.out) for n, f in files.items() if n != "pooled"}
+def analyse(cli, model, files, synthetic_test, out):
+    """Every variant's per-set figures for one model (None when fewer than two real sets have records with a partner)."""
+    sets = {n: per_record(cli, model, f, out) for n, f in files.items() if n != "pooled"}
     sets = {n: rows for n, rows in sets.items() if len(rows) >= 2}
     if len(sets) < 2:
-        sys.exit(f"{len(sets)} real set(s) with partnered records: nothing to leave out")
-    synthetic = per_record(cli, args.model, args.synthetic_test, args.out) if args.synthetic_test else None
+        return None
+    synthetic = per_record(cli, model, synthetic_test, out) if synthetic_test else None
     results = {}
     for label, score_of in VARIANTS.items():
         per_set, pooled_key, pooled_rows = {}, [], []
@@ -103,13 +97,21 @@ def main():
         if synthetic is not None:
             fit = Stack([r for other in sets.values() for r in other], score_of)
             q = [r["gt_quality"] for r in synthetic]
-            per_set["synthetic test (key fitted on every real set)"] = {
+            per_set[SYNTHETIC] = {
                 "records": len(synthetic), "w": fit.w, "gap_score": gap_share([r["qanet_score"] for r in synthetic], q),
                 "gap_agreement": gap_share([r["agreement"] for r in synthetic], q),
                 "gap_key": gap_share(fit.key(synthetic), q)}
         results[label] = per_set
+    return results
+
+
+SYNTHETIC = "synthetic test (key fitted on every real set)"
+
+
+def report(model, results):
+    """One model's tables as Markdown."""
     cell = lambda v: "—" if v is None else f"{v:.3f}"  # noqa: E731
-    md = [f"Leave one real set out ({args.model.name}; records with a partner): the key's standardisation and w "
+    md = [f"Leave one real set out ({model.name}; records with a partner): the key's standardisation and w "
           "fitted on the other real sets, judged on the left-out one. Gap share of the random→upper AUC gap; "
           f"top {TOP:.0%} per sequence: mean ordered-pair GT agreement of what it keeps.", ""]
     for label, per_set in results.items():
@@ -126,9 +128,48 @@ def main():
         md += ["", f"Pooled, 95 % interval over {BOOTSTRAP} resamplings of the records: score "
                + "–".join(f"{v:.3f}" for v in pooled["interval_score"]) + ", key "
                + "–".join(f"{v:.3f}" for v in pooled["interval_key"]) + ".", ""]
-    (args.out / "loso.md").write_text("\n".join(md))
-    (args.out / "loso.json").write_text(json.dumps(results, indent=1))
-    print("\n".join(md))
+    return md
+
+
+def summary(per_model):
+    """Several models (e.g. training seeds): per variant, the mean (min–max) gap share of the
+    score, the agreement and the key on each set."""
+    md = [f"Leave one real set out, {len(per_model)} models ({', '.join(m.name for m in per_model)}): "
+          "gap share mean (min–max) over the models.", ""]
+    for label in VARIANTS:
+        names = list(next(iter(per_model.values()))[label])
+        rows = {what: [{n: {"gap_share": r[label][n][f"gap_{what}"]} for n in names} for r in per_model.values()]
+                for what in ("score", "agreement", "key")}
+        md += [f"**{label}**", "", "| ranking | " + " | ".join(names) + " |", "|---|" + "---|" * len(names),
+               *gap_share_rows(rows, names), ""]
+    return md
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--model", type=Path, nargs="+", default=[ROOT / "models" / "qanet-default.json"])
+    ap.add_argument("--synthetic-test", type=Path, help="a synthetic QANet set to judge the all-real key on")
+    ap.add_argument("--out", type=Path, default=OUT / "loso")
+    args = ap.parse_args()
+    cli = build() / "depthmine"
+    args.out.mkdir(parents=True, exist_ok=True)
+    _, files = real_set_files(cli, args.out / "real_sets")
+    per_model = {}
+    for model in args.model:
+        out = args.out if len(args.model) == 1 else args.out / model.stem
+        out.mkdir(parents=True, exist_ok=True)
+        results = analyse(cli, model, files, args.synthetic_test, out)
+        if results is None:
+            sys.exit("fewer than two real sets with partnered records: nothing to leave out")
+        md = report(model, results)
+        (out / "loso.md").write_text("\n".join(md))
+        (out / "loso.json").write_text(json.dumps(results, indent=1))
+        print("\n".join(md), flush=True)
+        per_model[model] = results
+    if len(per_model) > 1:
+        md = summary(per_model)
+        (args.out / "summary.md").write_text("\n".join(md))
+        print("\n".join(md))
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@
 //! does not depend on which other records share its batch. It is tiled in registers and
 //! dispatched at run time to AVX2 (same operations, wider vectors).
 
-use crate::cues::{Ablation, RecordCues, Standardization, POINT_DIM, RECON_DIM};
+use crate::cues::{Ablation, RecordCues, Standardization, PAPER_POINT_DIM, POINT_DIM, RECON_DIM};
 
 /// One fully connected layer: `y = x·W + b`, `W` is d_in × d_out, row-major.
 #[derive(Debug, Clone)]
@@ -199,17 +199,18 @@ struct PointScratch {
 }
 
 impl PointScratch {
-    fn new() -> Self {
+    /// Scratch for a point MLP taking `dim` cues (the first `dim` of each row).
+    fn new(dim: usize) -> Self {
         Self {
-            x: Rows::zeros(0, POINT_DIM),
+            x: Rows::zeros(0, dim),
             a: Rows::zeros(0, 0),
             b: Rows::zeros(0, 0),
         }
     }
 }
 
-/// Max-pools the point MLP's output over `rows` (standardised point cues) into `pooled`, which
-/// the caller set to −∞.
+/// Max-pools the point MLP's output over `rows` (standardised point cues, of which the first
+/// `scratch`'s width are the network's input) into `pooled`, which the caller set to −∞.
 fn pool_points(
     layers: &[DenseLayer],
     mut rows: impl Iterator<Item = [f32; POINT_DIM]>,
@@ -220,7 +221,7 @@ fn pool_points(
         let x = &mut scratch.x;
         x.data.clear();
         for p in rows.by_ref().take(POINT_BLOCK) {
-            x.data.extend_from_slice(&p);
+            x.data.extend_from_slice(&p[..x.cols]);
         }
         if x.data.is_empty() {
             return;
@@ -250,7 +251,7 @@ impl CpuQaNet {
         let mut out = Vec::with_capacity(cues.len());
         let width = self.point.last().map_or(POINT_DIM, |l| l.d_out);
         let recon_width = self.recon.last().map_or(0, |l| l.d_out);
-        let mut scratch = PointScratch::new();
+        let mut scratch = PointScratch::new(self.point.first().map_or(PAPER_POINT_DIM, |l| l.d_in));
         for chunk in cues.chunks(CHUNK) {
             let mut joined = Rows::zeros(chunk.len(), width + recon_width);
             for (i, c) in chunk.iter().enumerate() {
@@ -370,7 +371,7 @@ mod tests {
         let model = crate::model_file::from_json(SHIPPED_MODEL_JSON, "shipped", &crate::default_device(false))
             .expect("shipped model");
         let (pmask, _) = model.ablation.masks();
-        let mut scratch = PointScratch::new();
+        let mut scratch = PointScratch::new(PAPER_POINT_DIM);
         for (k, n) in [1, POINT_BLOCK - 1, POINT_BLOCK, POINT_BLOCK + 1, 3 * POINT_BLOCK + 17]
             .into_iter()
             .enumerate()
@@ -382,8 +383,8 @@ mod tests {
                 .map(|p| model.standardization.point(p, &pmask))
                 .collect();
             let whole = Rows {
-                cols: POINT_DIM,
-                data: rows.iter().flatten().copied().collect(),
+                cols: PAPER_POINT_DIM,
+                data: rows.iter().flat_map(|r| r[..PAPER_POINT_DIM].iter().copied()).collect(),
             };
             let features = mlp(&model.cpu.point, whole, true);
             let mut want = vec![f32::NEG_INFINITY; features.cols];

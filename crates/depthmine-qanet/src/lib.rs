@@ -33,8 +33,8 @@ pub use consistency::{
     ConsistencyOptions,
 };
 pub use cpu_score::{CpuQaNet, DenseLayer};
-pub use cues::{Ablation, RecordCues, Standardization, MAX_POINTS};
-pub use model::{Batch, QaNet};
+pub use cues::{Ablation, RecordCues, Standardization, DEPTH_CUE_LIMIT, MAX_POINTS, PAPER_POINT_DIM, POINT_DIM};
+pub use model::{point_widths, Batch, QaNet};
 pub use model_file::{LoadedModel, ModelFileError};
 pub use ranking::{choose_threshold, evaluate_ranking, ranking_curve, RankingReport, ThresholdChoice};
 pub use shipped::shipped_model;

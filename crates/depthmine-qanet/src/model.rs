@@ -2,19 +2,28 @@
 //! max-pooled over the points (padding masked so it never wins), an MLP over the two
 //! reconstruction cues, both concatenated into fully connected layers giving one score.
 //!
-//! Sizes: points 6→64→128→256, reconstruction 2→32, head 288→64→1. The widths follow
-//! PointNet's classification branch scaled down: the inputs are six numbers, and the
-//! pooled code only has to separate reconstructions by quality.
+//! Sizes: points 6→64→128→256 (8→… with the opt-in depth cue), reconstruction 2→32, head
+//! 288→64→1. The widths follow PointNet's classification branch scaled down: the inputs are
+//! six numbers, and the pooled code only has to separate reconstructions by quality.
 
 use burn::module::Module;
 use burn::nn::{Linear, LinearConfig};
 use burn::tensor::activation::relu;
 use burn::tensor::{Bool, Device, Tensor, TensorData};
 
-use crate::cues::{Ablation, RecordCues, Standardization, POINT_DIM, RECON_DIM};
+use crate::cues::{Ablation, RecordCues, Standardization, PAPER_POINT_DIM, RECON_DIM};
 
-/// Widths of the point MLP.
-pub const POINT_WIDTHS: [usize; 4] = [POINT_DIM, 64, 128, 256];
+/// Widths of the point MLP with the paper's cues; with the depth cue the first is
+/// [`POINT_DIM`](crate::POINT_DIM) ([`point_widths`]).
+pub const POINT_WIDTHS: [usize; 4] = [PAPER_POINT_DIM, 64, 128, 256];
+
+/// Widths of the point MLP of a network trained with `ablation` (its input width is
+/// [`Ablation::point_dim`]).
+pub fn point_widths(ablation: &Ablation) -> [usize; 4] {
+    let mut w = POINT_WIDTHS;
+    w[0] = ablation.point_dim();
+    w
+}
 /// Widths of the reconstruction MLP.
 pub const RECON_WIDTHS: [usize; 2] = [RECON_DIM, 32];
 /// Widths of the head.
@@ -49,7 +58,8 @@ fn mlp<const D: usize>(layers: &[Linear], mut x: Tensor<D>, relu_last: bool) -> 
     x
 }
 
-/// A batch of records as tensors: points `[B, N, 6]` (zero-padded), padding mask `[B, N]`, recon `[B, 2]`.
+/// A batch of records as tensors: points `[B, N, D]` (D = [`Ablation::point_dim`], zero-padded),
+/// padding mask `[B, N]`, recon `[B, 2]`.
 pub struct Batch {
     /// Standardised point cues, zero-padded.
     pub points: Tensor<3>,
@@ -66,19 +76,20 @@ impl Batch {
         let n = cues.iter().map(|c| c.points.len()).max().unwrap_or(1).max(1);
         let (pmask, rmask) = ablation.masks();
         let s = standardization;
-        let mut points = vec![0f32; b * n * POINT_DIM];
+        let dim = ablation.point_dim();
+        let mut points = vec![0f32; b * n * dim];
         let mut padding = vec![true; b * n];
         let mut recon = vec![0f32; b * RECON_DIM];
         for (i, c) in cues.iter().enumerate() {
             for (k, p) in c.points.iter().enumerate() {
                 padding[i * n + k] = false;
-                let at = (i * n + k) * POINT_DIM;
-                points[at..at + POINT_DIM].copy_from_slice(&s.point(p, &pmask));
+                let at = (i * n + k) * dim;
+                points[at..at + dim].copy_from_slice(&s.point(p, &pmask)[..dim]);
             }
             recon[i * RECON_DIM..(i + 1) * RECON_DIM].copy_from_slice(&s.recon(&c.recon, &rmask));
         }
         Self {
-            points: Tensor::from_data(TensorData::new(points, [b, n, POINT_DIM]), device),
+            points: Tensor::from_data(TensorData::new(points, [b, n, dim]), device),
             padding: Tensor::from_data(TensorData::new(padding, [b, n]), device),
             recon: Tensor::from_data(TensorData::new(recon, [b, RECON_DIM]), device),
         }
@@ -86,10 +97,11 @@ impl Batch {
 }
 
 impl QaNet {
-    /// A freshly initialised network on `device`.
-    pub fn new(device: &Device) -> Self {
+    /// A freshly initialised network on `device` for the cues `ablation` leaves (its input
+    /// width, [`point_widths`]).
+    pub fn new(ablation: &Ablation, device: &Device) -> Self {
         Self {
-            point: layers(&POINT_WIDTHS, device),
+            point: layers(&point_widths(ablation), device),
             recon: layers(&RECON_WIDTHS, device),
             head: layers(&HEAD_WIDTHS, device),
         }

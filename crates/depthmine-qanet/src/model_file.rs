@@ -13,7 +13,7 @@ use depthmine_dataset::ReconstructionRecord;
 
 use crate::cpu_score::{CpuQaNet, DenseLayer};
 use crate::cues::{Ablation, RecordCues, Standardization, MAX_POINTS};
-use crate::model::{QaNet, HEAD_WIDTHS, POINT_WIDTHS, RECON_WIDTHS};
+use crate::model::{point_widths, QaNet, HEAD_WIDTHS, RECON_WIDTHS};
 use crate::train::{read_back, score, ReadBackError};
 
 /// The `format` field of a model file.
@@ -132,7 +132,7 @@ pub fn to_json(
     let file = ModelFile {
         format: FORMAT.into(),
         version: VERSION,
-        point_widths: POINT_WIDTHS.to_vec(),
+        point_widths: point_widths(ablation).to_vec(),
         recon_widths: RECON_WIDTHS.to_vec(),
         head_widths: HEAD_WIDTHS.to_vec(),
         standardization: standardization.clone(),
@@ -231,12 +231,18 @@ pub fn from_json(text: &str, origin: &str, device: &Device) -> Result<LoadedMode
             file.version
         )));
     }
-    if file.point_widths != POINT_WIDTHS || file.recon_widths != RECON_WIDTHS || file.head_widths != HEAD_WIDTHS {
-        return Err(bad("layer widths differ from this depthmine's QANet".into()));
+    // The input width follows the cues the model uses (the depth cue or not).
+    let widths = point_widths(&file.ablation);
+    if file.point_widths != widths || file.recon_widths != RECON_WIDTHS || file.head_widths != HEAD_WIDTHS {
+        return Err(bad(format!(
+            "layer widths differ from this depthmine's QANet ({:?} for a model {} the depth cue)",
+            file.point_widths,
+            if file.ablation.no_depth { "without" } else { "with" }
+        )));
     }
     check_standardization(&file.standardization, origin)?;
     let model = QaNet {
-        point: load_layers(origin, &file.point, &POINT_WIDTHS, device)?,
+        point: load_layers(origin, &file.point, &widths, device)?,
         recon: load_layers(origin, &file.recon, &RECON_WIDTHS, device)?,
         head: load_layers(origin, &file.head, &HEAD_WIDTHS, device)?,
     };

@@ -212,7 +212,7 @@ pub fn train_grouped(
     device.seed(options.seed);
     let cues: Vec<RecordCues> = train.iter().map(|(c, _)| c.clone()).collect();
     let standardization = Standardization::fit(&cues);
-    let mut model = QaNet::new(device);
+    let mut model = QaNet::new(&options.ablation, device);
     let mut optim: ModuleOptimizer = AdamConfig::new().init();
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
     let mut order: Vec<usize> = (0..train.len()).collect();

@@ -65,7 +65,7 @@ fn toy_set(seed: u64, n: usize) -> Vec<(RecordCues, f32)> {
 fn score_ignores_point_order_and_padding() {
     let _rng = training_lock();
     let device = default_device(false);
-    let model = depthmine_qanet::QaNet::new(&device);
+    let model = depthmine_qanet::QaNet::new(&depthmine_qanet::Ablation::default(), &device);
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let record = toy_record(&mut rng, 0.7);
     let mut shuffled = record.clone();
@@ -299,4 +299,95 @@ fn pairs_within_group_never_compare_two_groups() {
         "gap share {}",
         gap_share(&trained, &val, &device)
     );
+}
+
+/// A record whose quality shows only in its depths: a share `q` of its points lie on a floor
+/// seen from above (the lower in the image, the nearer), the rest at random depths; positions,
+/// Sampson distances, angles, focal and reprojection error say nothing about `q`.
+fn depth_only_record(rng: &mut ChaCha8Rng, q: f64) -> ReconstructionRecord {
+    let mut r = toy_record(rng, 0.5);
+    for p in &mut r.points {
+        let on_floor = rng.random_bool(q);
+        let depth = if on_floor {
+            1.0 + 9.0 * (1.0 - p.y1 / 479.0)
+        } else {
+            rng.random_range(1.0..10.0)
+        };
+        p.depth1 = Some(depth);
+        p.depth2 = Some(depth * rng.random_range(0.95..1.05));
+        p.sampson_px = rng.random_range(0.0..0.5);
+        p.tri_angle_deg = rng.random_range(0.5..6.0);
+    }
+    r.mean_reproj_error_px = rng.random_range(0.0..0.6);
+    r
+}
+
+fn depth_only_set(seed: u64, n: usize) -> (Vec<ReconstructionRecord>, Vec<(RecordCues, f32)>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let records: Vec<(ReconstructionRecord, f64)> = (0..n)
+        .map(|_| {
+            let q = rng.random_range(0.0..1.0);
+            (depth_only_record(&mut rng, q), q)
+        })
+        .collect();
+    let examples = records
+        .iter()
+        .map(|(r, q)| (RecordCues::from_record(r, 512), *q as f32))
+        .collect();
+    (records.into_iter().map(|(r, _)| r).collect(), examples)
+}
+
+#[test]
+fn the_depth_cue_teaches_what_positions_alone_cannot() {
+    let _one_at_a_time = training_lock();
+    let device = default_device(true);
+    let ((_, train_set), (val_records, val_set)) = (depth_only_set(51, 256), depth_only_set(52, 128));
+    let options = |no_depth| TrainOptions {
+        epochs: 12,
+        seed: 3,
+        ablation: Ablation {
+            no_depth,
+            ..Ablation::default()
+        },
+        ..Default::default()
+    };
+    let paper = train(&train_set, Some(&val_set), &options(true), &device, |_| {}).expect("trains");
+    let with = train(&train_set, Some(&val_set), &options(false), &device, |_| {}).expect("trains");
+    let (p, w) = (
+        gap_share(&paper, &val_set, &device),
+        gap_share(&with, &val_set, &device),
+    );
+    eprintln!("depth-only quality: gap share {p:.3} with the paper's cues, {w:.3} with the depth cue");
+    assert!(w > 0.5, "the depth cue did not teach the ranking: {w:.3}");
+    assert!(p < 0.3, "the paper's cues should not see it: {p:.3}");
+    // The depth model's file says so, round-trips, and its CPU scores equal burn's.
+    let json = depthmine_qanet::model_file::to_json(
+        &with.model,
+        &with.standardization,
+        &with.ablation,
+        serde_json::json!({"test": true}),
+    )
+    .expect("json");
+    let loaded = depthmine_qanet::model_file::from_json(&json, "depth.json", &device).expect("load");
+    assert!(!loaded.ablation.no_depth);
+    let (cpu, burn) = (
+        loaded.score_records(&val_records),
+        loaded.score_records_burn(&val_records, &device).expect("scores"),
+    );
+    for (i, (a, b)) in cpu.iter().zip(&burn).enumerate() {
+        assert!(
+            (a - b).abs() < 1e-4 * (1.0 + b.abs()),
+            "record {i}: cpu {a} vs burn {b}"
+        );
+    }
+    let q: Vec<f64> = val_set.iter().map(|(_, q)| f64::from(*q)).collect();
+    assert!((evaluate_ranking(&cpu, &q).gap_share - w).abs() < 1e-3);
+    // Claiming the paper's cues for the depth model's weights is refused, naming the file.
+    let v: serde_json::Value = serde_json::from_str(&json).expect("json");
+    let mut lied = v.clone();
+    lied["ablation"]["no_depth"] = serde_json::json!(true);
+    let e = depthmine_qanet::model_file::from_json(&lied.to_string(), "lied.json", &device)
+        .expect_err("widths")
+        .to_string();
+    assert!(e.contains("lied.json") && e.contains("widths"), "{e}");
 }

@@ -44,6 +44,10 @@ pub struct TrainArgs {
     /// Train without these cues (paper Table 3).
     #[arg(long, value_enum)]
     pub ablate: Vec<AblateArg>,
+    /// Also give the network each point's reconstructed depth in both views, relative to the
+    /// record's median (beyond the paper, which gives positions only; the model file records it).
+    #[arg(long)]
+    pub depth_cue: bool,
     /// Records without GT (e.g. `mine --save-records` on unlabelled real video) trained on
     /// pseudo-labels: each record's cross-reconstruction consistency (`qanet consistency`),
     /// ranked only against the other records of its video.
@@ -174,6 +178,7 @@ pub fn ablation_of(flags: &[AblateArg]) -> Ablation {
         no_angle: flags.contains(&AblateArg::Angle),
         no_focal: flags.contains(&AblateArg::Focal),
         no_reproj: flags.contains(&AblateArg::Reproj),
+        ..Ablation::default()
     }
 }
 
@@ -241,7 +246,10 @@ pub fn run(args: &TrainArgs) -> Result<ExitStatus> {
     let options = TrainOptions {
         epochs: args.epochs,
         seed: args.seed,
-        ablation: ablation_of(&args.ablate),
+        ablation: Ablation {
+            no_depth: !args.depth_cue,
+            ..ablation_of(&args.ablate)
+        },
         pseudo_weight: args.pseudo_weight,
         pairs_within_group: args.pairs_within_sequence,
         ..Default::default()
