@@ -439,6 +439,9 @@ fn synth_draws_a_lens_per_sequence_and_refuses_impossible_ones() {
                 .expect("json");
         (out, stdout, meta)
     };
+    let meta_of = |out: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(out.join("scenario.json")).expect("scenario.json")).expect("json")
+    };
     let (pinhole, _, meta) = render("pinhole", &[]);
     assert_eq!(meta["lens"]["k1"].as_f64(), Some(0.0));
     assert_eq!(meta["lens"]["readout_frames"].as_f64(), Some(0.0));
@@ -459,7 +462,31 @@ fn synth_draws_a_lens_per_sequence_and_refuses_impossible_ones() {
     for file in ["groundtruth.txt", "intrinsics.txt"] {
         assert_eq!(bytes(&pinhole.join(file)), bytes(&lens.join(file)), "{file}");
     }
-    for bad in ["--distortion=0.5", "--rolling-shutter=2", "--distortion=-0.1"] {
+    let (tilted, stdout, meta) = render("tilted", &["--tilt", "20"]);
+    let pitch = meta["tilt"]["pitch_rad"].as_f64().expect("pitch");
+    assert!(pitch != 0.0 && pitch.abs() <= 20f64.to_radians(), "{meta}");
+    assert!(stdout.contains("pitch"), "{stdout}");
+    assert_eq!(
+        meta["tilt"],
+        serde_json::json!({"pitch_rad": pitch, "roll_rad": meta["tilt"]["roll_rad"]})
+    );
+    assert_eq!(meta_of(&pinhole)["tilt"]["pitch_rad"].as_f64(), Some(0.0));
+    // Another view of the same scene: the poses turn, the intrinsics stay.
+    assert_ne!(
+        bytes(&pinhole.join("groundtruth.txt")),
+        bytes(&tilted.join("groundtruth.txt"))
+    );
+    assert_eq!(
+        bytes(&pinhole.join("intrinsics.txt")),
+        bytes(&tilted.join("intrinsics.txt"))
+    );
+    for bad in [
+        "--distortion=0.5",
+        "--rolling-shutter=2",
+        "--distortion=-0.1",
+        "--tilt=60",
+        "--tilt=-5",
+    ] {
         let out = dir.join("bad");
         let r = depthmine(&["synth", "--out", s(&out), "--frames", "3", bad]);
         assert_eq!(r.status.code(), Some(2), "{bad:?}");

@@ -19,6 +19,7 @@ mod render;
 mod scenario;
 mod scene;
 mod texture;
+mod tilt;
 mod writer;
 
 use std::path::{Path, PathBuf};
@@ -29,6 +30,7 @@ pub use render::{render_frame, RenderedFrame};
 pub use scenario::{draw_scene, CameraPath, Photometry, Scenario, SceneSpec};
 pub use scene::{Object, Shape};
 pub use texture::{Photo, Texture};
+pub use tilt::Tilt;
 pub use writer::write_sequence;
 
 /// Options of one synthetic sequence.
@@ -52,6 +54,9 @@ pub struct SynthOptions {
     /// Bound of the rolling-shutter readout [`Lens::readout_frames`], frame intervals, drawn
     /// per sequence in [0, this]. Default 0 (global shutter); at most 1.
     pub readout_max_frames: f64,
+    /// Bound of the camera's fixed pitch off level ([`Tilt`]), degrees, drawn per sequence in
+    /// ±this (the roll in ±half of it). Default 0 (level); at most 45.
+    pub tilt_max_deg: f64,
 }
 
 impl Default for SynthOptions {
@@ -65,6 +70,7 @@ impl Default for SynthOptions {
             hfov_range_deg: (30.0, 100.0),
             distortion_k1_max: 0.0,
             readout_max_frames: 0.0,
+            tilt_max_deg: 0.0,
         }
     }
 }
@@ -122,6 +128,11 @@ impl SynthOptions {
                 "rolling-shutter readout bound must be in 0..=1 frame intervals".into(),
             ));
         }
+        if !(0.0..=45.0).contains(&self.tilt_max_deg) {
+            return Err(SynthError::InvalidOptions(
+                "tilt bound must be in 0..=45 degrees".into(),
+            ));
+        }
         Ok(())
     }
 }
@@ -177,4 +188,6 @@ pub struct SynthSummary {
     pub moving_objects: usize,
     /// The lens drawn.
     pub lens: Lens,
+    /// The camera's tilt drawn.
+    pub tilt: Tilt,
 }

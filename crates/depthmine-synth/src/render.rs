@@ -53,7 +53,7 @@ pub fn render_frame(spec: &SceneSpec, k: usize, width: u32, height: u32, seed: u
     let focal = (f64::from(width) / 2.0) / (spec.hfov_deg.to_radians() / 2.0).tan();
     let (cx, cy) = ((f64::from(width) - 1.0) / 2.0, (f64::from(height) - 1.0) / 2.0);
     let lens = &spec.lens;
-    let (rotation, centre) = spec.path.pose(k);
+    let (rotation, centre) = spec.pose(k);
     let scene = FrameScene::new(&spec.objects, k as f64);
     let cam_from_world = rotation.inverse();
     let mut colour = vec![[0f32; 3]; w * h];
@@ -69,7 +69,7 @@ pub fn render_frame(spec: &SceneSpec, k: usize, width: u32, height: u32, seed: u
             // place; depth stays z in the frame's camera (the middle row's), whose pose is written.
             let row = lens.is_rolling().then(|| {
                 let t = lens.row_time(k, y, h);
-                let (r, c) = spec.path.pose_at(t);
+                let (r, c) = spec.pose_at(t);
                 (r, c, FrameScene::new(&spec.objects, t))
             });
             let (row_rotation, row_centre, row_scene) = match &row {

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use crate::lens::Lens;
 use crate::scene::{Object, Shape};
 use crate::texture::{Photo, Texture};
+use crate::tilt::Tilt;
 
 /// What a sequence is made to provoke.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Hash, PartialOrd, Ord)]
@@ -150,6 +151,24 @@ pub struct SceneSpec {
     pub photometry: Photometry,
     /// Lens distortion and rolling shutter ([`Lens::PINHOLE`] from [`draw_scene`]).
     pub lens: Lens,
+    /// The camera's fixed pitch and roll on top of the path ([`Tilt::LEVEL`] from [`draw_scene`]).
+    pub tilt: Tilt,
+}
+
+impl SceneSpec {
+    /// `world_from_cam` rotation and camera centre at frame k: the path's pose, tilted.
+    pub fn pose(&self, k: usize) -> (Rotation3<f64>, Vector3<f64>) {
+        self.pose_at(k as f64)
+    }
+
+    /// The same at time `t`, in frames (a rolling shutter's rows).
+    pub fn pose_at(&self, t: f64) -> (Rotation3<f64>, Vector3<f64>) {
+        let (rotation, centre) = self.path.pose_at(t);
+        if self.tilt.is_level() {
+            return (rotation, centre); // bit-exact, as rendered before tilts existed
+        }
+        (rotation * self.tilt.rotation(), centre)
+    }
 }
 
 fn colour(rng: &mut ChaCha8Rng, lo: f32, hi: f32) -> [f32; 3] {
@@ -394,5 +413,6 @@ pub fn draw_scene(
         path,
         photometry,
         lens: Lens::PINHOLE,
+        tilt: Tilt::LEVEL,
     }
 }

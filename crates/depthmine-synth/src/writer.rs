@@ -11,6 +11,7 @@ use crate::lens::Lens;
 use crate::render::render_frame;
 use crate::scenario::draw_scene;
 use crate::texture::Photo;
+use crate::tilt::Tilt;
 use crate::{SynthError, SynthOptions, SynthSummary};
 
 /// TUM's depth unit and the largest depth it can store.
@@ -53,6 +54,7 @@ pub fn write_sequence(
         .unwrap_or_else(|| "synth".into());
     let mut spec = draw_scene(options.seed, options.scenario, options.hfov_range_deg, photos);
     spec.lens = Lens::draw(options.seed, options.distortion_k1_max, options.readout_max_frames);
+    spec.tilt = Tilt::draw(options.seed, options.tilt_max_deg);
     let focal_px = (f64::from(options.width) / 2.0) / (spec.hfov_deg.to_radians() / 2.0).tan();
     let corner_r2 =
         (f64::from(options.width).powi(2) + f64::from(options.height).powi(2)) / (4.0 * focal_px * focal_px);
@@ -101,7 +103,7 @@ pub fn write_sequence(
             save(&mask, &tmp.join(format!("mask/{k:04}.png")))?;
             mask_txt.push_str(&format!("{stamp} mask/{k:04}.png\n"));
         }
-        let (rotation, centre) = spec.path.pose(k);
+        let (rotation, centre) = spec.pose(k);
         let q = UnitQuaternion::from_rotation_matrix(&rotation);
         gt_txt.push_str(&format!(
             "{stamp} {:.9} {:.9} {:.9} {:.9} {:.9} {:.9} {:.9}\n",
@@ -137,6 +139,7 @@ pub fn write_sequence(
         frames: options.frames,
         moving_objects,
         lens: spec.lens,
+        tilt: spec.tilt,
     };
     let meta = serde_json::json!({
         "generator": concat!("depthmine-synth ", env!("CARGO_PKG_VERSION")),
@@ -151,6 +154,7 @@ pub fn write_sequence(
         "photometry": spec.photometry,
         "camera_path": spec.path,
         "lens": spec.lens,
+        "tilt": spec.tilt,
     });
     write(
         "scenario.json",

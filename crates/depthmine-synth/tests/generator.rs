@@ -50,6 +50,76 @@ fn static_scenes_reproject_within_one_percent() {
     }
 }
 
+/// A tilted camera (`tilt_max_deg`) keeps depth and poses exact: the renders reproject as
+/// the level ones do, and the poses are the level ones turned by the drawn tilt.
+#[test]
+fn tilted_cameras_reproject_and_turn_the_level_poses() {
+    let (level_dir, tilted_dir) = (tmp_dir("level"), tmp_dir("tilted"));
+    let options = SynthOptions {
+        seed: 11,
+        frames: 8,
+        scenario: Some(Scenario::General),
+        ..Default::default()
+    };
+    let tilted_options = SynthOptions {
+        tilt_max_deg: 30.0,
+        ..options.clone()
+    };
+    write_sequence(&level_dir, &options, &[]).expect("level");
+    let summary = write_sequence(&tilted_dir, &tilted_options, &[]).expect("tilted");
+    assert!(summary.tilt.pitch_rad.abs() > 1f64.to_radians(), "{:?}", summary.tilt);
+    let (level, tilted) = (
+        TumSequence::open(&level_dir, None).expect("read back"),
+        TumSequence::open(&tilted_dir, None).expect("read back"),
+    );
+    let (a, b) = (tilted.load(0).expect("0"), tilted.load(7).expect("7"));
+    let c = reprojection_check(&a, &b, 0.01, 1).expect("poses");
+    let (la, lb) = (level.load(0).expect("0"), level.load(7).expect("7"));
+    let lc = reprojection_check(&la, &lb, 0.01, 1).expect("poses");
+    // The tilted frames with the level poses: what a tilt left out of the poses would give.
+    let (mut wa, mut wb) = (a.clone(), b.clone());
+    (wa.world_from_cam, wb.world_from_cam) = (la.world_from_cam, lb.world_from_cam);
+    let wrong = reprojection_check(&wa, &wb, 0.01, 1).expect("poses");
+    eprintln!(
+        "0->7 reprojecting: tilted {:.4} of {}, level {:.4}, tilted depth with level poses {:.4}",
+        c.fraction(),
+        c.compared,
+        lc.fraction(),
+        wrong.fraction()
+    );
+    assert!(
+        c.compared > 20_000 && c.fraction() >= 0.97 && c.fraction() > lc.fraction() - 0.01,
+        "{} of {} (level {})",
+        c.fraction(),
+        c.compared,
+        lc.fraction()
+    );
+    assert!(wrong.fraction() < 0.5, "the poses carry the tilt: {}", wrong.fraction());
+    let turn = depthmine_synth::Tilt::rotation(&summary.tilt);
+    for k in [0, 7] {
+        let (l, t) = (level.load(k).expect("level"), tilted.load(k).expect("tilted"));
+        let (wl, wt) = (
+            l.world_from_cam.expect("level pose"),
+            t.world_from_cam.expect("tilted pose"),
+        );
+        assert!(
+            (wl.translation.vector - wt.translation.vector).norm() < 1e-6,
+            "same centre"
+        );
+        let want = wl.rotation.to_rotation_matrix() * turn;
+        assert!(
+            (want.matrix() - wt.rotation.to_rotation_matrix().matrix()).norm() < 1e-6,
+            "frame {k}: the level pose turned by the tilt"
+        );
+    }
+    assert_ne!(
+        std::fs::read(level_dir.join("rgb/0001.png")).expect("frame"),
+        std::fs::read(tilted_dir.join("rgb/0001.png")).expect("frame")
+    );
+    std::fs::remove_dir_all(&level_dir).ok();
+    std::fs::remove_dir_all(&tilted_dir).ok();
+}
+
 #[test]
 fn moving_object_masks_are_where_reprojection_fails() {
     // Outside the masks, reprojection holds to the static-scene level less the moving objects'

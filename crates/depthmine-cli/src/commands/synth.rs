@@ -37,6 +37,10 @@ pub struct SynthArgs {
     /// intervals (the middle row at the frame's time and pose). 0 = global shutter; at most 1.
     #[arg(long, default_value_t = 0.0, value_name = "FRAMES")]
     pub rolling_shutter: f64,
+    /// Camera held off level: each sequence draws a fixed pitch in ±this and a roll in ±half
+    /// of it, degrees, on top of its path (which keeps the camera level). 0 = level; at most 45.
+    #[arg(long, default_value_t = 0.0, value_name = "DEG")]
+    pub tilt: f64,
 }
 
 pub fn parse_size(s: &str) -> Result<(u32, u32)> {
@@ -49,13 +53,20 @@ pub fn parse_size(s: &str) -> Result<(u32, u32)> {
     ))
 }
 
-fn lens_note(lens: &depthmine_synth::Lens) -> String {
+fn lens_note(lens: &depthmine_synth::Lens, tilt: &depthmine_synth::Tilt) -> String {
     let mut note = String::new();
     if lens.k1 != 0.0 {
         note.push_str(&format!(", distortion k1 {:+.3}", lens.k1));
     }
     if lens.is_rolling() {
         note.push_str(&format!(", rolling shutter {:.2} frames", lens.readout_frames));
+    }
+    if !tilt.is_level() {
+        note.push_str(&format!(
+            ", pitch {:+.1}° roll {:+.1}°",
+            tilt.pitch_rad.to_degrees(),
+            tilt.roll_rad.to_degrees()
+        ));
     }
     note
 }
@@ -84,6 +95,7 @@ pub fn run(args: &SynthArgs) -> Result<ExitStatus> {
         scenario,
         distortion_k1_max: args.distortion,
         readout_max_frames: args.rolling_shutter,
+        tilt_max_deg: args.tilt,
         ..Default::default()
     };
     let t = Instant::now();
@@ -102,7 +114,7 @@ pub fn run(args: &SynthArgs) -> Result<ExitStatus> {
         summary.scenario.name(),
         summary.hfov_deg,
         summary.moving_objects,
-        lens_note(&summary.lens),
+        lens_note(&summary.lens, &summary.tilt),
         args.out.display(),
         secs,
         summary.frames as f64 / secs
