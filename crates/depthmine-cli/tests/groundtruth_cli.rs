@@ -439,12 +439,9 @@ fn synth_draws_a_lens_per_sequence_and_refuses_impossible_ones() {
                 .expect("json");
         (out, stdout, meta)
     };
-    let meta_of = |out: &Path| -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(out.join("scenario.json")).expect("scenario.json")).expect("json")
-    };
-    let (pinhole, _, meta) = render("pinhole", &[]);
-    assert_eq!(meta["lens"]["k1"].as_f64(), Some(0.0));
-    assert_eq!(meta["lens"]["readout_frames"].as_f64(), Some(0.0));
+    let (pinhole, _, pinhole_meta) = render("pinhole", &[]);
+    assert_eq!(pinhole_meta["lens"]["k1"].as_f64(), Some(0.0));
+    assert_eq!(pinhole_meta["lens"]["readout_frames"].as_f64(), Some(0.0));
     let (lens, stdout, meta) = render("lens", &["--distortion", "0.1", "--rolling-shutter", "1"]);
     let k1 = meta["lens"]["k1"].as_f64().expect("k1");
     let readout = meta["lens"]["readout_frames"].as_f64().expect("readout");
@@ -470,7 +467,7 @@ fn synth_draws_a_lens_per_sequence_and_refuses_impossible_ones() {
         meta["tilt"],
         serde_json::json!({"pitch_rad": pitch, "roll_rad": meta["tilt"]["roll_rad"]})
     );
-    assert_eq!(meta_of(&pinhole)["tilt"]["pitch_rad"].as_f64(), Some(0.0));
+    assert_eq!(pinhole_meta["tilt"]["pitch_rad"].as_f64(), Some(0.0));
     // Another view of the same scene: the poses turn, the intrinsics stay.
     assert_ne!(
         bytes(&pinhole.join("groundtruth.txt")),

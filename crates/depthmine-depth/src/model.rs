@@ -207,8 +207,8 @@ impl Hourglass {
         let mut x = images - 0.5;
         let [b, _, h, w] = x.dims();
         let rows = (self.row_channel || self.row_prior_gain.is_some()).then(|| row_coordinates(b, h, w, &x.device()));
-        if self.row_channel {
-            x = Tensor::cat(vec![x, rows.clone().expect("rows")], 1);
+        if let (true, Some(rows)) = (self.row_channel, &rows) {
+            x = Tensor::cat(vec![x, rows.clone()], 1);
         }
         let mut x = self.stem.forward(x);
         let mut skips = Vec::with_capacity(self.skip.len());

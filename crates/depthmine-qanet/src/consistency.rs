@@ -290,7 +290,7 @@ pub fn mean_ranks(v: &[f64]) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use depthmine_dataset::{PointRecord, TimingsRecord};
+    use crate::test_records::point;
 
     #[test]
     fn fused_keys_average_the_two_ranks_and_fall_back_to_the_score() {
@@ -307,31 +307,13 @@ mod tests {
 
     /// A record of frames `frames` whose frame-1 keypoints (k, k) have depth `depth(k)`.
     fn record(frames: [u32; 2], n: usize, depth: impl Fn(usize) -> f64) -> ReconstructionRecord {
-        ReconstructionRecord {
-            sequence: "s".into(),
-            frames,
-            width: 100,
-            height: 100,
-            focal_px: 100.0,
-            focal_observable: true,
-            mean_reproj_error_px: 0.1,
-            num_matches: n,
-            points: (0..n)
-                .map(|k| PointRecord {
-                    x1: k as f64,
-                    y1: k as f64,
-                    x2: k as f64 + 0.5,
-                    y2: k as f64,
-                    depth1: Some(depth(k)),
-                    depth2: Some(depth(k)),
-                    sampson_px: 0.1,
-                    tri_angle_deg: 2.0,
-                })
-                .collect(),
-            gt_quality: None,
-            scenario: None,
-            timings_ms: TimingsRecord::default(),
-        }
+        let points = (0..n)
+            .map(|k| {
+                let (x, d) = (k as f64, Some(depth(k)));
+                point(x, x, x + 0.5, x, (d, d))
+            })
+            .collect();
+        crate::test_records::record(frames, 100, 100, points)
     }
 
     #[test]

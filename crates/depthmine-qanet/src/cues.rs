@@ -242,36 +242,16 @@ impl Standardization {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use depthmine_dataset::{PointRecord, TimingsRecord};
+    use crate::test_records::point;
 
+    /// A record whose point i sits at (i, 0) in both views with depths `depths[i]`.
     fn record(depths: &[(Option<f64>, Option<f64>)]) -> ReconstructionRecord {
-        ReconstructionRecord {
-            sequence: "s".into(),
-            frames: [0, 1],
-            width: 640,
-            height: 480,
-            focal_px: 500.0,
-            focal_observable: true,
-            mean_reproj_error_px: 0.5,
-            num_matches: depths.len(),
-            points: depths
-                .iter()
-                .enumerate()
-                .map(|(i, &(depth1, depth2))| PointRecord {
-                    x1: i as f64,
-                    y1: 0.0,
-                    x2: i as f64,
-                    y2: 0.0,
-                    depth1,
-                    depth2,
-                    sampson_px: 0.1,
-                    tri_angle_deg: 2.0,
-                })
-                .collect(),
-            gt_quality: None,
-            scenario: None,
-            timings_ms: TimingsRecord::default(),
-        }
+        let points = depths
+            .iter()
+            .enumerate()
+            .map(|(i, &d)| point(i as f64, 0.0, i as f64, 0.0, d))
+            .collect();
+        crate::test_records::record([0, 1], 640, 480, points)
     }
 
     #[test]

@@ -22,6 +22,8 @@ mod model;
 pub mod model_file;
 mod ranking;
 mod shipped;
+#[cfg(test)]
+mod test_records;
 mod train;
 
 pub use baselines::{baseline_scores, evaluate_baselines, Baseline};

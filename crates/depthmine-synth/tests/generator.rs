@@ -95,7 +95,7 @@ fn tilted_cameras_reproject_and_turn_the_level_poses() {
         lc.fraction()
     );
     assert!(wrong.fraction() < 0.5, "the poses carry the tilt: {}", wrong.fraction());
-    let turn = depthmine_synth::Tilt::rotation(&summary.tilt);
+    let turn = summary.tilt.rotation();
     for k in [0, 7] {
         let (l, t) = (level.load(k).expect("level"), tilted.load(k).expect("tilted"));
         let (wl, wt) = (
